@@ -1,0 +1,55 @@
+# The paper's mission (Section 4.2) with the paper's vehicle (Table 1) and controller (Table 2).
+# A ROS 2 parameter file: `ros2 run <pkg> <node> --ros-args --params-file config/paper_mission.yaml`
+# gives each node its section plus the shared `/**` one. The offline runner reads the same file.
+# Values the paper does not give are ours and say so.
+
+/**:
+  ros__parameters:
+    use_sim_time: true
+    sampling_time: 0.1          # s, guidance period T (Table 2)
+    attitude_rate: 100.0        # Hz, attitude PD loop and published-state rate (ours; T must be a whole number of its steps)
+    gravity: 9.81               # m/s^2, magnitude g of g_G = [0, 0, -g] (eq. 1)
+
+quad_sim_node:
+  ros__parameters:
+    mass: 1.0                               # kg, m (Table 1)
+    inertia: [0.0171, 0.0171, 0.0286]       # kg m^2, diagonal of J (Table 1)
+    arm_length: 0.2                         # m, frame radius l, "plus" layout (Table 1)
+    motor_time_constant: 0.01               # s, first-order motor-drive lag (Table 1)
+    max_rotor_speed: 10000.0                # rpm, omega_max (Table 1)
+    thrust_coefficient: 3.13e-5             # N s^2, k_f: rotor thrust k_f omega^2 (Table 1)
+    moment_coefficient: 7.5e-7              # N m s^2, k_t: rotor drag moment k_t omega^2 (Table 1)
+    physics_rate: 1000.0                    # Hz, RK4 integration rate (ours)
+    wind_force_min: [-0.2, -0.2, -0.15]     # N, lower truncation bound of F_G^d (Table 2, eq. 3)
+    wind_force_max: [0.2, 0.2, 0.15]        # N, upper truncation bound of F_G^d (Table 2, eq. 3)
+    wind_covariance: [0.01, 0.01, 0.005625] # N^2, diagonal of Q of the untruncated Gaussian (Section 4.1)
+    wind_period: 0.1                        # s, wind resampling period, zero-order hold (ours: = T)
+    seed: 0                                 # wind random seed (numpy PCG64)
+    initial_position: [0.0, 0.0, 0.0]       # m, start at rest at point O (Section 4.2)
+    initial_yaw: 0.0                        # rad
+
+waypoint_manager_node:
+  ros__parameters:
+    # m, flat list x1 y1 z1 x2 y2 z2 ...: w1..w5 of Section 4.2
+    waypoints: [0.0, 0.0, 3.0,  3.0, 0.0, 3.0,  3.0, 3.0, 3.0,  6.0, 3.0, 3.0,  6.0, 3.0, 0.0]
+    detection_radius: 0.5       # m, lambda of the detection sphere (Table 2, eq. 19)
+    settle_speed: 0.1           # m/s, mission complete once inside the last sphere below this speed (ours)
+    settle_time: 1.0            # s, ... for this long (ours)
+
+smc_guidance_node:
+  ros__parameters:
+    mass: 1.0                                   # kg, model mass m of eqs. 5, 11, 15-16 (Table 1)
+    disturbance_force_min: [-0.2, -0.2, -0.15]  # N, F^d_min (Table 2, eq. 3)
+    disturbance_force_max: [0.2, 0.2, 0.15]     # N, F^d_max (Table 2, eq. 3)
+    convergence_steps: [60, 60, 60]             # samples of T, tau of eq. 21 (Table 2 lists 60)
+    yaw_reference: 0.0                          # rad, heading of the attitude setpoint (Section 3.5)
+    control_input_limit: [0.0, 0.0, 0.0]        # m/s^2, |u_i| bound per axis, 0 = no bound (Fig. 8; off)
+    max_tilt: 0.0                               # rad, bound on the thrust vector's tilt, 0 = no bound (off)
+    thrust_min: 0.0                             # N, lower bound on |F_bar| (0 = none)
+    thrust_max: 0.0                             # N, upper bound on |F_bar|, 0 = no bound (off)
+
+attitude_pd_node:
+  ros__parameters:
+    kp: 40.0                        # N m/rad, proportional gain K_p (Section 4.1)
+    kd: 2.0                         # N m s/rad, derivative gain K_d (Section 4.1)
+    torque_limit: [1.0, 1.0, 0.1]   # N m, saturation of the PD torque per body axis (ours: within the hover envelope)

@@ -1,0 +1,111 @@
+"""The mission as one process: plant, waypoint manager, SMC guidance and attitude PD in lockstep.
+
+This fixes the order of operations the ROS node graph reproduces across processes. At
+attitude step n, sim time t_n = n * attitude_step (integer ns):
+
+1. the plant's state at t_n is the measurement (``/quad/pose``, ``/quad/twist``); when t_n
+   is a whole multiple of the wind period, a new wind force F_G^d is drawn and held;
+2. when t_n is a guidance tick (a whole multiple of T, tick k = t_n / T), the waypoint
+   manager judges that state (eq. 19) and the guidance computes its setpoints from the same
+   state and the active waypoint (eqs. 12-23, Section 3.5);
+3. the attitude PD turns the latest setpoints and the state into thrust and torques;
+4. the rotor allocation gives rotor speed commands and the plant integrates to t_{n+1}.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from quad_sim.mission_config import MissionConfig
+from quad_sim.quadrotor import Quadrotor
+from quad_sim.rotor_allocation import RotorAllocation
+from quad_sim.wind import TruncatedGaussianWind
+from smc_guidance.attitude_pd import AttitudePD
+from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
+from waypoint_manager.waypoint_sequence import WaypointSequencer
+
+
+@dataclass
+class FlightHistory:
+    """Time history of a flight: per attitude step (``step_*``) and per guidance tick."""
+
+    step: dict[str, list] = field(default_factory=dict)
+    tick: dict[str, list] = field(default_factory=dict)
+
+    def add(self, table: dict[str, list], **values) -> None:
+        for name, value in values.items():
+            table.setdefault(name, []).append(np.copy(value))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Flat name -> array mapping (``step_position``, ``tick_sliding_surface``, ...)."""
+        out = {f'step_{k}': np.array(v) for k, v in self.step.items()}
+        out.update({f'tick_{k}': np.array(v) for k, v in self.tick.items()})
+        return out
+
+
+class ClosedLoop:
+    """Composes the four cores exactly as the node graph does (module docstring)."""
+
+    def __init__(self, mission: MissionConfig) -> None:
+        self.mission = mission
+        plant = mission.plant
+        self.quad = Quadrotor(plant)
+        self.allocation = RotorAllocation(plant)
+        self.wind = TruncatedGaussianWind(plant.wind_force_min, plant.wind_force_max,
+                                          plant.wind_covariance,
+                                          np.random.default_rng(plant.seed))
+        self.sequencer = WaypointSequencer(mission.waypoints)
+        self.guidance = SmcGuidance(mission.guidance)
+        self.attitude = AttitudePD(mission.attitude)
+        self.history = FlightHistory()
+        self.time_ns = 0
+        self.wind_force = np.zeros(3)
+        self.command: GuidanceCommand | None = None
+
+    def step(self) -> None:
+        """One attitude step: measure, (tick: judge and guide), PD, allocate, integrate."""
+        plant = self.mission.plant
+        t_ns = self.time_ns
+        position, velocity = self.quad.position, self.quad.velocity
+        attitude, rates = self.quad.quaternion, self.quad.body_rates
+        if t_ns % plant.wind_period_ns == 0:
+            self.wind_force = self.wind.sample()
+        if t_ns % self.mission.sampling_period_ns == 0:
+            k = t_ns // self.mission.sampling_period_ns
+            self.sequencer.judge(k, position, velocity)
+            self.command = self.guidance.update(k, position, velocity,
+                                                self.sequencer.active_waypoint)
+            self._record_tick(t_ns, self.command)
+        torque = self.attitude.torque(attitude, rates, self.command.attitude)
+        thrust = self.command.thrust
+        rotor_command = self.allocation.rotor_speeds(thrust, torque)
+        self.history.add(self.history.step, time_ns=t_ns, position=position, velocity=velocity,
+                         quaternion=attitude, body_rates=rates,
+                         rotor_speeds=self.quad.rotor_speeds, wind_force=self.wind_force,
+                         thrust_command=thrust, torque_command=torque)
+        self.quad.advance(rotor_command, self.wind_force, plant.attitude_step_ns)
+        self.time_ns = t_ns + plant.attitude_step_ns
+
+    def _record_tick(self, t_ns: int, c: GuidanceCommand) -> None:
+        self.history.add(self.history.tick, time_ns=t_ns, k=c.k,
+                         active_index=self.sequencer.active_index,
+                         active_waypoint=self.sequencer.active_waypoint,
+                         sliding_surface=c.sliding_surface, reaching_reference=c.reaching_reference,
+                         control_input=c.control_input,
+                         applied_control_input=c.applied_control_input, force=c.force,
+                         thrust=c.thrust, attitude_setpoint=c.attitude,
+                         limited=[c.limits.control_input, c.limits.tilt, c.limits.thrust])
+
+    def run(self, max_duration: float) -> bool:
+        """Fly until the mission completes or ``max_duration`` (s) of sim time; True if complete.
+
+        The loop ends on the tick that completes the mission, after that tick's step.
+        """
+        end_ns = int(round(max_duration * 1e9))
+        while self.time_ns <= end_ns:
+            self.step()
+            if self.sequencer.complete:
+                return True
+        return False

@@ -1,0 +1,55 @@
+"""The whole mission's configuration: every node's section of one ROS 2 parameter file.
+
+Each section is validated by its own package's schema; the rules that span nodes (one
+sampling time, one attitude rate, ticks on attitude steps) are checked here, once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from quad_common.params import (
+    ConfigError, load_params_file, node_values, require_multiple, seconds_to_ns)
+from quad_sim.plant_params import PlantConfig
+from smc_guidance.attitude_pd import AttitudeConfig
+from smc_guidance.guidance_params import GuidanceConfig
+from waypoint_manager.waypoint_sequence import WaypointConfig
+
+PLANT_NODE = 'quad_sim_node'
+WAYPOINT_NODE = 'waypoint_manager_node'
+GUIDANCE_NODE = 'smc_guidance_node'
+ATTITUDE_NODE = 'attitude_pd_node'
+
+
+@dataclass(frozen=True)
+class MissionConfig:
+    """Validated configuration of the four nodes, plus the guidance period in ns."""
+
+    plant: PlantConfig
+    waypoints: WaypointConfig
+    guidance: GuidanceConfig
+    attitude: AttitudeConfig
+    sampling_period_ns: int
+
+    @classmethod
+    def from_file(cls, path: str | Path, seed: int | None = None) -> 'MissionConfig':
+        """Load and validate ``path``; ``seed`` overrides quad_sim_node's ``seed``."""
+        nodes = load_params_file(path)
+        plant_values = node_values(nodes, PLANT_NODE)
+        if seed is not None:
+            plant_values['seed'] = seed
+        plant = PlantConfig.from_params(plant_values, PLANT_NODE)
+        waypoints = WaypointConfig.from_params(node_values(nodes, WAYPOINT_NODE), WAYPOINT_NODE)
+        guidance = GuidanceConfig.from_params(node_values(nodes, GUIDANCE_NODE), GUIDANCE_NODE)
+        attitude = AttitudeConfig.from_params(node_values(nodes, ATTITUDE_NODE), ATTITUDE_NODE)
+        period_ns = seconds_to_ns(guidance.sampling_time)
+        if seconds_to_ns(waypoints.sampling_time) != period_ns:
+            raise ConfigError(f'{WAYPOINT_NODE}.sampling_time: expected the guidance sampling '
+                              f'time {guidance.sampling_time:g} s, got {waypoints.sampling_time:g} s')
+        if seconds_to_ns(1.0 / attitude.attitude_rate) != plant.attitude_step_ns:
+            raise ConfigError(f'{ATTITUDE_NODE}.attitude_rate: expected the plant attitude rate '
+                              f'{1e9 / plant.attitude_step_ns:g} Hz, got {attitude.attitude_rate:g} Hz')
+        require_multiple(f'{GUIDANCE_NODE}.sampling_time', period_ns,
+                         'the attitude step', plant.attitude_step_ns)
+        return cls(plant, waypoints, guidance, attitude, period_ns)

@@ -1,0 +1,67 @@
+"""Saturated attitude PD inner loop (Section 4.1): torques from the quaternion error and rates.
+
+torque = sat(K_p e - K_d omega), with e the rotation (rad, body frame) that takes the
+measured attitude to the setpoint and omega the body rates (rad/s); each body axis is
+saturated at ``torque_limit`` (N m). The thrust setpoint (N) passes through unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from quad_common.params import ParamSpec, resolve
+from quad_common.rotations import quat_conjugate, quat_multiply
+
+ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('kp', 40.0, 'N m/rad', 'proportional gain K_p', 'Section 4.1',
+              minimum=0.0, exclusive_minimum=True, maximum=1.0e4),
+    ParamSpec('kd', 2.0, 'N m s/rad', 'derivative gain K_d', 'Section 4.1',
+              minimum=0.0, maximum=1.0e4),
+    ParamSpec('torque_limit', [1.0, 1.0, 0.1], 'N m', 'saturation of the torque per body axis',
+              'ours', length=3, minimum=0.0, exclusive_minimum=True),
+    ParamSpec('attitude_rate', 100.0, 'Hz', 'rate of the PD loop (one step per published state)',
+              'ours', minimum=1.0, maximum=1.0e5),
+)
+
+
+@dataclass(frozen=True)
+class AttitudeConfig:
+    """Validated PD gains and limits."""
+
+    kp: float
+    kd: float
+    torque_limit: np.ndarray
+    attitude_rate: float
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any], owner: str = 'attitude_pd_node'
+                    ) -> 'AttitudeConfig':
+        v = resolve(ATTITUDE_PARAMS, values, owner)
+        return cls(v['kp'], v['kd'], np.array(v['torque_limit']), v['attitude_rate'])
+
+
+def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
+    """Rotation vector (rad, body frame) from ``attitude`` to ``setpoint`` ([x, y, z, w]).
+
+    e = 2 sign(w_e) vec(q_e) with q_e = q^-1 * q_d: exact for small errors, and always
+    the short way round.
+    """
+    q_e = quat_multiply(quat_conjugate(attitude), setpoint)
+    return (2.0 if q_e[3] >= 0.0 else -2.0) * q_e[:3]
+
+
+class AttitudePD:
+    """The saturated PD law; stateless apart from its configuration."""
+
+    def __init__(self, config: AttitudeConfig) -> None:
+        self.config = config
+
+    def torque(self, attitude: np.ndarray, body_rates: np.ndarray,
+               setpoint: np.ndarray) -> np.ndarray:
+        """Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint."""
+        c = self.config
+        raw = c.kp * attitude_error(attitude, setpoint) - c.kd * np.asarray(body_rates)
+        return np.clip(raw, -c.torque_limit, c.torque_limit)

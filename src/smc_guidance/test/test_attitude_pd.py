@@ -1,0 +1,70 @@
+"""The saturated attitude PD of Section 4.1 (K_p = 40, K_d = 2)."""
+
+import numpy as np
+import pytest
+
+from quad_common.rotations import quat_multiply
+from smc_guidance.attitude_pd import AttitudeConfig, AttitudePD, attitude_error
+
+J_XX = 0.0171  # kg m^2, Table 1
+PAPER = AttitudeConfig.from_params({})
+
+
+def axis_angle(axis, angle):
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    return np.concatenate([np.sin(angle / 2) * axis, [np.cos(angle / 2)]])
+
+
+def test_paper_gains_give_48_rad_s_and_damping_1_2():
+    omega_n = np.sqrt(PAPER.kp / J_XX)
+    zeta = PAPER.kd / (2.0 * np.sqrt(PAPER.kp * J_XX))
+    assert omega_n == pytest.approx(48.37, abs=0.01)
+    assert zeta == pytest.approx(1.209, abs=0.001)
+
+
+def test_linearised_step_response_is_well_damped():
+    # J theta'' = K_p (theta_d - theta) - K_d theta', a 0.02 rad step (below saturation),
+    # integrated finely with semi-implicit Euler (dt = 1e-5 s, error << the checks below).
+    theta, rate, target, dt = 0.0, 0.0, 0.02, 1e-5
+    trace = []
+    for _ in range(int(0.5 / dt)):
+        accel = (PAPER.kp * (target - theta) - PAPER.kd * rate) / J_XX
+        rate += accel * dt
+        theta += rate * dt
+        trace.append(theta)
+    trace = np.array(trace)
+    assert trace.max() <= target * 1.001  # zeta > 1: no overshoot beyond integration noise
+    settled = np.flatnonzero(np.abs(trace - target) > 0.02 * target)
+    settling_time = (settled[-1] + 1) * dt
+    # 2 % settling of an overdamped pair: slow pole p = omega_n (zeta - sqrt(zeta^2 - 1)).
+    omega_n, zeta = np.sqrt(PAPER.kp / J_XX), PAPER.kd / (2 * np.sqrt(PAPER.kp * J_XX))
+    slow_pole = omega_n * (zeta - np.sqrt(zeta ** 2 - 1))
+    assert settling_time < 5.0 / slow_pole < 0.25
+
+
+@pytest.mark.parametrize('axis', [[1, 0, 0], [0, 1, 0], [0, 0, 1], [1, -2, 0.5]])
+def test_attitude_error_is_the_rotation_to_the_setpoint(axis):
+    current = axis_angle([0.3, 0.2, 1.0], 0.4)
+    delta = axis_angle(axis, 0.05)
+    setpoint = quat_multiply(current, delta)  # body-frame rotation by delta
+    expected = 0.05 * np.asarray(axis) / np.linalg.norm(axis)
+    # 2 sin(theta/2) vs theta: relative difference theta^2 / 24 = 1e-4 at 0.05 rad.
+    np.testing.assert_allclose(attitude_error(current, setpoint), expected, rtol=2e-4, atol=1e-15)
+
+
+def test_error_takes_the_short_way_for_either_quaternion_sign():
+    current = axis_angle([1, 0, 0], 0.1)
+    setpoint = axis_angle([1, 0, 0], 0.3)
+    np.testing.assert_allclose(attitude_error(current, setpoint),
+                               attitude_error(current, -setpoint), atol=1e-15)
+
+
+def test_torque_is_pd_then_saturated():
+    pd = AttitudePD(PAPER)
+    level = np.array([0.0, 0.0, 0.0, 1.0])
+    small = axis_angle([1, 0, 0], 0.01)
+    torque = pd.torque(level, np.array([0.0, 0.5, 0.0]), small)
+    expected_x = 40.0 * 2 * np.sin(0.005)
+    np.testing.assert_allclose(torque, [expected_x, -1.0, 0.0], atol=1e-12)
+    big = pd.torque(level, np.zeros(3), axis_angle([0, 0, 1], 1.0))
+    np.testing.assert_allclose(big, [0.0, 0.0, 0.1])  # yaw saturates at torque_limit[2]

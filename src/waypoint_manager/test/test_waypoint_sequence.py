@@ -1,0 +1,83 @@
+"""The detection-sphere rule (eq. 19), hover at w_q, completion, and mission validation."""
+
+import math
+
+import numpy as np
+import pytest
+
+from quad_common.params import ConfigError
+from waypoint_manager.waypoint_sequence import WaypointConfig, WaypointSequencer
+
+STILL = np.zeros(3)
+
+
+def sequencer(points, radius=0.5, settle_time=0.3):
+    return WaypointSequencer(WaypointConfig.from_params({
+        'waypoints': [c for p in points for c in p], 'detection_radius': radius,
+        'settle_time': settle_time}))
+
+
+def test_paper_mission_is_the_default():
+    config = WaypointConfig.from_params({})
+    np.testing.assert_array_equal(config.waypoints, [[0, 0, 3], [3, 0, 3], [3, 3, 3],
+                                                     [6, 3, 3], [6, 3, 0]])
+    assert config.detection_radius == 0.5
+
+
+def test_switches_on_entering_the_sphere_and_records_k_j():
+    seq = sequencer([[0, 0, 3], [3, 0, 3]])
+    assert not seq.judge(0, np.array([0.0, 0.0, 2.4]), STILL)  # 0.6 m away
+    assert seq.active_index == 0
+    assert seq.judge(7, np.array([0.0, 0.3, 2.6]), STILL)      # exactly 0.5 m: inside
+    assert seq.active_index == 1 and seq.detection_ticks == [7]
+    np.testing.assert_array_equal(seq.active_waypoint, [3, 0, 3])
+
+
+def test_one_switch_per_tick_even_when_spheres_overlap():
+    seq = sequencer([[0, 0, 1], [0, 0, 1.2], [5, 5, 5]])
+    position = np.array([0.0, 0.0, 1.1])
+    assert seq.judge(0, position, STILL) and seq.active_index == 1
+    assert seq.judge(1, position, STILL) and seq.active_index == 2
+    assert seq.detection_ticks == [0, 1]
+
+
+def test_last_waypoint_stays_active_and_completion_needs_settling():
+    seq = sequencer([[0, 0, 1], [1, 0, 1]], settle_time=0.3)  # 0.3 s = 3 intervals of T
+    seq.judge(0, np.array([0.0, 0.0, 1.0]), STILL)
+    assert seq.judge(1, np.array([1.0, 0.0, 1.2]), np.array([0.5, 0, 0]))  # w_q detected, fast
+    assert seq.active_index == 1 and not seq.complete
+    for k in range(2, 5):
+        seq.judge(k, np.array([1.0, 0.0, 1.0]), STILL)
+        assert not seq.complete
+    seq.judge(5, np.array([1.0, 0.0, 1.0]), STILL)  # slow at ticks 2..5: 0.3 s settled
+    assert seq.complete and seq.complete_tick == 5
+    assert seq.active_index == 1 and seq.detection_ticks == [0, 1]
+
+
+def test_leaving_the_last_sphere_resets_settling():
+    seq = sequencer([[0, 0, 1]], settle_time=0.2)
+    seq.judge(0, np.array([0.0, 0.0, 1.0]), STILL)
+    seq.judge(1, np.array([0.0, 0.0, 1.0]), STILL)
+    seq.judge(2, np.array([0.0, 0.0, 2.0]), STILL)  # outside: the count restarts
+    seq.judge(3, np.array([0.0, 0.0, 1.0]), STILL)
+    seq.judge(4, np.array([0.0, 0.0, 1.0]), STILL)
+    assert not seq.complete
+    seq.judge(5, np.array([0.0, 0.0, 1.0]), STILL)
+    assert seq.complete_tick == 5
+
+
+@pytest.mark.parametrize('values, fragment', [
+    ({'waypoints': []}, 'waypoints: expected a non-empty list'),
+    ({'waypoints': [0.0, 0.0]}, 'whose length is a multiple of 3'),
+    ({'waypoints': [0.0, 0.0, math.nan]}, 'waypoints: expected'),
+    ({'waypoints': [0.0, 0.0, 1.0, 0.0, 0.0, 1.0]}, 'no two consecutive equal waypoints'),
+    ({'detection_radius': 0.0}, 'detection_radius: expected a finite number > 0'),
+    ({'detection_radius': -0.5}, 'detection_radius: expected'),
+    ({'sampling_time': 0.0}, 'sampling_time: expected'),
+    ({'waypoints': 'w1'}, 'waypoints: expected'),
+])
+def test_invalid_mission(values, fragment):
+    with pytest.raises(ConfigError) as err:
+        WaypointConfig.from_params(values)
+    assert str(err.value).startswith('waypoint_manager_node.')
+    assert fragment in str(err.value) and '\n' not in str(err.value)
