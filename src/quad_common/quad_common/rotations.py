@@ -52,7 +52,7 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``[x, y, z, w]`` with ``w >= 0`` of a rotation matrix (Shepperd's method)."""
+    """Unit quaternion ``[x, y, z, w]``, ``w >= 0``, of a rotation matrix (Shepperd's method)."""
     m = np.asarray(rot, dtype=float)
     trace = m[0, 0] + m[1, 1] + m[2, 2]
     if trace > 0.0:

@@ -46,10 +46,12 @@ class MissionConfig:
         period_ns = seconds_to_ns(guidance.sampling_time)
         if seconds_to_ns(waypoints.sampling_time) != period_ns:
             raise ConfigError(f'{WAYPOINT_NODE}.sampling_time: expected the guidance sampling '
-                              f'time {guidance.sampling_time:g} s, got {waypoints.sampling_time:g} s')
+                              f'time {guidance.sampling_time:g} s, '
+                              f'got {waypoints.sampling_time:g} s')
         if seconds_to_ns(1.0 / attitude.attitude_rate) != plant.attitude_step_ns:
             raise ConfigError(f'{ATTITUDE_NODE}.attitude_rate: expected the plant attitude rate '
-                              f'{1e9 / plant.attitude_step_ns:g} Hz, got {attitude.attitude_rate:g} Hz')
+                              f'{1e9 / plant.attitude_step_ns:g} Hz, '
+                              f'got {attitude.attitude_rate:g} Hz')
         require_multiple(f'{GUIDANCE_NODE}.sampling_time', period_ns,
                          'the attitude step', plant.attitude_step_ns)
         return cls(plant, waypoints, guidance, attitude, period_ns)

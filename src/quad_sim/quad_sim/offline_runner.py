@@ -26,7 +26,7 @@ PROG = 'offline_runner'
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--config', type=Path, required=True,
-                        help='ROS 2 parameter file of the mission (e.g. config/paper_mission.yaml)')
+                        help='ROS 2 parameter file of the mission, e.g. config/paper_mission.yaml')
     parser.add_argument('--seed', type=int, default=None,
                         help="wind seed; overrides quad_sim_node's seed parameter")
     parser.add_argument('--out', type=Path, default=None,
@@ -55,7 +55,8 @@ def summarize(loop: ClosedLoop, completed: bool, config_path: Path) -> dict:
     final = loop.history.step['position'][-1]
     return {
         'config': str(config_path), 'seed': mission.plant.seed, 'completed': completed,
-        'mission_time_s': None if seq.complete_tick is None else round(seq.complete_tick * period, 9),
+        'mission_time_s': (None if seq.complete_tick is None
+                           else round(seq.complete_tick * period, 9)),
         'sim_time_s': loop.time_ns / 1e9,
         'waypoints': waypoints,
         'final_position_m': final.tolist(),

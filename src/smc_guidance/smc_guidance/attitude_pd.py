@@ -13,6 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from quad_common.params import ParamSpec, resolve
+from quad_common.shared_params import ATTITUDE_RATE
 from quad_common.rotations import quat_conjugate, quat_multiply
 
 ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
@@ -22,8 +23,7 @@ ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
               minimum=0.0, maximum=1.0e4),
     ParamSpec('torque_limit', [1.0, 1.0, 0.1], 'N m', 'saturation of the torque per body axis',
               'ours', length=3, minimum=0.0, exclusive_minimum=True),
-    ParamSpec('attitude_rate', 100.0, 'Hz', 'rate of the PD loop (one step per published state)',
-              'ours', minimum=1.0, maximum=1.0e5),
+    ATTITUDE_RATE,
 )
 
 

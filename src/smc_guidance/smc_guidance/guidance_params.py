@@ -8,12 +8,11 @@ from typing import Any, Mapping
 import numpy as np
 
 from quad_common.params import ConfigError, ParamSpec, resolve
+from quad_common.shared_params import GRAVITY, SAMPLING_TIME
 
 GUIDANCE_PARAMS: tuple[ParamSpec, ...] = (
-    ParamSpec('sampling_time', 0.1, 's', 'guidance sampling time T of the ZOH model (eqs. 6-10)',
-              'Table 2', minimum=0.0, exclusive_minimum=True, maximum=10.0),
-    ParamSpec('gravity', 9.81, 'm/s^2', 'magnitude g of g_G = [0, 0, -g] (eqs. 1, 5)',
-              'Section 2', minimum=0.0, maximum=100.0),
+    SAMPLING_TIME,
+    GRAVITY,
     ParamSpec('mass', 1.0, 'kg', 'model mass m used by eqs. 5, 11, 15 and 16', 'Table 1',
               minimum=0.0, exclusive_minimum=True, maximum=1.0e4),
     ParamSpec('disturbance_force_min', [-0.2, -0.2, -0.15], 'N',

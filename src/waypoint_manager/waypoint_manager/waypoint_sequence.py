@@ -16,6 +16,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from quad_common.params import ConfigError, ParamSpec, resolve
+from quad_common.shared_params import SAMPLING_TIME
 
 WAYPOINT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('waypoints',
@@ -24,8 +25,7 @@ WAYPOINT_PARAMS: tuple[ParamSpec, ...] = (
               length=-1, length_multiple=3),
     ParamSpec('detection_radius', 0.5, 'm', 'radius lambda of the detection sphere (eq. 19)',
               'Table 2', minimum=0.0, exclusive_minimum=True, maximum=1.0e4),
-    ParamSpec('sampling_time', 0.1, 's', 'guidance sampling time T: the sphere is judged at ticks',
-              'Table 2', minimum=0.0, exclusive_minimum=True, maximum=10.0),
+    SAMPLING_TIME,
     ParamSpec('settle_speed', 0.1, 'm/s', 'speed below which the vehicle counts as settled',
               'ours', minimum=0.0, exclusive_minimum=True),
     ParamSpec('settle_time', 1.0, 's', 'time settled inside the last sphere to complete',

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>quad_common</name>
+  <version>0.1.0</version>
+  <description>
+    Shared, ROS-free helpers for the quadrotor SMC waypoint-guidance project: quaternion
+    and rotation-matrix utilities, and the parameter schemas that load and validate the
+    ROS 2 parameter files (config/*.yaml) for the nodes and the offline runner.
+  </description>
+  <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

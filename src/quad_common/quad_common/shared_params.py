@@ -1,0 +1,16 @@
+"""The parameters several nodes share, declared once (the ``/**`` section of the config)."""
+
+from __future__ import annotations
+
+from quad_common.params import ParamSpec
+
+SAMPLING_TIME = ParamSpec(
+    'sampling_time', 0.1, 's', 'guidance sampling time T (eqs. 6-10); ticks are its multiples',
+    'Table 2', minimum=0.0, exclusive_minimum=True, maximum=10.0)
+ATTITUDE_RATE = ParamSpec(
+    'attitude_rate', 100.0, 'Hz',
+    'attitude PD and published-state rate, a whole number of physics steps', 'ours',
+    minimum=1.0, maximum=1.0e5)
+GRAVITY = ParamSpec(
+    'gravity', 9.81, 'm/s^2', 'magnitude g of g_G = [0, 0, -g] (eqs. 1, 5)', 'ours',
+    minimum=0.0, exclusive_minimum=True, maximum=100.0)

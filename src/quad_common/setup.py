@@ -1,0 +1,25 @@
+from setuptools import find_packages, setup
+
+package_name = 'quad_common'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Smcwaypoint maintainers',
+    maintainer_email='maintainers@users.noreply.smcwaypoint.example',
+    description='Shared rotation helpers and parameter schemas for the quadrotor SMC project',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            # None: a library package (no nodes of its own).
+        ],
+    },
+)

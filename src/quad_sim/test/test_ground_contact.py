@@ -1,0 +1,104 @@
+"""Ground at z = 0: no sinking, no bouncing, held still until the thrust lifts it; advance()."""
+
+import math
+
+import numpy as np
+import pytest
+
+from quad_common.rotations import yaw_quaternion
+from quad_sim.plant_params import PlantConfig
+from quad_sim.quadrotor import Quadrotor
+
+MS = 1_000_000  # ns
+ZERO3, ZERO4 = np.zeros(3), np.zeros(4)
+
+
+def test_starts_at_rest_at_the_initial_pose_with_motors_off(paper_values):
+    config = PlantConfig.from_params({**paper_values, 'initial_position': [1.0, 2.0, 0.0],
+                                      'initial_yaw': 0.5})
+    quad = Quadrotor(config)
+    np.testing.assert_array_equal(quad.position, [1.0, 2.0, 0.0])
+    np.testing.assert_array_equal(quad.quaternion, yaw_quaternion(0.5))
+    for value in (quad.velocity, quad.body_rates, quad.rotor_speeds):
+        np.testing.assert_array_equal(value, 0.0)
+    assert quad.on_ground
+
+
+def test_resting_below_hover_thrust_it_stays_exactly_put(paper_values):
+    config = PlantConfig.from_params({**paper_values, 'initial_position': [1.0, 2.0, 0.0],
+                                      'initial_yaw': 0.5})
+    quad = Quadrotor(config)
+    # all below the 279.9 rad/s hover speed, unequal (they make torque); sum k_f w^2 = 7.5 N,
+    # plus the strongest updraft of Table 2, is still below m g = 9.81 N
+    command = np.array([250.0, 260.0, 240.0, 230.0])
+    wind = np.array([0.2, -0.2, 0.15])
+    for _ in range(200):                                     # 2 s in attitude steps
+        quad.advance(command, wind, 10 * MS)
+        assert quad.on_ground
+        np.testing.assert_array_equal(quad.position, [1.0, 2.0, 0.0])
+        np.testing.assert_array_equal(quad.quaternion, yaw_quaternion(0.5))
+        np.testing.assert_array_equal(quad.velocity, ZERO3)
+        np.testing.assert_array_equal(quad.body_rates, ZERO3)
+    # the motors did spin up meanwhile (200 time constants: at the command to rounding)
+    np.testing.assert_allclose(quad.rotor_speeds, command, rtol=1e-12)
+
+
+@pytest.mark.parametrize('command', [ZERO4, np.array([0.0, 200.0, 0.0, 200.0])],
+                         ids=['motors_off', 'yaw_spinning'])
+def test_dropped_from_one_metre_it_lands_without_sinking_or_bouncing(paper_values, command):
+    # yaw_spinning: rotors 2 and 4 make 2.5 N (< m g) and a +z torque, so it lands turning
+    config = PlantConfig.from_params({**paper_values, 'initial_position': [0.0, 0.0, 1.0]})
+    quad = Quadrotor(config)
+    wind = np.array([0.2, -0.1, 0.0])         # drifts sideways while falling
+    landed_at_ms = None
+    for ms in range(1, 1501):
+        quad.advance(command, wind, MS)
+        z = quad.position[2]
+        assert z >= 0.0
+        if landed_at_ms is None and quad.on_ground:
+            landed_at_ms, landing_pose = ms, (quad.position, quad.quaternion)
+            assert quad.velocity[2] == 0.0    # the touch-down step kills the downward speed
+        if landed_at_ms is not None:
+            assert z == 0.0, f'left the ground at {ms} ms'
+    if not command.any():
+        # z0 - g t^2 / 2 = 0 at t = sqrt(2 / g) = 451.5 ms; the step that crosses detects it
+        assert landed_at_ms == math.ceil(1000 * math.sqrt(2 / 9.81))
+    np.testing.assert_array_equal(quad.velocity, ZERO3)
+    np.testing.assert_array_equal(quad.body_rates, ZERO3)
+    assert landing_pose[0][0] > 0.01           # it did drift before touching down ...
+    np.testing.assert_array_equal(quad.position, landing_pose[0])  # ... not after: friction
+    np.testing.assert_array_equal(quad.quaternion, landing_pose[1])  # and no turning
+
+
+def test_thrust_above_weight_lifts_it_off(paper_values):
+    quad = Quadrotor(PlantConfig.from_params(paper_values))
+    quad.advance(np.full(4, 320.0), ZERO3, 500 * MS)   # 4 k_f 320^2 = 12.8 N > m g
+    assert not quad.on_ground
+    assert quad.position[2] > 0.1 and quad.velocity[2] > 0.0
+
+
+def test_zero_duration_changes_nothing(paper_values):
+    quad = Quadrotor(PlantConfig.from_params(paper_values))
+    quad.advance(np.full(4, 500.0), ZERO3, 0)
+    np.testing.assert_array_equal(quad.rotor_speeds, ZERO4)
+
+
+@pytest.mark.parametrize('command, wind, duration_ns', [
+    (ZERO4, ZERO3, 1_500_000),          # not a whole number of 1 ms steps
+    (ZERO4, ZERO3, -MS),
+    (ZERO4, ZERO3, 1e6),                # a float, not integer ns
+    (np.zeros(3), ZERO3, MS),
+    (ZERO4, np.array([0.0, np.nan, 0.0]), MS),
+    (np.array([0.0, np.inf, 0.0, 0.0]), ZERO3, MS),
+])
+def test_advance_rejects_bad_arguments(paper_values, command, wind, duration_ns):
+    quad = Quadrotor(PlantConfig.from_params(paper_values))
+    with pytest.raises(ValueError):
+        quad.advance(command, wind, duration_ns)
+
+
+def test_accessors_return_copies(paper_values):
+    quad = Quadrotor(PlantConfig.from_params(paper_values))
+    quad.position[2] = -5.0
+    quad.quaternion[3] = 0.0
+    assert quad.position[2] == 0.0 and quad.quaternion[3] == 1.0

@@ -1,0 +1,83 @@
+"""PlantConfig: the paper's values load; each invalid input gives a one-line ConfigError."""
+
+import math
+
+import pytest
+
+from quad_common.params import ConfigError
+from quad_sim.plant_params import PLANT_PARAMS, PlantConfig
+
+SHARED = {'attitude_rate', 'gravity'}
+
+
+def test_schema_covers_the_yaml_section_and_defaults_are_its_values(paper_values):
+    names = {spec.name for spec in PLANT_PARAMS}
+    yaml_names = set(paper_values) - {'use_sim_time', 'sampling_time'}
+    assert names == yaml_names
+    assert SHARED <= names
+    for spec in PLANT_PARAMS:
+        assert spec.default == paper_values[spec.name], spec.name
+        assert spec.unit or spec.name == 'seed', spec.name
+        assert spec.description and spec.source, spec.name
+
+
+def test_paper_values_convert_to_si_and_integer_ns(paper_config):
+    c = paper_config
+    assert (c.physics_step_ns, c.attitude_step_ns, c.wind_period_ns) == (
+        1_000_000, 10_000_000, 100_000_000)
+    # 10000 rpm = 10000 * 2 pi / 60 rad/s; one rounding of a product: 1e-15 relative
+    assert math.isclose(c.max_rotor_speed, 1047.1975511965977, rel_tol=1e-15)
+    assert c.inertia == (0.0171, 0.0171, 0.0286)
+    assert (c.mass, c.gravity, c.seed) == (1.0, 9.81, 0)
+
+
+def test_defaults_alone_equal_the_yaml(paper_config):
+    assert PlantConfig.from_params({}) == paper_config
+
+
+@pytest.mark.parametrize('overrides, parameter', [
+    ({'mass': 0.0}, 'mass'),
+    ({'mass': -1.0}, 'mass'),
+    ({'mass': math.nan}, 'mass'),
+    ({'inertia': [0.0171, 0.0, 0.0286]}, 'inertia'),
+    ({'inertia': [-0.0171, 0.0171, 0.0286]}, 'inertia'),
+    ({'inertia': [0.0171, 0.0171]}, 'inertia'),
+    ({'inertia': [0.0171, math.inf, 0.0286]}, 'inertia'),
+    ({'physics_rate': math.inf}, 'physics_rate'),
+    ({'physics_rate': 500.0}, 'physics_rate'),
+    ({'attitude_rate': 0.0}, 'attitude_rate'),
+    ({'attitude_rate': 300.0}, 'attitude_rate'),       # 3.333 ms is not a whole number of 1 ms
+    ({'attitude_rate': 2000.0}, 'attitude_rate'),      # shorter than the physics step
+    ({'wind_period': 0.015}, 'wind_period'),           # 1.5 attitude steps
+    ({'wind_force_min': [0.3, -0.2, -0.15]}, 'wind_force_min'),  # above max
+    ({'wind_force_min': [0.1, -0.2, -0.15]}, 'wind_force_min'),  # 0 not inside
+    ({'wind_force_max': [0.2, -0.1, 0.15], 'wind_force_min': [-0.2, -0.3, -0.15]},
+     'wind_force_max'),
+    ({'wind_force_max': [0.2, 0.2]}, 'wind_force_max'),
+    ({'wind_covariance': [0.01, -0.01, 0.005625]}, 'wind_covariance'),
+    ({'wind_covariance': [0.01, math.nan, 0.005625]}, 'wind_covariance'),
+    ({'motor_time_constant': 0.0}, 'motor_time_constant'),
+    ({'thrust_coefficient': 0.0}, 'thrust_coefficient'),
+    ({'moment_coefficient': -7.5e-7}, 'moment_coefficient'),
+    ({'arm_length': 0.0}, 'arm_length'),
+    ({'max_rotor_speed': 2000.0}, 'max_rotor_speed'),  # 4 k_f w_max^2 = 5.5 N < m g
+    ({'seed': -1}, 'seed'),
+    ({'seed': 1.5}, 'seed'),
+    ({'gravity': 0.0}, 'gravity'),
+    ({'initial_position': [0.0, 0.0, -0.1]}, 'initial_position'),
+    ({'initial_position': [0.0, 0.0]}, 'initial_position'),
+    ({'initial_yaw': 'north'}, 'initial_yaw'),
+])
+def test_invalid_input_names_the_parameter_on_one_line(paper_values, overrides, parameter):
+    with pytest.raises(ConfigError) as err:
+        PlantConfig.from_params({**paper_values, **overrides})
+    message = str(err.value)
+    assert message.startswith(f'quad_sim_node.{parameter}'), message
+    assert '\n' not in message
+
+
+def test_zero_width_wind_axis_and_zero_covariance_are_valid(paper_values):
+    config = PlantConfig.from_params({**paper_values, 'wind_force_min': [-0.2, 0.0, -0.15],
+                                      'wind_force_max': [0.2, 0.0, 0.15],
+                                      'wind_covariance': [0.0, 0.01, 0.005625]})
+    assert config.wind_force_min[1] == config.wind_force_max[1] == 0.0

@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>smc_guidance</name>
+  <version>0.1.0</version>
+  <description>
+    Discrete-time quasi-sliding-mode position guidance of a multirotor under a bounded
+    wind disturbance, and the attitude PD loop that tracks its thrust-vector command.
+  </description>
+  <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>quad_common</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

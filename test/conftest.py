@@ -1,0 +1,86 @@
+"""Fixtures for the system tests: where the workspace is, and a ROS environment of their own.
+
+System tests start the installed node executables as subprocesses (launch_testing is not on
+PyPI). Run them with ``scripts/run_tests.sh``, which builds the workspace and sources it
+first, so ``os.environ`` already holds PATH, PYTHONPATH and AMENT_PREFIX_PATH.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+import socket
+from typing import Callable, Dict, Iterator
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+# Domain ids that Fast DDS can use on Linux without port clashes are 0..101 and 215..232; 0 is
+# everyone's default, so the tests take theirs from 1..101.
+_FIRST_DOMAIN, _LAST_DOMAIN = 1, 101
+
+
+def _domain_looks_free(domain_id: int) -> bool:
+    """Whether no DDS participant on this host holds domain ``domain_id``'s first unicast port.
+
+    Fast DDS gives participant 0 of domain d the metatraffic unicast port 7410 + 250 d; if we
+    can bind it, no local participant of that domain was started before us (a cheap hint, not
+    a lock).
+    """
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        try:
+            sock.bind(('', 7410 + 250 * domain_id))
+        except OSError:
+            return False
+    return True
+
+
+def _domain_ids() -> Iterator[int]:
+    """Endless domain ids for this pytest process: PID-based start, skipping busy ones."""
+    span = _LAST_DOMAIN - _FIRST_DOMAIN + 1
+    taken = {os.environ.get('ROS_DOMAIN_ID', '')}   # the run's own, from run_tests.sh
+    for step in itertools.count():
+        domain_id = _FIRST_DOMAIN + (os.getpid() + step) % span
+        if str(domain_id) in taken:
+            continue
+        if _domain_looks_free(domain_id) or step >= span:
+            yield domain_id
+
+
+_DOMAINS = _domain_ids()
+
+
+@pytest.fixture(scope='session')
+def repo_root() -> Path:
+    """The repository's top directory (holds config/, scripts/, src/, install/)."""
+    return REPO_ROOT
+
+
+@pytest.fixture
+def ros_env() -> Dict[str, str]:
+    """Environment for the subprocesses of one test: a copy of ``os.environ`` with a
+    ROS_DOMAIN_ID that no other test of this run uses and DDS discovery kept on localhost.
+
+    Python output is unbuffered and log colours are off, so the logs a failing test prints
+    come whole and plain.
+    """
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(next(_DOMAINS))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    env['RCUTILS_COLORIZED_OUTPUT'] = '0'
+    return env
+
+
+@pytest.fixture(scope='session')
+def ros_executable(repo_root: Path) -> Callable[[str, str], Path]:
+    """``ros_executable(package, name)``: the installed console script, where ``ros2 run``
+    would find it (``install/<package>/lib/<package>/<name>``); fails the test if missing."""
+    def find(package: str, name: str) -> Path:
+        path = repo_root / 'install' / package / 'lib' / package / name
+        if not os.access(path, os.X_OK):
+            pytest.fail(f'{path} is not installed: run scripts/run_tests.sh (it builds first)')
+        return path
+    return find
