@@ -1,0 +1,46 @@
+#!/usr/bin/env python3
+"""Print the README's parameter tables (markdown) from the nodes' parameter schemas.
+
+The schemas in the packages are the single source of every name, unit, default and source;
+``test/test_readme.py`` fails when README.md no longer holds this output.
+    python scripts/param_table.py
+"""
+
+from __future__ import annotations
+
+from quad_common.params import ParamSpec
+from quad_sim.mission_config import ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE
+from quad_sim.plant_params import PLANT_PARAMS
+from smc_guidance.attitude_pd import ATTITUDE_PARAMS
+from smc_guidance.guidance_params import GUIDANCE_PARAMS
+from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS
+
+NODES = ((PLANT_NODE, PLANT_PARAMS), (WAYPOINT_NODE, WAYPOINT_PARAMS),
+         (GUIDANCE_NODE, GUIDANCE_PARAMS), (ATTITUDE_NODE, ATTITUDE_PARAMS))
+
+
+def row(spec: ParamSpec) -> str:
+    default = spec.default
+    if isinstance(default, list):
+        text = '[' + ', '.join(f'{v:g}' for v in default) + ']'
+    elif isinstance(default, float):
+        text = f'{default:g}'
+    else:
+        text = str(default)
+    return (f'| `{spec.name}` | {spec.unit or "-"} | `{text}` | {spec.source} | '
+            f"{spec.description.replace('|', '&#124;')} |")
+
+
+def tables() -> str:
+    parts = []
+    for node, specs in NODES:
+        parts.append(f'#### `{node}`\n')
+        parts.append('| parameter | unit | default | source | meaning |')
+        parts.append('|---|---|---|---|---|')
+        parts.extend(row(spec) for spec in specs)
+        parts.append('')
+    return '\n'.join(parts).rstrip() + '\n'
+
+
+if __name__ == '__main__':
+    print(tables(), end='')

@@ -1,0 +1,39 @@
+"""The README and the paper config stay true to the code's parameter schemas."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+from quad_common.params import load_params_file, node_values
+from quad_sim.mission_config import MissionConfig
+from quad_sim.plant_params import PLANT_PARAMS
+from smc_guidance.attitude_pd import ATTITUDE_PARAMS
+from smc_guidance.guidance_params import GUIDANCE_PARAMS
+from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS
+
+
+def test_readme_parameter_tables_are_generated_from_the_schemas(repo_root):
+    table = subprocess.run([sys.executable, str(repo_root / 'scripts/param_table.py')],
+                           capture_output=True, text=True, check=True).stdout
+    readme = (repo_root / 'README.md').read_text()
+    block = re.search(r'<!-- param-table:begin -->\n(.*?)<!-- param-table:end -->', readme,
+                      re.S)
+    assert block, 'README.md lost its param-table markers'
+    assert block.group(1) == table, 'README parameter tables are stale: ' \
+                                    'run python scripts/param_table.py'
+
+
+def test_paper_config_sets_every_parameter_to_its_paper_default(repo_root):
+    path = repo_root / 'config/paper_mission.yaml'
+    nodes = load_params_file(path)
+    for node, specs in (('quad_sim_node', PLANT_PARAMS), ('waypoint_manager_node',
+                                                          WAYPOINT_PARAMS),
+                        ('smc_guidance_node', GUIDANCE_PARAMS),
+                        ('attitude_pd_node', ATTITUDE_PARAMS)):
+        values = node_values(nodes, node)
+        for spec in specs:
+            assert spec.name in values, f'{node}.{spec.name} missing from {path.name}'
+            assert values[spec.name] == spec.default, f'{node}.{spec.name}'
+    MissionConfig.from_file(path)  # and the whole file validates
