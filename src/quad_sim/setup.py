@@ -28,6 +28,9 @@ setup(
     entry_points={
         'console_scripts': [
             'offline_runner = quad_sim.offline_runner:main',
+            'quad_sim_node = quad_sim.quad_sim_node:main',
+            'mcap_recorder = quad_sim.mcap_recorder:main',
+            'bag_replay = quad_sim.bag_replay:main',
         ],
     },
 )

@@ -19,7 +19,8 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            # One entry per node, e.g. '<node> = smc_guidance.<node>_node:main'.
+            'smc_guidance_node = smc_guidance.smc_guidance_node:main',
+            'attitude_pd_node = smc_guidance.attitude_pd_node:main',
         ],
     },
 )

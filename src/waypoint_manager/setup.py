@@ -19,7 +19,7 @@ setup(
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
-            # One entry per node, e.g. '<node> = waypoint_manager.<node>_node:main'.
+            'waypoint_manager_node = waypoint_manager.waypoint_manager_node:main',
         ],
     },
 )

@@ -1,0 +1,41 @@
+"""The topic contract of the node graph: names, message types and frames, in one place.
+
+Types are given as ROS 2 type names (``package/msg/Type``), so this module imports no ROS.
+"""
+
+from __future__ import annotations
+
+WORLD_FRAME = 'world'      # S_G, ENU, z up
+BODY_FRAME = 'base_link'   # S_B, x forward, y left, z up
+
+CLOCK = '/clock'
+POSE = '/quad/pose'
+TWIST = '/quad/twist'
+WIND = '/quad/wind'
+ACTIVE_WAYPOINT = '/waypoints/active'
+PATH = '/waypoints/path'
+MISSION_STATUS = '/mission/status'
+ATTITUDE_SETPOINT = '/guidance/attitude_setpoint'
+THRUST_SETPOINT = '/guidance/thrust_setpoint'
+SLIDING_SURFACE = '/guidance/sliding_surface'
+CONTROL_INPUT = '/guidance/control_input'
+WRENCH_COMMAND = '/attitude/wrench_command'
+
+TOPIC_TYPES: dict[str, str] = {
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+    POSE: 'geometry_msgs/msg/PoseStamped',
+    TWIST: 'geometry_msgs/msg/TwistStamped',
+    WIND: 'geometry_msgs/msg/Vector3Stamped',
+    ACTIVE_WAYPOINT: 'geometry_msgs/msg/PointStamped',
+    PATH: 'nav_msgs/msg/Path',
+    MISSION_STATUS: 'diagnostic_msgs/msg/DiagnosticArray',
+    ATTITUDE_SETPOINT: 'geometry_msgs/msg/QuaternionStamped',
+    THRUST_SETPOINT: 'geometry_msgs/msg/Vector3Stamped',
+    SLIDING_SURFACE: 'geometry_msgs/msg/Vector3Stamped',
+    CONTROL_INPUT: 'geometry_msgs/msg/Vector3Stamped',
+    WRENCH_COMMAND: 'geometry_msgs/msg/WrenchStamped',
+}
+"""Every topic of the contract; the recorder records all of them."""
+
+LATCHED_TOPICS = frozenset({PATH})
+"""Published once, TRANSIENT_LOCAL depth 1: late subscribers get the last message."""
