@@ -22,8 +22,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>mcap</exec_depend>
-  <test_depend>rosbags</test_depend>
+  <!-- mcap (recorder, replay) and rosbags (tests) have no rosdep key: requirements.txt pins them. -->
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
