@@ -9,6 +9,7 @@
     sampling_time: 0.1          # s, guidance period T (Table 2)
     attitude_rate: 100.0        # Hz, attitude PD loop and published-state rate (ours; T must be a whole number of its steps)
     gravity: 9.81               # m/s^2, magnitude g of g_G = [0, 0, -g] (eq. 1)
+    lockstep: true              # true: every node waits for the input stamped with the step it serves (deterministic)
 
 quad_sim_node:
   ros__parameters:
@@ -27,6 +28,11 @@ quad_sim_node:
     seed: 0                                 # wind random seed (numpy PCG64)
     initial_position: [0.0, 0.0, 0.0]       # m, start at rest at point O (Section 4.2)
     initial_yaw: 0.0                        # rad
+    realtime_factor: 1.0                    # sim s per wall s, pace of the real-time mode (lockstep false)
+    max_duration: 120.0                     # s of sim time; an unfinished mission then fails (exit 1)
+    stop_on_mission_complete: true          # stop and exit 0 when /mission/status says complete
+    peer_timeout: 3.0                       # s of wall time an awaited input may be missing before the peer is named
+    wait_for_nodes: [waypoint_manager_node, smc_guidance_node, attitude_pd_node]  # up before step 0
 
 waypoint_manager_node:
   ros__parameters:

@@ -48,14 +48,16 @@ class ParamSpec:
     def expectation(self) -> str:
         """Human description of an accepted value, used in error messages and docs."""
         what = {float: 'number', int: 'integer', bool: 'boolean', str: 'string'}[self.kind]
+        if self.kind in (float, int):
+            what = 'finite ' + what
         if self.length is None:
-            text = f'a finite {what}' if self.kind in (float, int) else f'a {what}'
+            text = f'a {what}'
         elif self.length == -1:
-            text = f'a non-empty list of finite {what}s'
+            text = f'a non-empty list of {what}s'
             if self.length_multiple > 1:
                 text += f' whose length is a multiple of {self.length_multiple}'
         else:
-            text = f'a list of {self.length} finite {what}s'
+            text = f'a list of {self.length} {what}s'
         bounds = []
         if self.minimum is not None:
             bounds.append(f"{'>' if self.exclusive_minimum else '>='} {self.minimum:g}")

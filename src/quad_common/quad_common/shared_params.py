@@ -14,3 +14,7 @@ ATTITUDE_RATE = ParamSpec(
 GRAVITY = ParamSpec(
     'gravity', 9.81, 'm/s^2', 'magnitude g of g_G = [0, 0, -g] (eqs. 1, 5)', 'ours',
     minimum=0.0, exclusive_minimum=True, maximum=100.0)
+LOCKSTEP = ParamSpec(
+    'lockstep', True, '',
+    'true: wait for the input stamped with the step being served (deterministic); '
+    'false: free-running real-time mode, use the latest input', 'ours', kind=bool)

@@ -1,0 +1,85 @@
+"""The Jazzy-safe ``main()`` shared by every node executable.
+
+``rclpy.init`` then spin; SIGINT (Ctrl-C) and SIGTERM end the spin quietly (exit 0), ``ExternalShutdownException`` exits 1, and ``finally`` flushes the
+publishers, destroys the node and calls ``rclpy.try_shutdown`` (``with rclpy.init()`` breaks
+on Jazzy, ros2/demos#808). rclpy's own signal handlers are off so that the context is still
+alive in ``finally`` (the handlers only raise a flag the spin loop checks, so no callback is
+ever interrupted halfway): what a node published is acknowledged by its subscribers (the
+recorder) before the process ends. A :class:`ConfigError` raised while the node is built is
+a user mistake: one line on stderr and exit status 2, no traceback. A node ends the spin
+itself with :meth:`GraphNode.finish`.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from typing import Callable
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from quad_common.params import ConfigError
+
+try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
+    from rclpy.experimental import EventsExecutor as _Executor
+except ImportError:  # pragma: no cover - older rclpy
+    _Executor = SingleThreadedExecutor
+
+EXIT_CONFIG_ERROR = 2
+
+
+class GraphNode(Node):
+    """A node that can end its own spin (``finish``) and flush its publishers on the way out."""
+
+    exit_code: int | None = None
+
+    def finish(self, code: int) -> None:
+        """Stop spinning after the current callback; ``main`` returns ``code``."""
+        if self.exit_code is None:
+            self.exit_code = code
+
+    def flush_publishers(self, timeout_s: float = 2.0) -> None:
+        """Wait until every subscriber acknowledged what we published (reliable QoS)."""
+        for publisher in self.publishers:
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
+
+
+class _StopRequest:
+    """Set by SIGINT/SIGTERM; the spin loop checks it between callbacks."""
+
+    requested = False
+
+    @classmethod
+    def handler(cls, signum: int, frame: object) -> None:
+        cls.requested = True
+
+
+def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None = None) -> int:
+    """Build the node with ``factory`` and spin it until Ctrl-C, SIGTERM or ``finish``."""
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, _StopRequest.handler)
+    signal.signal(signal.SIGTERM, _StopRequest.handler)
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = _Executor()
+        executor.add_node(node)
+        while node.exit_code is None and not _StopRequest.requested and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        code = node.exit_code or 0
+    except ConfigError as err:
+        print(f'{name}: error: {err}', file=sys.stderr)
+        code = EXIT_CONFIG_ERROR
+    except ExternalShutdownException:
+        code = 1
+    finally:
+        if node is not None:
+            node.flush_publishers()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

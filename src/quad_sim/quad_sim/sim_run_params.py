@@ -1,0 +1,54 @@
+"""How ``quad_sim_node`` runs the flight: lockstep or real time, when it stops, whom it waits for.
+
+These are the node's parameters beyond the vehicle and wind of :mod:`quad_sim.plant_params`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from quad_common.params import ParamSpec, resolve, seconds_to_ns
+from quad_common.shared_params import LOCKSTEP, SAMPLING_TIME
+
+LOOP_NODES = ['waypoint_manager_node', 'smc_guidance_node', 'attitude_pd_node']
+
+SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
+    SAMPLING_TIME,
+    LOCKSTEP,
+    ParamSpec('realtime_factor', 1.0, 'sim s per wall s',
+              'pace of the real-time mode (lockstep false); lockstep runs as fast as it can',
+              'ours', minimum=0.0, exclusive_minimum=True, maximum=1000.0),
+    ParamSpec('max_duration', 120.0, 's',
+              'sim time after which an unfinished mission stops and the node exits 1', 'ours',
+              minimum=0.0, exclusive_minimum=True),
+    ParamSpec('stop_on_mission_complete', True, '',
+              'stop and exit 0 when /mission/status says complete (lockstep: waits for the '
+              'status of every tick)', 'ours', kind=bool),
+    ParamSpec('peer_timeout', 3.0, 'wall s',
+              'how long an awaited input may be missing before the node names the silent peer',
+              'ours', minimum=0.0, exclusive_minimum=True),
+    ParamSpec('wait_for_nodes', LOOP_NODES, '',
+              'nodes that must be up before step 0 is published', 'ours', kind=str, length=-1),
+)
+
+
+@dataclass(frozen=True)
+class SimRunConfig:
+    """Validated run settings; times in integer ns."""
+
+    sampling_period_ns: int
+    lockstep: bool
+    realtime_factor: float
+    max_duration_ns: int
+    stop_on_mission_complete: bool
+    peer_timeout: float
+    wait_for_nodes: tuple[str, ...]
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any], owner: str = 'quad_sim_node'
+                    ) -> 'SimRunConfig':
+        v = resolve(SIM_RUN_PARAMS, values, owner)
+        return cls(seconds_to_ns(v['sampling_time']), v['lockstep'], v['realtime_factor'],
+                   seconds_to_ns(v['max_duration']), v['stop_on_mission_complete'],
+                   v['peer_timeout'], tuple(v['wait_for_nodes']))

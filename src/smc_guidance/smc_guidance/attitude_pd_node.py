@@ -1,0 +1,134 @@
+"""``attitude_pd_node``: the saturated attitude PD (Section 4.1) at every published state.
+
+For each state stamped t (``/quad/pose`` and ``/quad/twist``) it publishes
+``/attitude/wrench_command`` stamped t: force.z = the thrust setpoint (N), torque from the
+attitude error and body rates (N m), frame ``base_link``. At a guidance tick in lockstep it
+waits for the setpoints stamped t; between ticks it holds the latest ones.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from geometry_msgs.msg import (
+    PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped)
+import numpy as np
+from std_msgs.msg import Header
+
+from quad_common import topics
+from quad_common.params import resolve, seconds_to_ns
+from quad_common.ros_conversions import ros_time, stamp_ns, vector3, xyz, xyzw
+from quad_common.ros_main import GraphNode, run_node
+from quad_common.ros_params import ParameterBinding
+from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
+from quad_common.shared_params import LOCKSTEP, SAMPLING_TIME
+from quad_common.stamp_sync import StampedInputs
+from smc_guidance.attitude_pd import ATTITUDE_PARAMS, AttitudeConfig, AttitudePD
+
+NODE_NAME = 'attitude_pd_node'
+NODE_PARAMS = ATTITUDE_PARAMS + (SAMPLING_TIME, LOCKSTEP)
+SETPOINTS = ('attitude', 'thrust')
+
+
+@dataclass(frozen=True)
+class AttitudeNodeConfig:
+    pd: AttitudeConfig
+    period_ns: int
+    lockstep: bool
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any]) -> 'AttitudeNodeConfig':
+        v = resolve((SAMPLING_TIME, LOCKSTEP), values, NODE_NAME)
+        return cls(AttitudeConfig.from_params(values, NODE_NAME),
+                   seconds_to_ns(v['sampling_time']), v['lockstep'])
+
+
+@dataclass(frozen=True)
+class HeldSetpoints:
+    """The setpoints in force: stamp (ns), thrust (N), attitude [x, y, z, w]."""
+
+    stamp_ns: int
+    thrust: float
+    attitude: np.ndarray
+
+
+class AttitudePdNode(GraphNode):
+    """Thin ROS shell around :class:`AttitudePD`."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.params = ParameterBinding(self, NODE_PARAMS, AttitudeNodeConfig.from_params,
+                                       on_change=self.on_new_parameters)
+        self.pd = AttitudePD(self.params.config.pd)
+        self.states = StampedInputs(('pose', 'twist'))
+        self.setpoints = StampedInputs(SETPOINTS)
+        self.held: HeldSetpoints | None = None
+        self.wrench_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
+        self.create_subscription(PoseStamped, topics.POSE, self.on_pose, INPUT_QOS)
+        self.create_subscription(TwistStamped, topics.TWIST, self.on_twist, INPUT_QOS)
+        self.create_subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude,
+                                 INPUT_QOS)
+        self.create_subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust,
+                                 INPUT_QOS)
+        pd = self.params.config.pd
+        self.get_logger().info(f'K_p = {pd.kp:g} N m/rad, K_d = {pd.kd:g} N m s/rad, torque limit '
+                               f'{pd.torque_limit.tolist()} N m, '
+                               f"{'lockstep' if self.params.config.lockstep else 'real time'}")
+
+    def on_new_parameters(self, config: AttitudeNodeConfig) -> None:
+        self.pd = AttitudePD(config.pd)
+
+    def on_pose(self, msg: PoseStamped) -> None:
+        self.states.put('pose', stamp_ns(msg.header.stamp), xyzw(msg.pose.orientation))
+        self.serve()
+
+    def on_twist(self, msg: TwistStamped) -> None:
+        self.states.put('twist', stamp_ns(msg.header.stamp), xyz(msg.twist.angular))
+        self.serve()
+
+    def on_attitude(self, msg: QuaternionStamped) -> None:
+        self.setpoints.put('attitude', stamp_ns(msg.header.stamp), xyzw(msg.quaternion))
+        self.serve()
+
+    def on_thrust(self, msg: Vector3Stamped) -> None:
+        self.setpoints.put('thrust', stamp_ns(msg.header.stamp), msg.vector.z)
+        self.serve()
+
+    def serve(self) -> None:
+        """Publish a wrench for every complete state, oldest first, once its setpoints hold."""
+        config = self.params.config
+        for t in self.states.stamps('pose'):
+            if not self.states.complete(t):
+                continue
+            self.take_setpoints(t)
+            tick = t % config.period_ns == 0
+            if self.held is None or (tick and config.lockstep and self.held.stamp_ns != t):
+                return  # wait for the setpoints stamped t
+            torque = self.pd.torque(self.states.get('pose', t), self.states.get('twist', t),
+                                    self.held.attitude)
+            self.states.drop_through(t)
+            self.wrench_pub.publish(self.wrench(t, self.held.thrust, torque))
+
+    def take_setpoints(self, t: int) -> None:
+        """Hold the newest complete pair of setpoints stamped t or earlier."""
+        for s in self.setpoints.stamps('attitude'):
+            if s <= t and self.setpoints.complete(s):
+                self.held = HeldSetpoints(s, self.setpoints.get('thrust', s),
+                                          self.setpoints.get('attitude', s))
+                self.setpoints.drop_through(s)
+
+    def wrench(self, t: int, thrust: float, torque) -> WrenchStamped:
+        msg = WrenchStamped(header=Header(stamp=ros_time(t), frame_id=topics.BODY_FRAME))
+        msg.wrench.force.z = float(thrust)
+        msg.wrench.torque = vector3(torque)
+        return msg
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(NODE_NAME, AttitudePdNode, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

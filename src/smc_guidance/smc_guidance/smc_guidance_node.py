@@ -1,0 +1,111 @@
+"""``smc_guidance_node``: the SMC guidance law (eqs. 12-23, Section 3.5) at every tick.
+
+At a guidance tick t it waits for ``/quad/pose``, ``/quad/twist`` and ``/waypoints/active``
+all stamped t, then publishes the attitude and thrust setpoints, s_k and u_k, stamped t.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from geometry_msgs.msg import (
+    PointStamped, PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped)
+import numpy as np
+from std_msgs.msg import Header
+
+from quad_common import topics
+from quad_common.params import seconds_to_ns
+from quad_common.ros_conversions import quaternion, ros_time, stamp_ns, vector3, xyz
+from quad_common.ros_main import GraphNode, run_node
+from quad_common.ros_params import ParameterBinding
+from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
+from quad_common.stamp_sync import StampedInputs
+from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
+from smc_guidance.guidance_params import GUIDANCE_PARAMS, GuidanceConfig
+
+NODE_NAME = 'smc_guidance_node'
+
+
+class SmcGuidanceNode(GraphNode):
+    """Thin ROS shell around :class:`SmcGuidance`."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.params = ParameterBinding(
+            self, GUIDANCE_PARAMS, lambda v: GuidanceConfig.from_params(v, NODE_NAME),
+            on_change=self.on_new_parameters)
+        self.guidance = SmcGuidance(self.params.config)
+        self.period_ns = seconds_to_ns(self.params.config.sampling_time)
+        self.inputs = StampedInputs(('pose', 'twist', 'waypoint'))
+        self.last_tick_ns = -1
+        self.attitude_pub = self.create_publisher(QuaternionStamped, topics.ATTITUDE_SETPOINT,
+                                                  STREAM_QOS)
+        self.thrust_pub = self.create_publisher(Vector3Stamped, topics.THRUST_SETPOINT,
+                                                STREAM_QOS)
+        self.surface_pub = self.create_publisher(Vector3Stamped, topics.SLIDING_SURFACE,
+                                                 STREAM_QOS)
+        self.input_pub = self.create_publisher(Vector3Stamped, topics.CONTROL_INPUT, STREAM_QOS)
+        self.create_subscription(PoseStamped, topics.POSE, self.on_pose, INPUT_QOS)
+        self.create_subscription(TwistStamped, topics.TWIST, self.on_twist, INPUT_QOS)
+        self.create_subscription(PointStamped, topics.ACTIVE_WAYPOINT, self.on_waypoint,
+                                 INPUT_QOS)
+        bounds = self.guidance.bounds
+        self.get_logger().info(f'T = {self.params.config.sampling_time:g} s, delta_d = '
+                               f'{np.round(bounds.delta_d, 6).tolist()} m, d_0 = '
+                               f'{np.round(bounds.d_0, 6).tolist()} m')
+
+    def on_new_parameters(self, config: GuidanceConfig) -> None:
+        if seconds_to_ns(config.sampling_time) != self.period_ns:
+            self.get_logger().warn('sampling_time changed: ticks follow the new period')
+            self.period_ns = seconds_to_ns(config.sampling_time)
+        self.guidance = SmcGuidance(config)
+        self.get_logger().info('new parameters: a fresh reaching phase starts at the next tick')
+
+    def on_pose(self, msg: PoseStamped) -> None:
+        self.store('pose', stamp_ns(msg.header.stamp), xyz(msg.pose.position))
+
+    def on_twist(self, msg: TwistStamped) -> None:
+        self.store('twist', stamp_ns(msg.header.stamp), xyz(msg.twist.linear))
+
+    def on_waypoint(self, msg: PointStamped) -> None:
+        self.store('waypoint', stamp_ns(msg.header.stamp), xyz(msg.point))
+
+    def store(self, name: str, t: int, value: np.ndarray) -> None:
+        if t % self.period_ns or t <= self.last_tick_ns:
+            return  # not a tick, or one already served
+        self.inputs.put(name, t, value)
+        if self.inputs.complete(t):
+            self.last_tick_ns = t
+            command = self.guidance.update(t // self.period_ns, self.inputs.get('pose', t),
+                                           self.inputs.get('twist', t),
+                                           self.inputs.get('waypoint', t))
+            self.inputs.drop_through(t)
+            self.publish(t, command)
+
+    def publish(self, t: int, c: GuidanceCommand) -> None:
+        world = Header(stamp=ros_time(t), frame_id=topics.WORLD_FRAME)
+        body = Header(stamp=world.stamp, frame_id=topics.BODY_FRAME)
+        self.surface_pub.publish(Vector3Stamped(header=world, vector=vector3(c.sliding_surface)))
+        self.input_pub.publish(Vector3Stamped(header=world, vector=vector3(c.control_input)))
+        self.thrust_pub.publish(Vector3Stamped(header=body,
+                                               vector=vector3([0.0, 0.0, c.thrust])))
+        self.attitude_pub.publish(QuaternionStamped(header=world,
+                                                    quaternion=quaternion(c.attitude)))
+        if c.new_phase is not None:
+            verdicts = ', '.join(v.value for v in c.new_phase.condition_22)
+            self.get_logger().info(
+                f'reaching phase towards {c.new_phase.waypoint.tolist()} from k = {c.k}, '
+                f's_0 = {np.round(c.new_phase.s_0, 4).tolist()} m; condition (22): {verdicts}')
+        if c.limits.any:
+            self.get_logger().warn(
+                f'command limited at t = {t / 1e9:.2f} s (u bound {c.limits.control_input}, '
+                f'tilt {c.limits.tilt}, thrust {c.limits.thrust})',
+                throttle_duration_sec=1.0)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_node(NODE_NAME, SmcGuidanceNode, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
