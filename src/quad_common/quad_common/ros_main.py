@@ -1,11 +1,11 @@
 """The Jazzy-safe ``main()`` shared by every node executable.
 
-``rclpy.init`` then spin; SIGINT (Ctrl-C) and SIGTERM end the spin quietly (exit 0), ``ExternalShutdownException`` exits 1, and ``finally`` flushes the
-publishers, destroys the node and calls ``rclpy.try_shutdown`` (``with rclpy.init()`` breaks
-on Jazzy, ros2/demos#808). rclpy's own signal handlers are off so that the context is still
-alive in ``finally`` (the handlers only raise a flag the spin loop checks, so no callback is
-ever interrupted halfway): what a node published is acknowledged by its subscribers (the
-recorder) before the process ends. A :class:`ConfigError` raised while the node is built is
+``rclpy.init`` then spin; SIGINT (Ctrl-C) and SIGTERM end the spin quietly (exit 0),
+``ExternalShutdownException`` exits 1, and ``finally`` flushes the publishers, destroys the
+node and calls ``rclpy.try_shutdown`` (``with rclpy.init()`` breaks on Jazzy, ros2/demos#808).
+rclpy's own signal handlers are off so that the context is still alive in ``finally`` (ours
+only raise a flag the spin loop checks, so no callback is ever interrupted halfway): what a
+node published is acknowledged by its subscribers (the recorder) before the process ends. A :class:`ConfigError` raised while the node is built is
 a user mistake: one line on stderr and exit status 2, no traceback. A node ends the spin
 itself with :meth:`GraphNode.finish`.
 """

@@ -76,7 +76,8 @@ class QuadSimNode(GraphNode):
                 else f'real time x{self.run.realtime_factor:g}')
         self.get_logger().info(f'{mode}, physics {1e9 / self.plant.physics_step_ns:g} Hz, '
                                f'state {1e9 / self.plant.attitude_step_ns:g} Hz, '
-                               f'seed {self.plant.seed}; waiting for {list(self.run.wait_for_nodes)}')
+                               f'seed {self.plant.seed}; '
+                               f'waiting for {list(self.run.wait_for_nodes)}')
 
     # -- start-up -----------------------------------------------------------------------
     def start_blocker(self) -> str | None:
@@ -155,8 +156,9 @@ class QuadSimNode(GraphNode):
         self.quad.advance(rotor_command, self.wind_force, self.plant.attitude_step_ns)
         self.time_ns += self.plant.attitude_step_ns
         if self.time_ns > self.run.max_duration_ns:
-            self.get_logger().error(f'mission not complete after {self.run.max_duration_ns / 1e9:g}'
-                                    f' s of sim time (max_duration): stopping')
+            limit = self.run.max_duration_ns / 1e9
+            self.get_logger().error(f'mission not complete after {limit:g} s of sim time '
+                                    f'(max_duration): stopping')
             self.finish(1)
             return
         self.publish_state()
