@@ -5,9 +5,9 @@
 node and calls ``rclpy.try_shutdown`` (``with rclpy.init()`` breaks on Jazzy, ros2/demos#808).
 rclpy's own signal handlers are off so that the context is still alive in ``finally`` (ours
 only raise a flag the spin loop checks, so no callback is ever interrupted halfway): what a
-node published is acknowledged by its subscribers (the recorder) before the process ends. A :class:`ConfigError` raised while the node is built is
-a user mistake: one line on stderr and exit status 2, no traceback. A node ends the spin
-itself with :meth:`GraphNode.finish`.
+node published is acknowledged by its subscribers (the recorder) before the process ends.
+A :class:`ConfigError` raised while the node is built is a user mistake: one line on stderr
+and exit status 2, no traceback. A node ends the spin itself with :meth:`GraphNode.finish`.
 """
 
 from __future__ import annotations
