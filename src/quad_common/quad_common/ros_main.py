@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import signal
 import sys
+import time
 from typing import Callable
 
 import rclpy
@@ -80,6 +81,7 @@ def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None
     finally:
         if node is not None:
             node.flush_publishers()
+            node.get_logger().info(f'{time.process_time():.2f} s of CPU time')
             node.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -31,6 +31,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="wind seed; overrides quad_sim_node's seed parameter")
     parser.add_argument('--out', type=Path, default=None,
                         help='output folder (default: runs/offline_<time>_seed<N>)')
+    parser.add_argument('--check', action='store_true',
+                        help='only validate the config (all four nodes) and exit: 0 valid, 2 not')
     parser.add_argument('--max-duration', type=float, default=120.0,
                         help='sim time (s) after which an unfinished mission counts as failed')
     args = parser.parse_args(argv)
@@ -89,6 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f'{PROG}: error: {err}', file=sys.stderr)
         return 2
+    if args.check:
+        print(f'{args.config}: valid mission configuration')
+        return 0
     out_dir = args.out or Path('runs') / (
         f"offline_{datetime.now().strftime('%Y%m%d-%H%M%S')}_seed{mission.plant.seed}")
     try:

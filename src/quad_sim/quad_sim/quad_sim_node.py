@@ -60,6 +60,8 @@ class QuadSimNode(GraphNode):
         self.statuses: dict[int, bool] = {}
         self.latest_wrench: tuple[float, np.ndarray] = (0.0, np.zeros(3))
         self.waiting_since = time.monotonic()
+        self.round_trips: list[float] = []  # wall s from publishing a state to its wrench
+        self.stepping_since = 0.0
         self.last_warning = 0.0
         self.started = False
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STREAM_QOS)
@@ -103,6 +105,7 @@ class QuadSimNode(GraphNode):
         self.start_timer.cancel()
         self.started = True
         self.get_logger().info('graph ready: step 0')
+        self.stepping_since = time.monotonic()
         if not self.run.lockstep:
             self.create_timer(self.plant.attitude_step_ns * 1e-9 / self.run.realtime_factor,
                               self.free_run_step, clock=STEADY)
@@ -113,7 +116,10 @@ class QuadSimNode(GraphNode):
         wrench = (msg.wrench.force.z, xyz(msg.wrench.torque))
         self.latest_wrench = wrench
         if self.run.lockstep:
-            self.wrenches[stamp_ns(msg.header.stamp)] = wrench
+            t = stamp_ns(msg.header.stamp)
+            if t == self.time_ns:
+                self.round_trips.append(time.monotonic() - self.waiting_since)
+            self.wrenches[t] = wrench
             self.try_advance()
 
     def on_status(self, msg: DiagnosticArray) -> None:
@@ -186,6 +192,19 @@ class QuadSimNode(GraphNode):
     def stop(self, t: int, why: str) -> None:
         self.get_logger().info(f'{why} at t = {t / 1e9:.2f} s: stopping the simulation')
         self.finish(0)
+
+    def finish(self, code: int) -> None:
+        """End the run, reporting its pace (wall-clock figures, not results)."""
+        if self.exit_code is None and self.started:
+            wall = time.monotonic() - self.stepping_since
+            text = (f'{self.time_ns / 1e9:.2f} s of sim time in {wall:.2f} s of wall time: '
+                    f'{self.time_ns / 1e9 / wall:.2f}x real time')
+            if self.round_trips:
+                trips = np.array(self.round_trips) * 1e3
+                text += (f'; state-to-wrench round trip median {np.median(trips):.3f} ms, '
+                         f'p95 {np.percentile(trips, 95):.3f} ms over {trips.size} steps')
+            self.get_logger().info(text)
+        super().finish(code)
 
     def check_peers(self) -> None:
         """Name the silent peer when lockstep has waited longer than ``peer_timeout``."""

@@ -1,0 +1,72 @@
+"""``python -m quad_sim.bag_summary BAG``: what a recorded mission did, and whether the bag is whole.
+
+Prints, from sim time only: the message count of every topic, whether ``/quad/pose`` has a
+gap (exit 1 if it has: a lost message is never silent), when each waypoint became active,
+when the mission completed and the final position. ``--wall-seconds`` adds the real-time
+factor of the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from quad_common import topics
+from quad_sim.bag_reading import message_counts, read_topics, stamp_s
+
+
+def summarize(bag: Path, wall_seconds: float | None) -> bool:
+    """Print the summary; True when the pose stream is present and has no gap."""
+    counts = message_counts(bag)
+    recorded = read_topics(bag, (topics.POSE, topics.ACTIVE_WAYPOINT, topics.MISSION_STATUS))
+    poses = recorded.get(topics.POSE, [])
+    print(f'  {sum(counts.values())} messages on {len(counts)} topics:')
+    for topic in sorted(counts):
+        print(f'    {topic}: {counts[topic]}')
+    if not poses:
+        print(f'  no {topics.POSE} in the bag')
+        return False
+    stamps = np.array([r.log_time_ns for r in poses], dtype=np.int64)
+    steps = np.diff(stamps)
+    step = int(np.median(steps)) if steps.size else 0
+    gaps = int(np.count_nonzero(steps != step))
+    span = (stamps[-1] - stamps[0]) * 1e-9
+    print(f'  {topics.POSE}: {len(poses)} states over {span:.2f} s of sim time, '
+          f"{'no gaps' if gaps == 0 else f'{gaps} GAPS'} (step {step / 1e6:g} ms)")
+    previous = None
+    for r in recorded.get(topics.ACTIVE_WAYPOINT, []):
+        point = [r.message.point.x, r.message.point.y, r.message.point.z]
+        if point != previous:
+            print(f'  {point} active from {stamp_s(r.message):.2f} s')
+            previous = point
+    for r in recorded.get(topics.MISSION_STATUS, []):
+        values = {kv.key: kv.value for s in r.message.status for kv in s.values}
+        if values.get('complete') == 'true':
+            print(f'  mission complete at {stamp_s(r.message):.2f} s')
+            break
+    final = poses[-1].message.pose.position
+    print(f'  final position [{final.x:.3f}, {final.y:.3f}, {final.z:.3f}] m')
+    if wall_seconds:
+        print(f'  {wall_seconds:.2f} s wall time for the run: {span / wall_seconds:.1f}x real time')
+    return gaps == 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog='bag_summary', description=__doc__.splitlines()[0])
+    parser.add_argument('bag', type=Path, help='bag directory (or .mcap file)')
+    parser.add_argument('--wall-seconds', type=float, default=None,
+                        help='wall time the run took, for the real-time factor')
+    args = parser.parse_args(argv)
+    try:
+        whole = summarize(args.bag, args.wall_seconds)
+    except (OSError, ValueError) as err:
+        print(f'bag_summary: error: {err}', file=sys.stderr)
+        return 2
+    return 0 if whole else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())
