@@ -10,23 +10,27 @@ from __future__ import annotations
 
 from quad_common.params import ParamSpec
 from quad_sim.mission_config import ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE
-from quad_sim.plant_params import PLANT_PARAMS
-from smc_guidance.attitude_pd import ATTITUDE_PARAMS
+from quad_sim.sim_run_params import SIM_NODE_PARAMS
+from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.guidance_params import GUIDANCE_PARAMS
 from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS
 
-NODES = ((PLANT_NODE, PLANT_PARAMS), (WAYPOINT_NODE, WAYPOINT_PARAMS),
-         (GUIDANCE_NODE, GUIDANCE_PARAMS), (ATTITUDE_NODE, ATTITUDE_PARAMS))
+NODES = ((PLANT_NODE, SIM_NODE_PARAMS), (WAYPOINT_NODE, WAYPOINT_PARAMS),
+         (GUIDANCE_NODE, GUIDANCE_PARAMS), (ATTITUDE_NODE, ATTITUDE_NODE_PARAMS))
+
+
+def value_text(value: object) -> str:
+    if isinstance(value, list):
+        return '[' + ', '.join(value_text(v) for v in value) + ']'
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, float):
+        return f'{value:g}'
+    return str(value)
 
 
 def row(spec: ParamSpec) -> str:
-    default = spec.default
-    if isinstance(default, list):
-        text = '[' + ', '.join(f'{v:g}' for v in default) + ']'
-    elif isinstance(default, float):
-        text = f'{default:g}'
-    else:
-        text = str(default)
+    text = value_text(spec.default)
     return (f'| `{spec.name}` | {spec.unit or "-"} | `{text}` | {spec.source} | '
             f"{spec.description.replace('|', '&#124;')} |")
 

@@ -58,6 +58,15 @@ def repo_root() -> Path:
     return REPO_ROOT
 
 
+def _new_ros_env() -> Dict[str, str]:
+    env = dict(os.environ)
+    env['ROS_DOMAIN_ID'] = str(next(_DOMAINS))
+    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    env['PYTHONUNBUFFERED'] = '1'
+    env['RCUTILS_COLORIZED_OUTPUT'] = '0'
+    return env
+
+
 @pytest.fixture
 def ros_env() -> Dict[str, str]:
     """Environment for the subprocesses of one test: a copy of ``os.environ`` with a
@@ -66,12 +75,14 @@ def ros_env() -> Dict[str, str]:
     Python output is unbuffered and log colours are off, so the logs a failing test prints
     come whole and plain.
     """
-    env = dict(os.environ)
-    env['ROS_DOMAIN_ID'] = str(next(_DOMAINS))
-    env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    env['PYTHONUNBUFFERED'] = '1'
-    env['RCUTILS_COLORIZED_OUTPUT'] = '0'
-    return env
+    return _new_ros_env()
+
+
+@pytest.fixture(scope='session')
+def new_ros_env() -> Callable[[], Dict[str, str]]:
+    """``new_ros_env()``: an environment like ``ros_env``'s, with a domain of its own, for
+    fixtures that outlive one test (module-scoped recordings)."""
+    return _new_ros_env
 
 
 @pytest.fixture(scope='session')

@@ -8,8 +8,8 @@ import sys
 
 from quad_common.params import load_params_file, node_values
 from quad_sim.mission_config import MissionConfig
-from quad_sim.plant_params import PLANT_PARAMS
-from smc_guidance.attitude_pd import ATTITUDE_PARAMS
+from quad_sim.sim_run_params import SIM_NODE_PARAMS
+from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.guidance_params import GUIDANCE_PARAMS
 from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS
 
@@ -28,10 +28,10 @@ def test_readme_parameter_tables_are_generated_from_the_schemas(repo_root):
 def test_paper_config_sets_every_parameter_to_its_paper_default(repo_root):
     path = repo_root / 'config/paper_mission.yaml'
     nodes = load_params_file(path)
-    for node, specs in (('quad_sim_node', PLANT_PARAMS), ('waypoint_manager_node',
-                                                          WAYPOINT_PARAMS),
+    for node, specs in (('quad_sim_node', SIM_NODE_PARAMS),
+                        ('waypoint_manager_node', WAYPOINT_PARAMS),
                         ('smc_guidance_node', GUIDANCE_PARAMS),
-                        ('attitude_pd_node', ATTITUDE_PARAMS)):
+                        ('attitude_pd_node', ATTITUDE_NODE_PARAMS)):
         values = node_values(nodes, node)
         for spec in specs:
             assert spec.name in values, f'{node}.{spec.name} missing from {path.name}'

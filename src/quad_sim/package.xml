@@ -21,11 +21,19 @@
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <!-- bag_format finds .msg definitions and type hashes through the ament index. -->
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- mcap (recorder, replay) and rosbags (tests) have no rosdep key: requirements.txt pins them. -->
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- test_bag_format.py checks message definitions of types outside the contract too. -->
+  <test_depend>sensor_msgs</test_depend>
+  <test_depend>shape_msgs</test_depend>
+  <test_depend>rmw_dds_common</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+from typing import Any, Callable
+
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, Vector3
 import numpy as np
+from rclpy.serialization import deserialize_message
+
+from quad_common.cdr import stamp_ns_from_cdr
 
 NS_PER_S = 1_000_000_000
 
@@ -18,6 +23,20 @@ def ros_time(ns: int) -> Time:
     """Integer nanoseconds (>= 0) as a ``builtin_interfaces/Time``."""
     sec, nanosec = divmod(int(ns), NS_PER_S)
     return Time(sec=sec, nanosec=nanosec)
+
+
+def at_ticks(msg_type: type, period_ns: Callable[[], int],
+             callback: Callable[[int, Any], None]) -> Callable[[bytes], None]:
+    """A ``raw=True`` subscription callback that deserializes only messages stamped on a tick.
+
+    The stamp is read from the serialized bytes, so the nine states in ten that are not
+    guidance ticks cost no deserialization; ``callback(stamp_ns, message)`` gets the others.
+    """
+    def on_bytes(data: bytes) -> None:
+        t = stamp_ns_from_cdr(data)
+        if t is not None and t % period_ns() == 0:
+            callback(t, deserialize_message(data, msg_type))
+    return on_bytes
 
 
 def vector3(values: np.ndarray) -> Vector3:

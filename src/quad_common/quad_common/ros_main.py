@@ -19,7 +19,7 @@ from typing import Callable
 
 import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
@@ -33,8 +33,22 @@ except ImportError:  # pragma: no cover - older rclpy
 EXIT_CONFIG_ERROR = 2
 
 
+class StopRequest:
+    """Set by SIGINT/SIGTERM (counted: a second signal cuts short any wind-down)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __call__(self, signum: int, frame: object) -> None:
+        self.count += 1
+
+
 class GraphNode(Node):
-    """A node that can end its own spin (``finish``) and flush its publishers on the way out."""
+    """A node that can end its own spin (``finish``) and flush its publishers on the way out.
+
+    Subclasses may override :meth:`wind_down` (work after the spin ends, while the context is
+    alive, e.g. draining a queue) and :meth:`close` (always called before destruction).
+    """
 
     exit_code: int | None = None
 
@@ -48,30 +62,28 @@ class GraphNode(Node):
         for publisher in self.publishers:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
+    def wind_down(self, executor: Executor, stop: StopRequest) -> None:
+        """Called once the spin has ended normally; the default does nothing."""
 
-class _StopRequest:
-    """Set by SIGINT/SIGTERM; the spin loop checks it between callbacks."""
-
-    requested = False
-
-    @classmethod
-    def handler(cls, signum: int, frame: object) -> None:
-        cls.requested = True
+    def close(self) -> None:
+        """Called before the node is destroyed, however the run ended; the default does nothing."""
 
 
 def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None = None) -> int:
     """Build the node with ``factory`` and spin it until Ctrl-C, SIGTERM or ``finish``."""
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, _StopRequest.handler)
-    signal.signal(signal.SIGTERM, _StopRequest.handler)
+    stop = StopRequest()
+    signal.signal(signal.SIGINT, stop)
+    signal.signal(signal.SIGTERM, stop)
     node = None
     code = 0
     try:
         node = factory()
         executor = _Executor()
         executor.add_node(node)
-        while node.exit_code is None and not _StopRequest.requested and rclpy.ok():
+        while node.exit_code is None and not stop.count and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+        node.wind_down(executor, stop)
         code = node.exit_code or 0
     except ConfigError as err:
         print(f'{name}: error: {err}', file=sys.stderr)
@@ -80,6 +92,8 @@ def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None
         code = 1
     finally:
         if node is not None:
+            node.close()
+            code = node.exit_code if node.exit_code not in (None, 0) else code
             node.flush_publishers()
             node.get_logger().info(f'{time.process_time():.2f} s of CPU time')
             node.destroy_node()

@@ -1,4 +1,4 @@
-"""``python -m quad_sim.bag_summary BAG``: what a recorded mission did, and whether the bag is whole.
+"""``python -m quad_sim.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
 
 Prints, from sim time only: the message count of every topic, whether ``/quad/pose`` has a
 gap (exit 1 if it has: a lost message is never silent), when each waypoint became active,
@@ -50,7 +50,8 @@ def summarize(bag: Path, wall_seconds: float | None) -> bool:
     final = poses[-1].message.pose.position
     print(f'  final position [{final.x:.3f}, {final.y:.3f}, {final.z:.3f}] m')
     if wall_seconds:
-        print(f'  {wall_seconds:.2f} s wall time for the run: {span / wall_seconds:.1f}x real time')
+        print(f'  {wall_seconds:.2f} s wall time for the run: '
+              f'{span / wall_seconds:.1f}x real time')
     return gaps == 0
 
 

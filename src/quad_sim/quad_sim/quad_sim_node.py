@@ -27,14 +27,13 @@ from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, v
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
-from quad_sim.plant_params import PLANT_PARAMS, PlantConfig
+from quad_sim.plant_params import PlantConfig
 from quad_sim.quadrotor import Quadrotor
 from quad_sim.rotor_allocation import RotorAllocation
-from quad_sim.sim_run_params import SIM_RUN_PARAMS, SimRunConfig
+from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from quad_sim.wind import TruncatedGaussianWind
 
 NODE_NAME = 'quad_sim_node'
-NODE_PARAMS = PLANT_PARAMS + SIM_RUN_PARAMS
 STEADY = Clock(clock_type=ClockType.STEADY_TIME)
 
 
@@ -47,7 +46,7 @@ class QuadSimNode(GraphNode):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        self.params = ParameterBinding(self, NODE_PARAMS, build_config)
+        self.params = ParameterBinding(self, SIM_NODE_PARAMS, build_config)
         self.plant, self.run = self.params.config
         self.quad = Quadrotor(self.plant)
         self.allocation = RotorAllocation(self.plant)

@@ -10,6 +10,7 @@ from typing import Any, Mapping
 
 from quad_common.params import ParamSpec, resolve, seconds_to_ns
 from quad_common.shared_params import LOCKSTEP, SAMPLING_TIME
+from quad_sim.plant_params import PLANT_PARAMS
 
 LOOP_NODES = ['waypoint_manager_node', 'smc_guidance_node', 'attitude_pd_node']
 
@@ -31,6 +32,9 @@ SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('wait_for_nodes', LOOP_NODES, '',
               'nodes that must be up before step 0 is published', 'ours', kind=str, length=-1),
 )
+
+SIM_NODE_PARAMS = PLANT_PARAMS + SIM_RUN_PARAMS
+"""Every parameter of quad_sim_node: the vehicle and wind, then how the run goes."""
 
 
 @dataclass(frozen=True)

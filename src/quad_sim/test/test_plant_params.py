@@ -6,13 +6,15 @@ import pytest
 
 from quad_common.params import ConfigError
 from quad_sim.plant_params import PLANT_PARAMS, PlantConfig
+from quad_sim.sim_run_params import SIM_RUN_PARAMS
 
 SHARED = {'attitude_rate', 'gravity'}
 
 
 def test_schema_covers_the_yaml_section_and_defaults_are_its_values(paper_values):
     names = {spec.name for spec in PLANT_PARAMS}
-    yaml_names = set(paper_values) - {'use_sim_time', 'sampling_time'}
+    run_names = {spec.name for spec in SIM_RUN_PARAMS}  # how the node runs, not the plant
+    yaml_names = set(paper_values) - {'use_sim_time'} - run_names
     assert names == yaml_names
     assert SHARED <= names
     for spec in PLANT_PARAMS:

@@ -12,8 +12,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quad_common.params import ParamSpec, resolve
-from quad_common.shared_params import ATTITUDE_RATE
+from quad_common.params import ParamSpec, resolve, seconds_to_ns
+from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, SAMPLING_TIME
 from quad_common.rotations import quat_conjugate, quat_multiply
 
 ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
@@ -51,6 +51,26 @@ def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
     """
     q_e = quat_multiply(quat_conjugate(attitude), setpoint)
     return (2.0 if q_e[3] >= 0.0 else -2.0) * q_e[:3]
+
+
+ATTITUDE_NODE_PARAMS = ATTITUDE_PARAMS + (SAMPLING_TIME, LOCKSTEP)
+"""attitude_pd_node's parameters: the PD's, plus the tick period and the lockstep switch."""
+
+
+@dataclass(frozen=True)
+class AttitudeNodeConfig:
+    """The PD's config plus when the node must wait for fresh setpoints."""
+
+    pd: AttitudeConfig
+    period_ns: int   # guidance ticks: in lockstep the PD waits for setpoints stamped there
+    lockstep: bool
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, Any], owner: str = 'attitude_pd_node'
+                    ) -> 'AttitudeNodeConfig':
+        v = resolve((SAMPLING_TIME, LOCKSTEP), values, owner)
+        return cls(AttitudeConfig.from_params(values, owner), seconds_to_ns(v['sampling_time']),
+                   v['lockstep'])
 
 
 class AttitudePD:

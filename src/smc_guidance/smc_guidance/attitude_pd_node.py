@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from typing import Any, Mapping
 
 from geometry_msgs.msg import (
     PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped)
@@ -18,31 +17,15 @@ import numpy as np
 from std_msgs.msg import Header
 
 from quad_common import topics
-from quad_common.params import resolve, seconds_to_ns
 from quad_common.ros_conversions import ros_time, stamp_ns, vector3, xyz, xyzw
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
-from quad_common.shared_params import LOCKSTEP, SAMPLING_TIME
 from quad_common.stamp_sync import StampedInputs
-from smc_guidance.attitude_pd import ATTITUDE_PARAMS, AttitudeConfig, AttitudePD
+from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS, AttitudeNodeConfig, AttitudePD
 
 NODE_NAME = 'attitude_pd_node'
-NODE_PARAMS = ATTITUDE_PARAMS + (SAMPLING_TIME, LOCKSTEP)
 SETPOINTS = ('attitude', 'thrust')
-
-
-@dataclass(frozen=True)
-class AttitudeNodeConfig:
-    pd: AttitudeConfig
-    period_ns: int
-    lockstep: bool
-
-    @classmethod
-    def from_params(cls, values: Mapping[str, Any]) -> 'AttitudeNodeConfig':
-        v = resolve((SAMPLING_TIME, LOCKSTEP), values, NODE_NAME)
-        return cls(AttitudeConfig.from_params(values, NODE_NAME),
-                   seconds_to_ns(v['sampling_time']), v['lockstep'])
 
 
 @dataclass(frozen=True)
@@ -59,8 +42,9 @@ class AttitudePdNode(GraphNode):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        self.params = ParameterBinding(self, NODE_PARAMS, AttitudeNodeConfig.from_params,
-                                       on_change=self.on_new_parameters)
+        self.params = ParameterBinding(
+            self, ATTITUDE_NODE_PARAMS, lambda v: AttitudeNodeConfig.from_params(v, NODE_NAME),
+            on_change=self.on_new_parameters)
         self.pd = AttitudePD(self.params.config.pd)
         self.states = StampedInputs(('pose', 'twist'))
         self.setpoints = StampedInputs(SETPOINTS)

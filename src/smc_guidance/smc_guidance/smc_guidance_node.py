@@ -15,7 +15,7 @@ from std_msgs.msg import Header
 
 from quad_common import topics
 from quad_common.params import seconds_to_ns
-from quad_common.ros_conversions import quaternion, ros_time, stamp_ns, vector3, xyz
+from quad_common.ros_conversions import at_ticks, quaternion, ros_time, vector3, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
@@ -45,10 +45,13 @@ class SmcGuidanceNode(GraphNode):
         self.surface_pub = self.create_publisher(Vector3Stamped, topics.SLIDING_SURFACE,
                                                  STREAM_QOS)
         self.input_pub = self.create_publisher(Vector3Stamped, topics.CONTROL_INPUT, STREAM_QOS)
-        self.create_subscription(PoseStamped, topics.POSE, self.on_pose, INPUT_QOS)
-        self.create_subscription(TwistStamped, topics.TWIST, self.on_twist, INPUT_QOS)
-        self.create_subscription(PointStamped, topics.ACTIVE_WAYPOINT, self.on_waypoint,
-                                 INPUT_QOS)
+        period = lambda: self.period_ns  # noqa: E731 (read at each message)
+        self.create_subscription(PoseStamped, topics.POSE, at_ticks(PoseStamped, period,
+                                 self.on_pose), INPUT_QOS, raw=True)
+        self.create_subscription(TwistStamped, topics.TWIST, at_ticks(TwistStamped, period,
+                                 self.on_twist), INPUT_QOS, raw=True)
+        self.create_subscription(PointStamped, topics.ACTIVE_WAYPOINT, at_ticks(
+            PointStamped, period, self.on_waypoint), INPUT_QOS, raw=True)
         bounds = self.guidance.bounds
         self.get_logger().info(f'T = {self.params.config.sampling_time:g} s, delta_d = '
                                f'{np.round(bounds.delta_d, 6).tolist()} m, d_0 = '
@@ -61,18 +64,19 @@ class SmcGuidanceNode(GraphNode):
         self.guidance = SmcGuidance(config)
         self.get_logger().info('new parameters: a fresh reaching phase starts at the next tick')
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        self.store('pose', stamp_ns(msg.header.stamp), xyz(msg.pose.position))
+    def on_pose(self, t: int, msg: PoseStamped) -> None:
+        self.store('pose', t, xyz(msg.pose.position))
 
-    def on_twist(self, msg: TwistStamped) -> None:
-        self.store('twist', stamp_ns(msg.header.stamp), xyz(msg.twist.linear))
+    def on_twist(self, t: int, msg: TwistStamped) -> None:
+        self.store('twist', t, xyz(msg.twist.linear))
 
-    def on_waypoint(self, msg: PointStamped) -> None:
-        self.store('waypoint', stamp_ns(msg.header.stamp), xyz(msg.point))
+    def on_waypoint(self, t: int, msg: PointStamped) -> None:
+        self.store('waypoint', t, xyz(msg.point))
 
     def store(self, name: str, t: int, value: np.ndarray) -> None:
-        if t % self.period_ns or t <= self.last_tick_ns:
-            return  # not a tick, or one already served
+        """Keep a tick's input; compute the tick once pose, twist and waypoint are in."""
+        if t <= self.last_tick_ns:
+            return  # a tick already served
         self.inputs.put(name, t, value)
         if self.inputs.complete(t):
             self.last_tick_ns = t

@@ -17,7 +17,7 @@ from std_msgs.msg import Header
 
 from quad_common import topics
 from quad_common.params import seconds_to_ns
-from quad_common.ros_conversions import point, ros_time, stamp_ns, xyz
+from quad_common.ros_conversions import at_ticks, point, ros_time, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
@@ -44,8 +44,11 @@ class WaypointManagerNode(GraphNode):
         self.status_pub = self.create_publisher(DiagnosticArray, topics.MISSION_STATUS,
                                                 STREAM_QOS)
         self.path_pub = self.create_publisher(Path, topics.PATH, LATCHED_QOS)
-        self.create_subscription(PoseStamped, topics.POSE, self.on_pose, INPUT_QOS)
-        self.create_subscription(TwistStamped, topics.TWIST, self.on_twist, INPUT_QOS)
+        period = lambda: self.period_ns  # noqa: E731 (read at each message)
+        self.create_subscription(PoseStamped, topics.POSE, at_ticks(PoseStamped, period,
+                                 self.on_pose), INPUT_QOS, raw=True)
+        self.create_subscription(TwistStamped, topics.TWIST, at_ticks(TwistStamped, period,
+                                 self.on_twist), INPUT_QOS, raw=True)
         self.publish_path()
         self.get_logger().info(f'mission of {len(config.waypoints)} waypoints, '
                                f'detection radius {config.detection_radius:g} m')
@@ -60,16 +63,14 @@ class WaypointManagerNode(GraphNode):
             path.poses.append(pose)
         self.path_pub.publish(path)
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        self.store('pose', msg.header.stamp, xyz(msg.pose.position))
+    def on_pose(self, t: int, msg: PoseStamped) -> None:
+        self.store('pose', t, xyz(msg.pose.position))
 
-    def on_twist(self, msg: TwistStamped) -> None:
-        self.store('twist', msg.header.stamp, xyz(msg.twist.linear))
+    def on_twist(self, t: int, msg: TwistStamped) -> None:
+        self.store('twist', t, xyz(msg.twist.linear))
 
-    def store(self, name: str, stamp, value) -> None:
-        t = stamp_ns(stamp)
-        if t % self.period_ns:
-            return  # not a guidance tick
+    def store(self, name: str, t: int, value) -> None:
+        """Keep a tick's input; judge the tick once both its pose and twist are in."""
         self.inputs.put(name, t, value)
         if self.inputs.complete(t):
             self.judge(t)

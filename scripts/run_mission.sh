@@ -1,0 +1,181 @@
+#!/usr/bin/env bash
+# Fly a mission through the ROS 2 node graph and record it:
+#   scripts/run_mission.sh [--config FILE] [--seed N] [--out DIR] [--realtime FACTOR]
+# Starts mcap_recorder, waypoint_manager_node, smc_guidance_node, attitude_pd_node and
+# quad_sim_node, each with `ros2 run <package> <executable> --ros-args --params-file FILE`
+# (without the ros2 CLI: the same installed executable from install/<package>/lib/<package>,
+# which is what `ros2 run` starts), each in a process group of its own, on a ROS_DOMAIN_ID of
+# its own. Lockstep by default (deterministic, as fast as the machine goes); --realtime FACTOR
+# runs free at FACTOR x wall-clock pace for watching live. When the mission is complete (or
+# fails) it stops every node cleanly, the recorder last, and prints a summary.
+# Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
+# logs/<node>.log. Exit status: 0 only when the mission completed; 2 for bad input.
+set -uo pipefail
+
+prog=run_mission.sh
+root=$(cd -- "$(dirname -- "${BASH_SOURCE[0]}")/.." && pwd -P)
+config="$root/config/paper_mission.yaml"
+seed=''
+out=''
+realtime=''
+wall_limit=600   # s: a run taking longer than this is stopped (a hung peer, not a slow machine)
+
+die() { echo "$prog: error: $*" >&2; exit 2; }
+need_value() { [ "$#" -ge 2 ] && [ -n "$2" ] || die "$1 needs a value"; }
+
+while [ "$#" -gt 0 ]; do
+    case "$1" in
+        --config) need_value "$@"; config=$2; shift 2 ;;
+        --seed) need_value "$@"; seed=$2; shift 2 ;;
+        --out) need_value "$@"; out=$2; shift 2 ;;
+        --realtime) need_value "$@"; realtime=$2; shift 2 ;;
+        -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime)" ;;
+    esac
+done
+if [ -n "$seed" ] && ! [[ "$seed" =~ ^[0-9]+$ ]]; then
+    die "--seed: expected an integer >= 0, got '$seed'"
+fi
+if [ -n "$realtime" ] && ! [[ "$realtime" =~ ^([0-9]+\.?[0-9]*|\.[0-9]+)$ ]] ||
+    { [ -n "$realtime" ] && awk "BEGIN { exit !($realtime <= 0 || $realtime > 1000) }"; }; then
+    die "--realtime: expected a factor > 0 and <= 1000 (1.0 = wall-clock pace), got '$realtime'"
+fi
+[ -f "$config" ] || die "--config $config: no such file"
+config=$(cd -- "$(dirname -- "$config")" && pwd -P)/$(basename -- "$config")
+
+# shellcheck source=scripts/setup_env.sh
+source "$root/scripts/setup_env.sh" >/dev/null || exit 1
+
+# The whole config is validated before any node starts (one line naming the problem).
+check_args=(--config "$config" --check)
+[ -n "$seed" ] && check_args+=(--seed "$seed")
+"$root/install/quad_sim/lib/quad_sim/offline_runner" "${check_args[@]}" >/dev/null || exit 2
+seed=${seed:-$(python - "$config" <<'EOF'
+import sys
+from quad_common.params import load_params_file, node_values
+print(node_values(load_params_file(sys.argv[1]), 'quad_sim_node').get('seed', 0))
+EOF
+)}
+
+if [ -z "$out" ]; then
+    out="$root/runs/$(date +%Y%m%d-%H%M%S)_seed$seed"
+fi
+if [ -e "$out" ] && [ -n "$(ls -A -- "$out" 2>/dev/null)" ]; then
+    die "--out $out: exists and is not empty (a run never overwrites another)"
+fi
+mkdir -p -- "$out/logs" 2>/dev/null && touch -- "$out/logs/.write_test" 2>/dev/null ||
+    die "--out $out: cannot write there"
+rm -f -- "$out/logs/.write_test"
+out=$(cd -- "$out" && pwd -P)
+
+# A domain of our own: the first id whose Fast DDS discovery port nobody on this host holds.
+pick_domain() {
+    python - <<'EOF'
+import os, socket
+for step in range(101):
+    domain = 1 + (os.getpid() + step) % 101
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+        try:
+            sock.bind(('', 7410 + 250 * domain))
+        except OSError:
+            continue
+    print(domain)
+    break
+EOF
+}
+ROS_DOMAIN_ID=$(pick_domain)
+[ -n "$ROS_DOMAIN_ID" ] || die "no free ROS_DOMAIN_ID on this host"
+export ROS_DOMAIN_ID
+export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
+export PYTHONUNBUFFERED=1 RCUTILS_COLORIZED_OUTPUT=0
+
+declare -A pids=()
+start_node() {  # start_node <package> <executable> [extra ros args...]
+    local pkg=$1 exe=$2 cmd
+    shift 2
+    if command -v ros2 >/dev/null 2>&1; then
+        cmd=(ros2 run "$pkg" "$exe")
+    else
+        cmd=("$root/install/$pkg/lib/$pkg/$exe")
+    fi
+    setsid "${cmd[@]}" --ros-args --params-file "$config" "$@" \
+        >"$out/logs/$exe.log" 2>&1 </dev/null &
+    pids[$exe]=$!
+}
+
+stop_node() {  # stop_node <executable> <seconds>: SIGINT to its group, SIGKILL if it lingers
+    local exe=$1 grace=$2 pid=${pids[$1]:-}
+    [ -n "$pid" ] || return 0
+    kill -INT -- "-$pid" 2>/dev/null
+    for _ in $(seq $((grace * 10))); do
+        kill -0 -- "$pid" 2>/dev/null || break
+        sleep 0.1
+    done
+    if kill -0 -- "$pid" 2>/dev/null; then
+        echo "$prog: $exe did not stop within $grace s: killed" >&2
+        kill -KILL -- "-$pid" 2>/dev/null
+    fi
+    wait "$pid" 2>/dev/null
+    unset "pids[$exe]"
+}
+
+stop_all() {
+    for exe in quad_sim_node attitude_pd_node smc_guidance_node waypoint_manager_node; do
+        stop_node "$exe" 10
+    done
+    stop_node mcap_recorder 30   # last: it drains what is still in flight, then closes the bag
+}
+trap 'echo "$prog: interrupted: stopping the nodes" >&2; stop_all; exit 130' INT TERM
+
+# Overrides name their node (-p node:param:=value): a node's own section of the params
+# file takes precedence over a plain -p, which rcl files under the /** wildcard.
+pd_args=()
+sim_args=(-p "quad_sim_node:seed:=$seed"
+          -p "quad_sim_node:wait_for_nodes:=[waypoint_manager_node, smc_guidance_node, attitude_pd_node, mcap_recorder]")
+if [ -n "$realtime" ]; then
+    pd_args=(-p attitude_pd_node:lockstep:=false)
+    sim_args+=(-p quad_sim_node:lockstep:=false -p "quad_sim_node:realtime_factor:=$realtime")
+fi
+
+echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, ${realtime:+real time x$realtime}${realtime:-lockstep}"
+start_node quad_sim mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
+start_node waypoint_manager waypoint_manager_node
+start_node smc_guidance smc_guidance_node
+start_node smc_guidance attitude_pd_node "${pd_args[@]}"
+started=$(date +%s.%N)
+start_node quad_sim quad_sim_node "${sim_args[@]}"
+
+# The simulator ends the run: exit 0 when the mission completed, 1 when it did not.
+sim_pid=${pids[quad_sim_node]}
+for _ in $(seq $((wall_limit * 10))); do
+    kill -0 -- "$sim_pid" 2>/dev/null || break
+    for exe in "${!pids[@]}"; do   # a node that died early ends the run
+        if [ "$exe" != quad_sim_node ] && ! kill -0 -- "${pids[$exe]}" 2>/dev/null; then
+            echo "$prog: $exe exited early (see $out/logs/$exe.log)" >&2
+            break 3
+        fi
+    done
+    sleep 0.1
+done
+if kill -0 -- "$sim_pid" 2>/dev/null; then
+    echo "$prog: the run did not end within $wall_limit s of wall time" >&2
+    sim_status=1
+    stop_node quad_sim_node 10
+else
+    wait "$sim_pid"
+    sim_status=$?
+    unset "pids[quad_sim_node]"
+fi
+ended=$(date +%s.%N)
+stop_all
+trap - INT TERM
+
+echo "$prog: bag $out/bag, logs $out/logs"
+python -m quad_sim.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" ||
+    sim_status=1
+if [ "$sim_status" -eq 0 ]; then
+    echo "$prog: mission COMPLETED"
+else
+    echo "$prog: mission NOT completed (quad_sim_node exit $sim_status, see $out/logs)" >&2
+fi
+exit "$sim_status"

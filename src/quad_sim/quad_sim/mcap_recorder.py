@@ -1,0 +1,257 @@
+"""rclpy node ``mcap_recorder``: record topics into a rosbag2-compatible MCAP bag directory.
+
+``ros2 run quad_sim mcap_recorder --ros-args -p bag_dir:=runs/flight1`` records every topic of
+the contract (:data:`quad_common.topics.TOPIC_TYPES`) as serialized bytes (no deserialization)
+into ``runs/flight1/flight1_0.mcap`` with ``metadata.yaml`` beside it; ``-p topics:="[...]"``
+picks topics (a name outside the contract is subscribed once the graph shows its type). The
+log time of a message is its header stamp in sim time (:func:`quad_common.cdr.stamp_ns_from_cdr`);
+for a type without a leading stamp, the latest recorded /clock (or the node's clock).
+
+Stop with SIGINT or SIGTERM: the node first drains (keeps taking messages until none arrived
+for 0.3 s of wall time, at most 5 s; a second signal ends the drain), then finishes the MCAP
+file and metadata.yaml, logs the per-topic counts and exits 0 (1 if the bag could not be
+written, 2 for a bad parameter or a bag_dir that exists or cannot be created). The file layout
+and the MCAP writing are in :mod:`quad_sim.bag_format` and :mod:`quad_sim.bag_writer`.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import NameValidationException, ParameterException
+from rclpy.executors import Executor
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSPolicyKind, QoSProfile
+from rclpy.utilities import remove_ros_args
+
+from quad_common import topics
+from quad_common.cdr import stamp_ns_from_cdr
+from quad_common.params import ConfigError
+from quad_common.ros_main import GraphNode, StopRequest, run_node
+from quad_common.ros_qos import RECORDER_QOS
+from quad_sim import bag_format as fmt
+from quad_sim.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY, BagWriteError,
+                                 BagWriter)
+
+PROG = 'mcap_recorder'
+DRAIN_QUIET_S = 0.3       # wall s without a message that ends the drain
+DRAIN_MAX_S = 5.0         # wall s after which the drain ends even if messages keep coming
+DISCOVERY_PERIOD_S = 0.5  # wall s between graph checks for topics outside the contract
+MIN_CHUNK_SIZE = 1024
+MAX_CHUNK_SIZE = 64 * 1024 * 1024
+
+
+def offered_qos_dict(profile: QoSProfile) -> dict[str, Any]:
+    """A publisher's offered QoS (as the graph reports it) in rosbag2's version-9 form."""
+    return fmt.qos_profile_dict(
+        profile.history, profile.depth, profile.reliability, profile.durability,
+        profile.deadline.nanoseconds, profile.lifespan.nanoseconds, profile.liveliness,
+        profile.liveliness_lease_duration.nanoseconds, profile.avoid_ros_namespace_conventions)
+
+
+class McapRecorder(GraphNode):
+    """Subscribes to each topic with ``raw=True`` and RECORDER_QOS, writes what arrives."""
+
+    def __init__(self) -> None:
+        super().__init__('mcap_recorder')
+        if 'use_sim_time' not in self._parameter_overrides:
+            # Our default is sim time; an explicit -p use_sim_time:=false still wins.
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
+        bag_dir, topic_names, chunk_size = self._declare_parameters()
+        plan, self._pending = [], []      # (expanded name, type, class); names to discover
+        for name in topic_names:
+            type_name = topics.TOPIC_TYPES.get(name)
+            if type_name is None:
+                self._pending.append(name)
+                continue
+            try:
+                plan.append((name, type_name, fmt.message_class(type_name)))
+            except fmt.BagFormatError as err:
+                raise ConfigError(f'topics: {name}: {err}') from None
+        self.writer = BagWriter(bag_dir, chunk_size, custom_data={
+            'recorder': LIBRARY,
+            'log_time': 'header stamp of each message (sim time, ns); '
+                        'for a type without one, the latest /clock',
+        })
+        try:
+            self.writer.open()
+        except BagWriteError as err:
+            raise ConfigError(f'bag_dir: {err}') from None
+        self.last_message_wall = time.monotonic()
+        self.failure: str | None = None    # why the bag cannot be written (the run ends, exit 1)
+        self._latest_clock_ns: int | None = None
+        self._warned_incompatible: set[str] = set()
+        self._subscribed: list[str] = []
+        for name, type_name, msg_class in plan:
+            self._subscribe(name, type_name, msg_class)
+        # On the steady clock: with use_sim_time, a sim-time timer would wait for the sim.
+        self._discovery_timer = (self.create_timer(DISCOVERY_PERIOD_S, self._discover,
+                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
+                                 if self._pending else None)
+        waiting = f'; waiting for the types of {", ".join(self._pending)}' if self._pending else ''
+        self.get_logger().info(
+            f'recording {len(topic_names)} topics to {self.writer.bag_dir.resolve()} '
+            f'({self.writer.file_name}, {CHUNK_COMPRESSION} chunks of {chunk_size} B: a crash '
+            f'loses at most the open chunk){waiting}')
+
+    def _declare_parameters(self) -> tuple[Path, list[str], int]:
+        try:
+            bag_dir = self.declare_parameter('bag_dir', '', ParameterDescriptor(
+                type=ParameterType.PARAMETER_STRING, read_only=True,
+                description='bag directory to create (must not exist yet): it gets '
+                            'metadata.yaml and <name>_0.mcap; required')).value
+            names = self.declare_parameter('topics', list(topics.TOPIC_TYPES), ParameterDescriptor(
+                type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
+                description='topics to record; default: every topic of the contract '
+                            '(quad_common.topics.TOPIC_TYPES)')).value
+            chunk_size = self.declare_parameter(
+                'chunk_size', DEFAULT_CHUNK_SIZE, ParameterDescriptor(
+                    type=ParameterType.PARAMETER_INTEGER, read_only=True,
+                    description='bytes of uncompressed messages per zstd-compressed MCAP '
+                                'chunk; a crash loses at most the open chunk (256 KiB: about '
+                                '5 s of the graph at 500 messages/s of ~110 B)',
+                    integer_range=[IntegerRange(from_value=MIN_CHUNK_SIZE,
+                                                to_value=MAX_CHUNK_SIZE, step=1)])).value
+        except ParameterException as err:
+            raise ConfigError(str(err).splitlines()[0]) from None
+        if not bag_dir:
+            raise ConfigError('bag_dir: required: the bag directory to create '
+                              '(--ros-args -p bag_dir:=runs/my_bag)')
+        names = list(names)
+        if not names or len(set(names)) != len(names) or not all(names):
+            raise ConfigError(f'topics: expected a non-empty list of distinct topic '
+                              f'names, got {names!r}')
+        expanded = []
+        for name in names:
+            try:
+                expanded.append(self.resolve_topic_name(name, only_expand=True))
+            except (NameValidationException, ValueError, RuntimeError) as err:
+                raise ConfigError(f'topics: {name!r} is not a valid topic name '
+                                  f'({str(err).splitlines()[0]})') from None
+        return Path(bag_dir), expanded, int(chunk_size)
+
+    def _subscribe(self, name: str, type_name: str, msg_class: type) -> None:
+        """Subscribe to ``name`` (remapping applies); the bag names it as resolved."""
+        resolved = self.resolve_topic_name(name)
+        # Only the incompatible-QoS event (rclpy's defaults add an incompatible-type handler
+        # per subscription, which costs in every wait and tells a recorder nothing new).
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=lambda info: self._on_incompatible_qos(resolved, info),
+            use_default_callbacks=False)
+        self.create_subscription(
+            msg_class, name,
+            self._make_callback(resolved, type_name, fmt.has_leading_stamp(type_name)),
+            RECORDER_QOS, event_callbacks=events, raw=True)
+        self._subscribed.append(resolved)
+
+    def _make_callback(self, name: str, type_name: str,
+                       leading_stamp: bool) -> Callable[[bytes], None]:
+        writer, is_clock = self.writer, name == topics.CLOCK
+
+        def on_message(data: bytes) -> None:
+            self.last_message_wall = time.monotonic()
+            stamp = stamp_ns_from_cdr(data) if leading_stamp else None
+            if stamp is None or stamp < 0:
+                stamp = self._fallback_time_ns()
+            elif is_clock:
+                self._latest_clock_ns = stamp
+            if self.failure is not None:
+                return
+            try:
+                if not writer.has_topic(name):
+                    offered = [offered_qos_dict(info.qos_profile)
+                               for info in self.get_publishers_info_by_topic(name)]
+                    writer.add_topic(name, type_name, offered)
+                writer.write(name, data, stamp)
+            except OSError as err:          # disk full, directory removed, ...
+                self.failure = f'cannot write the bag ({err.strerror or err})'
+                self.get_logger().error(f'{self.failure}: stopping')
+                self.finish(1)
+        return on_message
+
+    def _fallback_time_ns(self) -> int:
+        if self._latest_clock_ns is not None:
+            return self._latest_clock_ns
+        return max(self.get_clock().now().nanoseconds, 0)
+
+    def _on_incompatible_qos(self, name: str, info: Any) -> None:
+        if name in self._warned_incompatible:
+            return
+        self._warned_incompatible.add(name)
+        policy = QoSPolicyKind(info.last_policy_kind).name.lower()
+        self.get_logger().warning(
+            f'{name}: a publisher offers a QoS the recorder cannot match ({policy}; the recorder '
+            f'asks for reliable, transient_local): its messages are not recorded')
+
+    def _discover(self) -> None:
+        graph = dict(self.get_topic_names_and_types())
+        for name in list(self._pending):
+            types = graph.get(self.resolve_topic_name(name))
+            if not types:
+                continue
+            self._pending.remove(name)
+            try:
+                self._subscribe(name, types[0], fmt.message_class(types[0]))
+            except fmt.BagFormatError as err:
+                self.get_logger().error(f'{name}: not recorded: {err}')
+                continue
+            self.get_logger().info(f'{name}: found type {types[0]}, recording it')
+        if not self._pending and self._discovery_timer is not None:
+            self._discovery_timer.cancel()
+
+    def wind_down(self, executor: Executor, stop: StopRequest) -> None:
+        """Drain: take messages until none came for DRAIN_QUIET_S (at most DRAIN_MAX_S)."""
+        started = time.monotonic()
+        # Spin at least DRAIN_QUIET_S / 2 even when the last message is long past.
+        self.last_message_wall = max(self.last_message_wall, started - DRAIN_QUIET_S / 2)
+        while stop.count < 2 and self.failure is None:
+            now = time.monotonic()
+            if now - self.last_message_wall >= DRAIN_QUIET_S:
+                return
+            if now - started >= DRAIN_MAX_S:
+                self.get_logger().warning(
+                    f'messages still arriving after {DRAIN_MAX_S:g} s of draining: stopping')
+                return
+            executor.spin_once(timeout_sec=DRAIN_QUIET_S / 6)
+
+    def close(self) -> None:
+        """Finish the bag and log what it holds."""
+        if not self.writer.is_open:
+            return
+        try:
+            self.writer.close()
+        except OSError as err:
+            self.failure = f'cannot finish the bag ({err.strerror or err})'
+            self.get_logger().error(self.failure)
+            self.exit_code = 1
+            return
+        counts = self.writer.counts()
+        for name, count in counts.items():
+            self.get_logger().info(f'{name}: {count} messages')
+        never = [name for name in self._subscribed if name not in counts] + self._pending
+        if never:
+            self.get_logger().info(f'no messages on {", ".join(never)}')
+        total = sum(counts.values())
+        self.get_logger().info(
+            f'bag {self.writer.bag_dir.resolve()}: {total} message{"s" * (total != 1)} on '
+            f'{len(counts)} topic{"s" * (len(counts) != 1)}')
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    extra = remove_ros_args(argv)[1:]
+    if extra:
+        print(f'{PROG}: error: unexpected arguments {extra}: parameters go after --ros-args, '
+              f'e.g. {PROG} --ros-args -p bag_dir:=runs/my_bag', file=sys.stderr)
+        return 2
+    return run_node(PROG, McapRecorder, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

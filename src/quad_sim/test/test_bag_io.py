@@ -1,0 +1,166 @@
+"""Unit tests of quad_sim.bag_writer and quad_sim.bag_reader, without DDS.
+
+Bags written by BagWriter must be read by rosbags (the rosbag2 reader of the Python world)
+and by our reader; a writer that never closed (a crash) leaves a bag whose completed chunks
+are still readable.
+"""
+
+from __future__ import annotations
+
+import pytest
+from rclpy.serialization import serialize_message
+from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import get_typestore, Stores
+
+from quad_common import topics
+from quad_common.cdr import stamp_ns_from_cdr
+from quad_sim import bag_format as fmt
+from quad_sim.bag_reader import open_bag
+from quad_sim.bag_writer import BagWriteError, BagWriter
+
+QOS = fmt.qos_profile_dict(3, 0, 1, 1, 2**63 - 1, 2**63 - 1, 1, 2**63 - 1, False)
+STEP_NS = 10_000_000
+
+
+def pose_bytes(index: int) -> bytes:
+    msg = fmt.message_class('geometry_msgs/msg/PoseStamped')()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(100 * 10**9 + index * STEP_NS,
+                                                            10**9)
+    msg.pose.position.x = float(index)
+    return serialize_message(msg)
+
+
+def clock_bytes(index: int) -> bytes:
+    msg = fmt.message_class('rosgraph_msgs/msg/Clock')()
+    msg.clock.sec, msg.clock.nanosec = divmod(100 * 10**9 + index * STEP_NS, 10**9)
+    return serialize_message(msg)
+
+
+def write_bag(bag_dir, count: int, chunk_size: int = 2048,
+              close: bool = True) -> tuple[BagWriter, dict[str, list[bytes]]]:
+    """A bag of ``count`` clock and pose messages; the writer and the bytes written."""
+    writer = BagWriter(bag_dir, chunk_size=chunk_size)
+    writer.open()
+    writer.add_topic(topics.CLOCK, 'rosgraph_msgs/msg/Clock', [QOS])
+    writer.add_topic(topics.POSE, 'geometry_msgs/msg/PoseStamped', [QOS, QOS])
+    written = {topics.CLOCK: [], topics.POSE: []}
+    for i in range(count):
+        for topic, data in ((topics.CLOCK, clock_bytes(i)), (topics.POSE, pose_bytes(i))):
+            writer.write(topic, data, stamp_ns_from_cdr(data))
+            written[topic].append(data)
+    if close:
+        writer.close()
+    return writer, written
+
+
+def test_written_bag_is_read_by_rosbags(tmp_path):
+    bag = tmp_path / 'run1'
+    write_bag(bag, 200)
+    assert sorted(p.name for p in bag.iterdir()) == ['metadata.yaml', 'run1_0.mcap']
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with Reader(bag) as reader:
+        assert reader.message_count == 400
+        assert reader.start_time == 100 * 10**9
+        assert reader.duration == 199 * STEP_NS + 1        # rosbags counts end inclusive
+        pose = next(c for c in reader.connections if c.topic == topics.POSE)
+        assert pose.msgcount == 200 and pose.msgtype == 'geometry_msgs/msg/PoseStamped'
+        (qos, _) = pose.ext.offered_qos_profiles
+        assert qos.reliability == QosReliability.RELIABLE
+        assert qos.durability == QosDurability.TRANSIENT_LOCAL
+        xs = [typestore.deserialize_cdr(raw, c.msgtype).pose.position.x
+              for c, _, raw in reader.messages([pose])]
+    assert xs == [float(i) for i in range(200)]
+
+
+def test_written_bag_is_read_back_in_log_time_order(tmp_path):
+    _, written = write_bag(tmp_path / 'run', 100)
+    bag = open_bag(tmp_path / 'run')
+    assert bag.topics == {topics.CLOCK: 'rosgraph_msgs/msg/Clock',
+                          topics.POSE: 'geometry_msgs/msg/PoseStamped'}
+    assert bag.expected_counts == {topics.CLOCK: 100, topics.POSE: 100}
+    messages = list(bag.messages())
+    assert not bag.problems
+    times = [m.log_time_ns for m in messages]
+    assert times == sorted(times) and len(messages) == 200
+    poses = [m.data for m in messages if m.topic == topics.POSE]
+    assert poses == written[topics.POSE]
+    # A single .mcap file is a bag too; a topic subset reads only that topic.
+    only = list(open_bag(tmp_path / 'run' / 'run_0.mcap').messages([topics.CLOCK]))
+    assert [m.data for m in only] == written[topics.CLOCK]
+
+
+def test_crashed_writer_leaves_a_readable_bag(tmp_path):
+    """No close(): no summary, the open chunk lost, every completed chunk readable."""
+    writer, written = write_bag(tmp_path / 'crash', 300, chunk_size=4096, close=False)
+    writer._file.close()                     # the process died; the kernel closed the file
+    info = fmt.read_metadata(tmp_path / 'crash')
+    assert [t['topic_metadata']['name'] for t in info['topics_with_message_count']] == \
+        [topics.CLOCK, topics.POSE]          # written when each topic was added
+    bag = open_bag(tmp_path / 'crash')
+    messages = list(bag.messages())
+    assert 0 < len(messages) < 600
+    # What was read is a prefix of what was written, per topic.
+    poses = [m.data for m in messages if m.topic == topics.POSE]
+    assert poses == written[topics.POSE][:len(poses)]
+    (problem,) = bag.problems
+    assert 'truncated or damaged after byte' in problem and 'no summary' in problem
+    assert f'read {len(messages)} messages' in problem
+
+
+def test_cut_file_with_summary_lost_is_read_to_the_cut(tmp_path):
+    write_bag(tmp_path / 'cut', 300, chunk_size=4096)
+    mcap = tmp_path / 'cut' / 'cut_0.mcap'
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[:len(data) * 2 // 3])
+    bag = open_bag(tmp_path / 'cut')
+    messages = list(bag.messages())
+    assert 0 < len(messages) < 600 and len(bag.problems) == 1
+
+
+def test_corrupt_chunk_stops_with_a_count_of_what_was_lost(tmp_path):
+    write_bag(tmp_path / 'bad', 300, chunk_size=4096)
+    mcap = tmp_path / 'bad' / 'bad_0.mcap'
+    data = bytearray(mcap.read_bytes())
+    middle = len(data) // 2
+    data[middle:middle + 64] = b'\xff' * 64      # the summary is intact, a chunk is not
+    mcap.write_bytes(bytes(data))
+    bag = open_bag(tmp_path / 'bad')
+    messages = list(bag.messages())
+    assert 0 < len(messages) < 600
+    (problem,) = bag.problems
+    assert 'damaged' in problem and f'{600 - len(messages)} of 600 messages lost' in problem
+
+
+def test_writer_refuses_an_existing_directory(tmp_path):
+    with pytest.raises(BagWriteError, match='exists already'):
+        BagWriter(tmp_path).open()
+
+
+def test_writer_reports_a_directory_it_cannot_create(tmp_path):
+    (tmp_path / 'file').write_text('')
+    with pytest.raises(BagWriteError, match='cannot create the bag'):
+        BagWriter(tmp_path / 'file' / 'bag').open()
+
+
+def test_empty_bag_is_a_valid_bag(tmp_path):
+    writer = BagWriter(tmp_path / 'empty')
+    writer.open()
+    writer.close()
+    writer.close()                                # twice is harmless
+    with Reader(tmp_path / 'empty') as reader:
+        assert reader.message_count == 0
+    bag = open_bag(tmp_path / 'empty')
+    assert list(bag.messages()) == [] and not bag.problems
+
+
+@pytest.mark.parametrize('case, message', [('missing', 'no such file or directory'),
+                                           ('empty-dir', 'not a bag'),
+                                           ('not-mcap', 'not an MCAP file')])
+def test_open_bag_refuses_what_is_not_a_bag(tmp_path, case, message):
+    target = {'missing': tmp_path / 'missing', 'empty-dir': tmp_path,
+              'not-mcap': tmp_path / 'x.mcap'}[case]
+    if case == 'not-mcap':
+        target.write_bytes(b'not an mcap file')
+    with pytest.raises(fmt.BagFormatError, match=message):
+        open_bag(target)

@@ -1,0 +1,83 @@
+"""Subprocesses for the system tests: their output collected as it comes, waited on by line."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import threading
+import time
+from typing import Mapping, Sequence
+
+
+class LoggedProcess:
+    """A started process whose stdout and stderr (merged) a thread collects line by line."""
+
+    def __init__(self, name: str, args: Sequence[str], env: Mapping[str, str]) -> None:
+        self.name = name
+        self.args = [str(a) for a in args]
+        self.lines: list[str] = []
+        self._changed = threading.Condition()
+        self.proc = subprocess.Popen(self.args, stdout=subprocess.PIPE,
+                                     stderr=subprocess.STDOUT, text=True, env=dict(env))
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            with self._changed:
+                self.lines.append(line.rstrip('\n'))
+                self._changed.notify_all()
+        with self._changed:
+            self._changed.notify_all()
+
+    @property
+    def log(self) -> str:
+        with self._changed:
+            return '\n'.join(self.lines)
+
+    def wait_for_line(self, text: str, timeout: float) -> bool:
+        """Wait until a line containing ``text`` was printed (False on timeout or exit)."""
+        deadline = time.monotonic() + timeout
+        with self._changed:
+            while True:
+                if any(text in line for line in self.lines):
+                    return True
+                left = deadline - time.monotonic()
+                if left <= 0 or (self.proc.poll() is not None and not self._reader.is_alive()):
+                    return False
+                self._changed.wait(min(left, 0.1))
+
+    def wait(self, timeout: float) -> int | None:
+        """The exit status, or None if still running after ``timeout`` s."""
+        try:
+            status = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+        self._reader.join(timeout=5)
+        return status
+
+    def interrupt(self, timeout: float, sig: int = signal.SIGINT) -> int | None:
+        """Send ``sig`` (SIGINT: Ctrl-C) to this process and wait for it to exit."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+        return self.wait(timeout)
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.wait(5)
+
+    def cpu_seconds(self) -> float:
+        """User + system CPU time the process has used so far (Linux /proc)."""
+        with open(f'/proc/{self.proc.pid}/stat', encoding='ascii') as stat:
+            fields = stat.read().rsplit(')', 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def logs(*processes: LoggedProcess) -> str:
+    """Every process's command line, exit status and output, for a failing test's message."""
+    parts = []
+    for p in processes:
+        parts.append(f'--- {p.name} (exit {p.proc.poll()}): {" ".join(p.args)}\n{p.log}')
+    return '\n'.join(parts)

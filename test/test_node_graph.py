@@ -1,0 +1,154 @@
+"""System tests of the node graph: scripts/run_mission.sh with real processes and real DDS.
+
+One module-scoped set of flights serves every test: the paper mission twice with seed 3
+(determinism), and the offline runner with seed 3 (the graph must be that runner split
+across processes).
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import Stores, get_typestore
+
+from quad_common import topics
+from quad_sim.bag_reading import read_topics
+
+SEED = '3'
+PAPER_WAYPOINTS = np.array([[0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]], float)
+DETECTION_RADIUS = 0.5      # m, Table 2
+STATE_STEP_NS = 10_000_000  # 100 Hz attitude loop / published state
+EXPECTED_FRAMES = {
+    topics.POSE: topics.WORLD_FRAME, topics.TWIST: topics.WORLD_FRAME,
+    topics.WIND: topics.WORLD_FRAME, topics.ACTIVE_WAYPOINT: topics.WORLD_FRAME,
+    topics.PATH: topics.WORLD_FRAME, topics.MISSION_STATUS: topics.WORLD_FRAME,
+    topics.ATTITUDE_SETPOINT: topics.WORLD_FRAME, topics.THRUST_SETPOINT: topics.BODY_FRAME,
+    topics.SLIDING_SURFACE: topics.WORLD_FRAME, topics.CONTROL_INPUT: topics.WORLD_FRAME,
+    topics.WRENCH_COMMAND: topics.BODY_FRAME,
+}
+
+
+def fly(repo_root: Path, out: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env.pop('ROS_DOMAIN_ID', None)  # the script picks a free one of its own
+    result = subprocess.run([str(repo_root / 'scripts/run_mission.sh'), '--seed', SEED,
+                             '--out', str(out)], capture_output=True, text=True, env=env,
+                            timeout=600)
+    if result.returncode != 0:
+        logs = ''.join(f'\n--- {log.name}\n{log.read_text()[-3000:]}'
+                       for log in sorted((out / 'logs').glob('*.log')))
+        pytest.fail(f'run_mission.sh exited {result.returncode}\n{result.stdout}\n'
+                    f'{result.stderr}{logs}')
+    return result
+
+
+@pytest.fixture(scope='module')
+def flights(repo_root, ros_executable, tmp_path_factory):
+    base = tmp_path_factory.mktemp('graph')
+    first = fly(repo_root, base / 'first')
+    fly(repo_root, base / 'second')
+    offline = subprocess.run(
+        [str(ros_executable('quad_sim', 'offline_runner')), '--config',
+         str(repo_root / 'config/paper_mission.yaml'), '--seed', SEED, '--out',
+         str(base / 'offline')], capture_output=True, text=True, timeout=300)
+    assert offline.returncode == 0, offline.stderr
+    return {'first': base / 'first', 'second': base / 'second', 'offline': base / 'offline',
+            'stdout': first.stdout}
+
+
+@pytest.fixture(scope='module')
+def first_bag(flights):
+    return read_topics(flights['first'] / 'bag')
+
+
+def poses(recorded) -> tuple[np.ndarray, np.ndarray]:
+    rows = recorded[topics.POSE]
+    stamps = np.array([r.log_time_ns for r in rows], dtype=np.int64)
+    positions = np.array([[r.message.pose.position.x, r.message.pose.position.y,
+                           r.message.pose.position.z] for r in rows])
+    return stamps, positions
+
+
+def test_mission_completes_with_five_waypoints_in_order(flights, first_bag):
+    assert 'mission COMPLETED' in flights['stdout']
+    actives = []
+    for r in first_bag[topics.ACTIVE_WAYPOINT]:
+        point = [r.message.point.x, r.message.point.y, r.message.point.z]
+        if not actives or actives[-1] != point:
+            actives.append(point)
+    np.testing.assert_array_equal(actives, PAPER_WAYPOINTS)
+    status = first_bag[topics.MISSION_STATUS][-1].message.status[0]
+    assert {kv.key: kv.value for kv in status.values}['complete'] == 'true'
+    _, positions = poses(first_bag)
+    assert np.linalg.norm(positions[-1] - PAPER_WAYPOINTS[-1]) <= DETECTION_RADIUS
+    assert positions[-1][2] < 0.05  # landed: within 5 cm of the ground at w5 (z = 0)
+
+
+def test_every_contract_topic_with_its_type_and_frame(first_bag):
+    assert set(first_bag) >= set(topics.TOPIC_TYPES)
+    for topic, type_name in topics.TOPIC_TYPES.items():
+        assert {r.type_name for r in first_bag[topic]} == {type_name}, topic
+        if topic in EXPECTED_FRAMES:
+            frames = {r.message.header.frame_id for r in first_bag[topic]}
+            assert frames == {EXPECTED_FRAMES[topic]}, topic
+    thrust = first_bag[topics.THRUST_SETPOINT]
+    assert all(r.message.vector.x == 0.0 and r.message.vector.y == 0.0 for r in thrust)
+
+
+def test_stamps_follow_the_contract(first_bag):
+    stamps, _ = poses(first_bag)
+    assert stamps[0] == 0
+    np.testing.assert_array_equal(np.diff(stamps), STATE_STEP_NS)  # no gap, no duplicate
+    clock = np.array([r.log_time_ns for r in first_bag[topics.CLOCK]])
+    np.testing.assert_array_equal(clock, stamps)
+    twist = np.array([r.log_time_ns for r in first_bag[topics.TWIST]])
+    np.testing.assert_array_equal(twist, stamps)
+    wrench = np.array([r.log_time_ns for r in first_bag[topics.WRENCH_COMMAND]])
+    np.testing.assert_array_equal(wrench, stamps)  # one command per state, same stamp
+    ticks = stamps[stamps % 100_000_000 == 0]
+    for topic in (topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
+                  topics.SLIDING_SURFACE, topics.CONTROL_INPUT, topics.MISSION_STATUS):
+        got = np.array([r.log_time_ns for r in first_bag[topic]])
+        np.testing.assert_array_equal(got, ticks, err_msg=topic)
+    for r in first_bag[topics.POSE]:  # log time is the header stamp (sim time)
+        stamp = r.message.header.stamp
+        assert r.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
+
+
+def test_same_seed_gives_identical_poses(flights, first_bag):
+    second = read_topics(flights['second'] / 'bag', [topics.POSE])
+    stamps_a, positions_a = poses(first_bag)
+    stamps_b, positions_b = poses(second)
+    np.testing.assert_array_equal(stamps_a, stamps_b)
+    np.testing.assert_array_equal(positions_a, positions_b)
+    quat_a = [(r.message.pose.orientation.x, r.message.pose.orientation.w)
+              for r in first_bag[topics.POSE]]
+    quat_b = [(r.message.pose.orientation.x, r.message.pose.orientation.w)
+              for r in second[topics.POSE]]
+    assert quat_a == quat_b
+
+
+def test_graph_matches_the_offline_runner(flights, first_bag):
+    history = np.load(flights['offline'] / 'history.npz')
+    stamps, positions = poses(first_bag)
+    np.testing.assert_array_equal(stamps, history['step_time_ns'])
+    # 1e-9 m: the issue's bound; the graph runs the same float operations in the same order.
+    np.testing.assert_allclose(positions, history['step_position'], rtol=0, atol=1e-9)
+    wind = np.array([[r.message.vector.x, r.message.vector.y, r.message.vector.z]
+                     for r in first_bag[topics.WIND]])
+    np.testing.assert_allclose(wind, history['step_wind_force'][::10], rtol=0, atol=0)
+
+
+def test_rosbags_reads_every_message(flights, first_bag):
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    counts: dict[str, int] = {}
+    with AnyReader([flights['first'] / 'bag'], default_typestore=typestore) as reader:
+        for connection, _, raw in reader.messages():
+            reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+    assert counts == {topic: len(rows) for topic, rows in first_bag.items()}
