@@ -9,7 +9,8 @@
 # runs free at FACTOR x wall-clock pace for watching live. When the mission is complete (or
 # fails) it stops every node cleanly, the recorder last, and prints a summary.
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
-# logs/<node>.log, config.yaml (a copy of the config flown; the seed is in the folder name). Exit status: 0 only when the mission completed; 2 for bad input.
+# logs/<node>.log, config.yaml (a copy of the config flown; the seed is in the folder name).
+# Exit status: 0 only when the mission completed; 2 for bad input.
 set -uo pipefail
 
 prog=run_mission.sh
