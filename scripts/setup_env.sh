@@ -215,6 +215,11 @@ _quad_setup_env() {
     # requirements>". A new Python/mode or an added, removed or renamed file means a clean
     # build: `setup.py install` leaves removed modules in install/, where they would still
     # import.
+    # One build at a time: parallel shells (or test runs) wait here for each other's build.
+    local lock_fd
+    mkdir -p "$root/log"
+    exec {lock_fd}>"$root/log/.setup_env.lock"
+    flock -x "$lock_fd"
     envline="python=$venv_ver mode=$mode"
     files=$(find "$root/src" "$root/config" \
         \( -name __pycache__ -o -name .pytest_cache -o -name '*.egg-info' \
@@ -229,17 +234,18 @@ _quad_setup_env() {
         if [ "${f% *}" != "${fingerprint% *}" ]; then
             rm -rf "$root/build" "$root/install"
         fi
-        mkdir -p "$root/log"
         log="$root/log/setup_env_build.log"
         if ! (cd "$root" && "$venv/bin/python" -m colcon build --base-paths src \
                 --event-handlers console_cohesion+ status- desktop_notification- \
                 terminal_title-) >"$log" 2>&1; then
             cat "$log" >&2
             echo "setup_env.sh: colcon build failed (log: $log)" >&2
+            exec {lock_fd}>&-
             return 1
         fi
         printf '%s\n' "$fingerprint" > "$build_stamp"
     fi
+    exec {lock_fd}>&-
 
     # 5. The workspace overlay.
     _quad_source_lenient "$root/install/setup.bash" || {
