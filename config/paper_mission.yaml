@@ -10,6 +10,7 @@
     attitude_rate: 100.0        # Hz, attitude PD loop and published-state rate (ours; T must be a whole number of its steps)
     gravity: 9.81               # m/s^2, magnitude g of g_G = [0, 0, -g] (eq. 1)
     lockstep: true              # true: every node waits for the input stamped with the step it serves (deterministic)
+    peer_timeout: 3.0           # s of wall time an awaited input may be missing before the silent node is named
 
 quad_sim_node:
   ros__parameters:
@@ -31,7 +32,6 @@ quad_sim_node:
     realtime_factor: 1.0                    # sim s per wall s, pace of the real-time mode (lockstep false)
     max_duration: 120.0                     # s of sim time; an unfinished mission then fails (exit 1)
     stop_on_mission_complete: true          # stop and exit 0 when /mission/status says complete
-    peer_timeout: 3.0                       # s of wall time an awaited input may be missing before the peer is named
     wait_for_nodes: [waypoint_manager_node, smc_guidance_node, attitude_pd_node]  # up before step 0
 
 waypoint_manager_node:

@@ -3,10 +3,15 @@
 
 The schemas in the packages are the single source of every name, unit, default and source;
 ``test/test_readme.py`` fails when README.md no longer holds this output.
-    python scripts/param_table.py
+    python scripts/param_table.py            # print the tables
+    python scripts/param_table.py --write    # put them into README.md between its markers
 """
 
 from __future__ import annotations
+
+import re
+import sys
+from pathlib import Path
 
 from quad_common.params import ParamSpec
 from quad_sim.mission_config import ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE
@@ -46,5 +51,19 @@ def tables() -> str:
     return '\n'.join(parts).rstrip() + '\n'
 
 
+README = Path(__file__).resolve().parent.parent / 'README.md'
+BLOCK = re.compile(r'(<!-- param-table:begin -->\n).*?(<!-- param-table:end -->)', re.S)
+
+
+def write_readme() -> None:
+    text = README.read_text()
+    if not BLOCK.search(text):
+        sys.exit(f'param_table.py: {README} has no param-table markers')
+    README.write_text(BLOCK.sub(lambda m: m.group(1) + tables() + m.group(2), text))
+
+
 if __name__ == '__main__':
-    print(tables(), end='')
+    if sys.argv[1:] == ['--write']:
+        write_readme()
+    else:
+        print(tables(), end='')

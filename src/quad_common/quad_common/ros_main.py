@@ -18,6 +18,7 @@ import time
 from typing import Callable
 
 import rclpy
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -31,6 +32,9 @@ except ImportError:  # pragma: no cover - older rclpy
     _Executor = SingleThreadedExecutor
 
 EXIT_CONFIG_ERROR = 2
+STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
+"""For wall-clock timers: a node on sim time would not fire a ROS-time timer while sim time
+stands still."""
 
 
 class StopRequest:
@@ -61,6 +65,27 @@ class GraphNode(Node):
         """Wait until every subscriber acknowledged what we published (reliable QoS)."""
         for publisher in self.publishers:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
+
+    def report_silent_peers(self, timeout_s: float,
+                            awaited: Callable[[], tuple[float, str] | None]) -> None:
+        """Name what the node waits for, once every ``timeout_s`` of wall time it stays missing.
+
+        ``awaited()`` returns None when nothing is awaited, else (since when, on
+        ``time.monotonic``; what is missing and from whom). Wall time, not sim time: in
+        lockstep a silent peer stops sim time too.
+        """
+        last_report = [0.0]
+
+        def check() -> None:
+            waiting = awaited()
+            if waiting is None or self.exit_code is not None:
+                return
+            since, text = waiting
+            now = time.monotonic()
+            if now - since >= timeout_s and now - last_report[0] >= timeout_s:
+                last_report[0] = now
+                self.get_logger().error(f'{text} (waited {now - since:.0f} s of wall time)')
+        self.create_timer(min(0.5, timeout_s / 2), check, clock=STEADY_CLOCK)
 
     def wind_down(self, executor: Executor, stop: StopRequest) -> None:
         """Called once the spin has ended normally; the default does nothing."""

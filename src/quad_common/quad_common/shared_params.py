@@ -18,3 +18,7 @@ LOCKSTEP = ParamSpec(
     'lockstep', True, '',
     'true: wait for the input stamped with the step being served (deterministic); '
     'false: free-running real-time mode, use the latest input', 'ours', kind=bool)
+PEER_TIMEOUT = ParamSpec(
+    'peer_timeout', 3.0, 'wall s',
+    'how long an awaited input may be missing before the node names the silent peer', 'ours',
+    minimum=0.0, exclusive_minimum=True, maximum=3600.0)

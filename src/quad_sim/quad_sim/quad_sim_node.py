@@ -18,13 +18,12 @@ from typing import Any, Mapping
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 import numpy as np
-from rclpy.clock import Clock, ClockType
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Header
 
 from quad_common import topics
 from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3, xyz
-from quad_common.ros_main import GraphNode, run_node
+from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
 from quad_sim.plant_params import PlantConfig
@@ -34,7 +33,6 @@ from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from quad_sim.wind import TruncatedGaussianWind
 
 NODE_NAME = 'quad_sim_node'
-STEADY = Clock(clock_type=ClockType.STEADY_TIME)
 
 
 def build_config(values: Mapping[str, Any]) -> tuple[PlantConfig, SimRunConfig]:
@@ -61,7 +59,6 @@ class QuadSimNode(GraphNode):
         self.waiting_since = time.monotonic()
         self.round_trips: list[float] = []  # wall s from publishing a state to its wrench
         self.stepping_since = 0.0
-        self.last_warning = 0.0
         self.started = False
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STREAM_QOS)
         self.pose_pub = self.create_publisher(PoseStamped, topics.POSE, STREAM_QOS)
@@ -71,8 +68,9 @@ class QuadSimNode(GraphNode):
         if self.run.stop_on_mission_complete:
             self.create_subscription(DiagnosticArray, topics.MISSION_STATUS, self.on_status,
                                      INPUT_QOS)
-        self.start_timer = self.create_timer(0.05, self.try_start, clock=STEADY)
-        self.watchdog = self.create_timer(0.5, self.check_peers, clock=STEADY)
+        self.start_timer = self.create_timer(0.05, self.try_start, clock=STEADY_CLOCK)
+        self.created_at = time.monotonic()
+        self.report_silent_peers(self.run.peer_timeout, self.awaited)
         mode = ('lockstep' if self.run.lockstep
                 else f'real time x{self.run.realtime_factor:g}')
         self.get_logger().info(f'{mode}, physics {1e9 / self.plant.physics_step_ns:g} Hz, '
@@ -107,7 +105,7 @@ class QuadSimNode(GraphNode):
         self.stepping_since = time.monotonic()
         if not self.run.lockstep:
             self.create_timer(self.plant.attitude_step_ns * 1e-9 / self.run.realtime_factor,
-                              self.free_run_step, clock=STEADY)
+                              self.free_run_step, clock=STEADY_CLOCK)
         self.publish_state()
 
     # -- inputs -------------------------------------------------------------------------
@@ -205,24 +203,19 @@ class QuadSimNode(GraphNode):
             self.get_logger().info(text)
         super().finish(code)
 
-    def check_peers(self) -> None:
-        """Name the silent peer when lockstep has waited longer than ``peer_timeout``."""
-        if not self.run.lockstep or self.exit_code is not None:
-            return
-        now = time.monotonic()
-        waited = now - self.waiting_since
-        if waited < self.run.peer_timeout or now - self.last_warning < self.run.peer_timeout:
-            return
-        self.last_warning = now
+    def awaited(self) -> tuple[float, str] | None:
+        """What lockstep waits for, since when (see GraphNode.report_silent_peers)."""
+        if not self.run.lockstep:
+            return None
         if not self.started:
-            self.get_logger().warn(f'waiting {waited:.0f} s to start: {self.start_blocker()}')
-            return
+            return self.created_at, f'cannot start: {self.start_blocker()}'
         peers = {topics.WRENCH_COMMAND: 'attitude_pd_node',
                  topics.MISSION_STATUS: 'waypoint_manager_node'}
-        for topic in self.awaiting():
-            self.get_logger().error(
-                f'no {topic} stamped {self.time_ns / 1e9:.2f} s after {waited:.0f} s of wall '
-                f'time: is {peers[topic]} running?')
+        missing = self.awaiting()
+        if not missing:
+            return None
+        names = ', '.join(f'{topic} (is {peers[topic]} running?)' for topic in missing)
+        return self.waiting_since, f'no {names} stamped {self.time_ns / 1e9:.2f} s'
 
 
 def main(argv: list[str] | None = None) -> int:

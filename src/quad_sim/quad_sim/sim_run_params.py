@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from quad_common.params import ParamSpec, resolve, seconds_to_ns
-from quad_common.shared_params import LOCKSTEP, SAMPLING_TIME
+from quad_common.shared_params import LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 from quad_sim.plant_params import PLANT_PARAMS
 
 LOOP_NODES = ['waypoint_manager_node', 'smc_guidance_node', 'attitude_pd_node']
@@ -26,9 +26,7 @@ SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('stop_on_mission_complete', True, '',
               'stop and exit 0 when /mission/status says complete (lockstep: waits for the '
               'status of every tick)', 'ours', kind=bool),
-    ParamSpec('peer_timeout', 3.0, 'wall s',
-              'how long an awaited input may be missing before the node names the silent peer',
-              'ours', minimum=0.0, exclusive_minimum=True),
+    PEER_TIMEOUT,
     ParamSpec('wait_for_nodes', LOOP_NODES, '',
               'nodes that must be up before step 0 is published', 'ours', kind=str, length=-1),
 )

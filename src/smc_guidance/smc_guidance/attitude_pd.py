@@ -13,7 +13,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from quad_common.params import ParamSpec, resolve, seconds_to_ns
-from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, SAMPLING_TIME
+from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 from quad_common.rotations import quat_conjugate, quat_multiply
 
 ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
@@ -53,8 +53,8 @@ def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
     return (2.0 if q_e[3] >= 0.0 else -2.0) * q_e[:3]
 
 
-ATTITUDE_NODE_PARAMS = ATTITUDE_PARAMS + (SAMPLING_TIME, LOCKSTEP)
-"""attitude_pd_node's parameters: the PD's, plus the tick period and the lockstep switch."""
+ATTITUDE_NODE_PARAMS = ATTITUDE_PARAMS + (SAMPLING_TIME, LOCKSTEP, PEER_TIMEOUT)
+"""attitude_pd_node's parameters: the PD's, the tick period, lockstep and the peer timeout."""
 
 
 @dataclass(frozen=True)
@@ -64,13 +64,14 @@ class AttitudeNodeConfig:
     pd: AttitudeConfig
     period_ns: int   # guidance ticks: in lockstep the PD waits for setpoints stamped there
     lockstep: bool
+    peer_timeout: float  # wall s
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], owner: str = 'attitude_pd_node'
                     ) -> 'AttitudeNodeConfig':
-        v = resolve((SAMPLING_TIME, LOCKSTEP), values, owner)
+        v = resolve((SAMPLING_TIME, LOCKSTEP, PEER_TIMEOUT), values, owner)
         return cls(AttitudeConfig.from_params(values, owner), seconds_to_ns(v['sampling_time']),
-                   v['lockstep'])
+                   v['lockstep'], v['peer_timeout'])
 
 
 class AttitudePD:

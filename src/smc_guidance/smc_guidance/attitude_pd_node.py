@@ -9,6 +9,7 @@ waits for the setpoints stamped t; between ticks it holds the latest ones.
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass
 
 from geometry_msgs.msg import (
@@ -49,6 +50,7 @@ class AttitudePdNode(GraphNode):
         self.states = StampedInputs(('pose', 'twist'))
         self.setpoints = StampedInputs(SETPOINTS)
         self.held: HeldSetpoints | None = None
+        self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
         self.create_subscription(PoseStamped, topics.POSE, self.on_pose, INPUT_QOS)
         self.create_subscription(TwistStamped, topics.TWIST, self.on_twist, INPUT_QOS)
@@ -56,6 +58,7 @@ class AttitudePdNode(GraphNode):
                                  INPUT_QOS)
         self.create_subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust,
                                  INPUT_QOS)
+        self.report_silent_peers(self.params.config.peer_timeout, self.awaited)
         pd = self.params.config.pd
         self.get_logger().info(f'K_p = {pd.kp:g} N m/rad, K_d = {pd.kd:g} N m s/rad, torque limit '
                                f'{pd.torque_limit.tolist()} N m, '
@@ -89,11 +92,22 @@ class AttitudePdNode(GraphNode):
             self.take_setpoints(t)
             tick = t % config.period_ns == 0
             if self.held is None or (tick and config.lockstep and self.held.stamp_ns != t):
+                if self.waiting is None or self.waiting[1] != t:
+                    self.waiting = (time.monotonic(), t)
                 return  # wait for the setpoints stamped t
+            self.waiting = None
             torque = self.pd.torque(self.states.get('pose', t), self.states.get('twist', t),
                                     self.held.attitude)
             self.states.drop_through(t)
             self.wrench_pub.publish(self.wrench(t, self.held.thrust, torque))
+
+    def awaited(self) -> tuple[float, str] | None:
+        """The setpoints the PD waits for, since when (GraphNode.report_silent_peers)."""
+        if self.waiting is None:
+            return None
+        since, t = self.waiting
+        return since, (f'no {topics.ATTITUDE_SETPOINT} and {topics.THRUST_SETPOINT} stamped '
+                       f'{t / 1e9:.2f} s (is smc_guidance_node running?)')
 
     def take_setpoints(self, t: int) -> None:
         """Hold the newest complete pair of setpoints stamped t or earlier."""
