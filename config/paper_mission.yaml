@@ -26,6 +26,7 @@ quad_sim_node:
     wind_force_max: [0.2, 0.2, 0.15]        # N, upper truncation bound of F_G^d (Table 2, eq. 3)
     wind_covariance: [0.01, 0.01, 0.005625] # N^2, diagonal of Q of the untruncated Gaussian (Section 4.1)
     wind_period: 0.1                        # s, wind resampling period, zero-order hold (ours: = T)
+    wind_model: gaussian                    # -, gaussian: truncated Gaussian (Section 4.1); gust, slow: stress models inside the bounds (ours)
     seed: 0                                 # wind random seed (numpy PCG64)
     initial_position: [0.0, 0.0, 0.0]       # m, start at rest at point O (Section 4.2)
     initial_yaw: 0.0                        # rad
@@ -33,6 +34,7 @@ quad_sim_node:
     max_duration: 120.0                     # s of sim time; an unfinished mission then fails (exit 1)
     stop_on_mission_complete: true          # stop and exit 0 when /mission/status says complete
     wait_for_nodes: [waypoint_manager_node, smc_guidance_node, attitude_pd_node]  # up before step 0
+    wait_for_recorder: false                # true: start once /mcap_recorder/ready (run_mission.sh sets it)
 
 waypoint_manager_node:
   ros__parameters:
@@ -53,6 +55,22 @@ smc_guidance_node:
     max_tilt: 0.0                               # rad, bound on the thrust vector's tilt, 0 = no bound (off)
     thrust_min: 0.0                             # N, lower bound on |F_bar| (0 = none)
     thrust_max: 0.0                             # N, upper bound on |F_bar|, 0 = no bound (off)
+    controller: smc                             # smc: the paper's law; pid: the cascaded PID baseline below (ours)
+    # Cascaded PID baseline (smc_guidance/cascaded_pid.py), used with controller: pid. PX4's defaults
+    # (mc_pos_control) except pid_xy_p and the speed limits, tuned for this vehicle at T = 0.1 s.
+    pid_xy_p: 0.5                               # 1/s, horizontal position gain (ours, tuned; PX4 MPC_XY_P 0.95)
+    pid_z_p: 1.0                                # 1/s, vertical position gain (PX4 MPC_Z_P default)
+    pid_xy_vel_p: 1.8                           # 1/s, horizontal velocity gain (PX4 MPC_XY_VEL_P_ACC default)
+    pid_z_vel_p: 4.0                            # 1/s, vertical velocity gain (PX4 MPC_Z_VEL_P_ACC default)
+    pid_xy_vel_i: 0.4                           # 1/s^2, horizontal velocity integral gain (PX4 MPC_XY_VEL_I_ACC default)
+    pid_z_vel_i: 2.0                            # 1/s^2, vertical velocity integral gain (PX4 MPC_Z_VEL_I_ACC default)
+    pid_xy_vel_d: 0.2                           # -, horizontal derivative gain on the velocity change per tick (PX4 MPC_XY_VEL_D_ACC default)
+    pid_z_vel_d: 0.0                            # -, vertical derivative gain (PX4 MPC_Z_VEL_D_ACC default)
+    pid_xy_vel_max: 0.42                        # m/s, horizontal speed bound (ours: the SMC's mission time; PX4 MPC_XY_VEL_MAX 12)
+    pid_z_vel_max_up: 0.42                      # m/s, climb-rate bound (ours; PX4 MPC_Z_VEL_MAX_UP 3)
+    pid_z_vel_max_dn: 0.42                      # m/s, descent-rate bound (ours; PX4 MPC_Z_VEL_MAX_DN 1.5)
+    pid_xy_int_limit: 2.0                       # m/s^2, clamp of each horizontal integrator (ours)
+    pid_z_int_limit: 9.81                       # m/s^2, clamp of the vertical integrator (PX4 PositionControl: g)
 
 attitude_pd_node:
   ros__parameters:

@@ -17,11 +17,11 @@ from quad_common.params import ParamSpec
 from quad_sim.mission_config import ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE
 from quad_sim.sim_run_params import SIM_NODE_PARAMS
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
-from smc_guidance.guidance_params import GUIDANCE_PARAMS
+from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS
 from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS
 
 NODES = ((PLANT_NODE, SIM_NODE_PARAMS), (WAYPOINT_NODE, WAYPOINT_PARAMS),
-         (GUIDANCE_NODE, GUIDANCE_PARAMS), (ATTITUDE_NODE, ATTITUDE_NODE_PARAMS))
+         (GUIDANCE_NODE, GUIDANCE_NODE_PARAMS), (ATTITUDE_NODE, ATTITUDE_NODE_PARAMS))
 
 
 def value_text(value: object) -> str:

@@ -9,7 +9,8 @@
 # runs free at FACTOR x wall-clock pace for watching live. When the mission is complete (or
 # fails) it stops every node cleanly, the recorder last, and prints a summary.
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
-# logs/<node>.log, config.yaml (a copy of the config flown; the seed is in the folder name).
+# logs/<node>.log, config.yaml (the config flown, with its seed), and the analysis: figures,
+# metrics.json, report.md.
 # Exit status: 0 only when the mission completed; 2 for bad input.
 set -uo pipefail
 
@@ -68,7 +69,9 @@ mkdir -p -- "$out/logs" 2>/dev/null && touch -- "$out/logs/.write_test" 2>/dev/n
     die "--out $out: cannot write there"
 rm -f -- "$out/logs/.write_test"
 out=$(cd -- "$out" && pwd -P)
-cp -- "$config" "$out/config.yaml"   # what flew, beside what it recorded
+# What flew, beside what it recorded: the config with the seed that was used, so that
+# `run_mission.sh --config <run>/config.yaml` flies the same mission again.
+sed -E "s/^(\s+seed:\s*)[0-9]+/\1$seed/" "$config" > "$out/config.yaml"
 
 # A domain of our own: the first id whose Fast DDS discovery port nobody on this host holds.
 pick_domain() {
@@ -133,7 +136,8 @@ trap 'echo "$prog: interrupted: stopping the nodes" >&2; stop_all; exit 130' INT
 # file takes precedence over a plain -p, which rcl files under the /** wildcard.
 pd_args=()
 sim_args=(-p "quad_sim_node:seed:=$seed"
-          -p "quad_sim_node:wait_for_nodes:=[waypoint_manager_node, smc_guidance_node, attitude_pd_node, mcap_recorder]")
+          -p "quad_sim_node:wait_for_nodes:=[waypoint_manager_node, smc_guidance_node, attitude_pd_node, mcap_recorder]"
+          -p quad_sim_node:wait_for_recorder:=true)
 if [ -n "$realtime" ]; then
     pd_args=(-p attitude_pd_node:lockstep:=false)
     sim_args+=(-p quad_sim_node:lockstep:=false -p "quad_sim_node:realtime_factor:=$realtime")
@@ -175,6 +179,9 @@ trap - INT TERM
 echo "$prog: bag $out/bag, logs $out/logs"
 python -m quad_sim.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" ||
     sim_status=1
+# Figures, metrics.json and report.md into the run folder (also for an unfinished mission).
+"$root/install/mission_analysis/lib/mission_analysis/analyze" "$out/bag" --out "$out" \
+    --config "$out/config.yaml" || echo "$prog: the analysis failed (see above)" >&2
 if [ "$sim_status" -eq 0 ]; then
     echo "$prog: mission COMPLETED"
 else

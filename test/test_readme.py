@@ -10,7 +10,7 @@ from quad_common.params import load_params_file, node_values
 from quad_sim.mission_config import MissionConfig
 from quad_sim.sim_run_params import SIM_NODE_PARAMS
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
-from smc_guidance.guidance_params import GUIDANCE_PARAMS
+from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS
 from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS
 
 
@@ -30,7 +30,7 @@ def test_paper_config_sets_every_parameter_to_its_paper_default(repo_root):
     nodes = load_params_file(path)
     for node, specs in (('quad_sim_node', SIM_NODE_PARAMS),
                         ('waypoint_manager_node', WAYPOINT_PARAMS),
-                        ('smc_guidance_node', GUIDANCE_PARAMS),
+                        ('smc_guidance_node', GUIDANCE_NODE_PARAMS),
                         ('attitude_pd_node', ATTITUDE_NODE_PARAMS)):
         values = node_values(nodes, node)
         for spec in specs:

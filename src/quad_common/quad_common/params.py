@@ -30,7 +30,8 @@ class ParamSpec:
     ``kind`` is ``float``, ``int``, ``bool`` or ``str``. ``length`` is ``None`` for a scalar,
     an int for a list of exactly that many elements, or ``-1`` for a list of any non-zero
     length (``length_multiple`` then constrains it). ``minimum``/``maximum`` bound every
-    element; ``exclusive_minimum`` makes the lower bound strict (``> minimum``).
+    element; ``exclusive_minimum`` makes the lower bound strict (``> minimum``). ``choices``
+    lists the accepted values of a ``str`` parameter (``None``: any string).
     """
 
     name: str
@@ -44,10 +45,13 @@ class ParamSpec:
     minimum: float | None = None
     maximum: float | None = None
     exclusive_minimum: bool = False
+    choices: tuple[str, ...] | None = None
 
     def expectation(self) -> str:
         """Human description of an accepted value, used in error messages and docs."""
         what = {float: 'number', int: 'integer', bool: 'boolean', str: 'string'}[self.kind]
+        if self.choices is not None and self.length is None:
+            return 'one of ' + ', '.join(repr(c) for c in self.choices)
         if self.kind in (float, int):
             what = 'finite ' + what
         if self.length is None:
@@ -93,7 +97,8 @@ class ParamSpec:
                 raise fail()
             return item
         if self.kind is str:
-            if not isinstance(item, str):
+            if not isinstance(item, str) or (self.choices is not None
+                                             and item not in self.choices):
                 raise fail()
             return item
         if isinstance(item, bool) or not isinstance(item, (int, float)):

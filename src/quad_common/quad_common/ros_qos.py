@@ -26,7 +26,7 @@ on a (re)start the node gets the last few messages, enough to pick up the curren
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""State that only its latest value matters for (/waypoints/path, /waypoints/active)."""
+"""Published once, only the latest value matters (/waypoints/path)."""
 
 RECORDER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10000,
                           reliability=ReliabilityPolicy.RELIABLE,

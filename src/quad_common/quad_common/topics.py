@@ -37,5 +37,10 @@ TOPIC_TYPES: dict[str, str] = {
 }
 """Every topic of the contract; the recorder records all of them."""
 
+RECORDER_READY = '/mcap_recorder/ready'
+"""std_msgs/Bool, latched: True once the recorder has matched a publisher on every topic it
+records. A lockstep simulator told to wait for it starts only then, so no early message is
+lost to a recorder whose subscriptions matched late. Not part of the recorded contract."""
+
 LATCHED_TOPICS = frozenset({PATH})
 """Published once, TRANSIENT_LOCAL depth 1: late subscribers get the last message."""

@@ -1,9 +1,10 @@
 """``python -m quad_sim.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
 
 Prints, from sim time only: the message count of every topic, whether ``/quad/pose`` has a
-gap (exit 1 if it has: a lost message is never silent), when each waypoint became active,
-when the mission completed and the final position. ``--wall-seconds`` adds the real-time
-factor of the run.
+gap or another stream lacks a message (one per state, or per tick as counted by
+``/mission/status``; exit 1 if so: a lost message is never silent), when each waypoint
+became active, when the mission completed and the final position. ``--wall-seconds`` adds
+the real-time factor of the run.
 """
 
 from __future__ import annotations
@@ -16,6 +17,11 @@ import numpy as np
 
 from quad_common import topics
 from quad_sim.bag_reading import message_counts, read_topics, stamp_s
+
+
+PER_STATE = (topics.CLOCK, topics.TWIST, topics.WRENCH_COMMAND)
+PER_TICK = (topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
+            topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
 
 
 def summarize(bag: Path, wall_seconds: float | None) -> bool:
@@ -36,6 +42,14 @@ def summarize(bag: Path, wall_seconds: float | None) -> bool:
     span = (stamps[-1] - stamps[0]) * 1e-9
     print(f'  {topics.POSE}: {len(poses)} states over {span:.2f} s of sim time, '
           f"{'no gaps' if gaps == 0 else f'{gaps} GAPS'} (step {step / 1e6:g} ms)")
+    ticks = len(recorded.get(topics.MISSION_STATUS, []))
+    expected = {topic: len(poses) for topic in PER_STATE}
+    expected.update({topic: ticks for topic in PER_TICK})
+    short = {topic: (counts.get(topic, 0), n) for topic, n in expected.items()
+             if counts.get(topic, 0) != n}
+    for topic, (got, n) in sorted(short.items()):
+        print(f'  {topic}: {got} messages, expected {n} (one per '
+              f"{'state' if topic in PER_STATE else 'tick'}): MISSING MESSAGES")
     previous = None
     for r in recorded.get(topics.ACTIVE_WAYPOINT, []):
         point = [r.message.point.x, r.message.point.y, r.message.point.z]
@@ -52,7 +66,7 @@ def summarize(bag: Path, wall_seconds: float | None) -> bool:
     if wall_seconds:
         print(f'  {wall_seconds:.2f} s wall time for the run: '
               f'{span / wall_seconds:.1f}x real time')
-    return gaps == 0
+    return gaps == 0 and not short
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -4,7 +4,8 @@ This fixes the order of operations the ROS node graph reproduces across processe
 attitude step n, sim time t_n = n * attitude_step (integer ns):
 
 1. the plant's state at t_n is the measurement (``/quad/pose``, ``/quad/twist``); when t_n
-   is a whole multiple of the wind period, a new wind force F_G^d is drawn and held;
+   is a whole multiple of the wind period, a new wind force F_G^d is drawn and held (the
+   plant's ``wind_model``, seeded by ``np.random.default_rng(seed)``);
 2. when t_n is a guidance tick (a whole multiple of T, tick k = t_n / T), the waypoint
    manager judges that state (eq. 19) and the guidance computes its setpoints from the same
    state and the active waypoint (eqs. 12-23, Section 3.5);
@@ -21,8 +22,9 @@ import numpy as np
 from quad_sim.mission_config import MissionConfig
 from quad_sim.quadrotor import Quadrotor
 from quad_sim.rotor_allocation import RotorAllocation
-from quad_sim.wind import TruncatedGaussianWind
+from quad_sim.wind import plant_wind
 from smc_guidance.attitude_pd import AttitudePD
+from smc_guidance.guidance_factory import make_guidance
 from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
 from waypoint_manager.waypoint_sequence import WaypointSequencer
 
@@ -53,11 +55,10 @@ class ClosedLoop:
         plant = mission.plant
         self.quad = Quadrotor(plant)
         self.allocation = RotorAllocation(plant)
-        self.wind = TruncatedGaussianWind(plant.wind_force_min, plant.wind_force_max,
-                                          plant.wind_covariance,
-                                          np.random.default_rng(plant.seed))
+        self.wind = plant_wind(plant, np.random.default_rng(plant.seed))
         self.sequencer = WaypointSequencer(mission.waypoints)
-        self.guidance = SmcGuidance(mission.guidance)
+        self.guidance = (SmcGuidance(mission.guidance) if mission.guidance_setup is None
+                         else make_guidance(mission.guidance_setup))
         self.attitude = AttitudePD(mission.attitude)
         self.history = FlightHistory()
         self.time_ns = 0

@@ -29,12 +29,13 @@ from rclpy.executors import Executor
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSPolicyKind, QoSProfile
 from rclpy.utilities import remove_ros_args
+from std_msgs.msg import Bool
 
 from quad_common import topics
 from quad_common.cdr import stamp_ns_from_cdr
 from quad_common.params import ConfigError
-from quad_common.ros_main import GraphNode, StopRequest, run_node
-from quad_common.ros_qos import RECORDER_QOS
+from quad_common.ros_main import STEADY_CLOCK, GraphNode, StopRequest, run_node
+from quad_common.ros_qos import LATCHED_QOS, RECORDER_QOS
 from quad_sim import bag_format as fmt
 from quad_sim.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY, BagWriteError,
                                  BagWriter)
@@ -43,6 +44,7 @@ PROG = 'mcap_recorder'
 DRAIN_QUIET_S = 0.3       # wall s without a message that ends the drain
 DRAIN_MAX_S = 5.0         # wall s after which the drain ends even if messages keep coming
 DISCOVERY_PERIOD_S = 0.5  # wall s between graph checks for topics outside the contract
+READY_CHECK_S = 0.05      # wall s between checks that every topic has a matched publisher
 MIN_CHUNK_SIZE = 1024
 MAX_CHUNK_SIZE = 64 * 1024 * 1024
 
@@ -94,6 +96,10 @@ class McapRecorder(GraphNode):
         self._discovery_timer = (self.create_timer(DISCOVERY_PERIOD_S, self._discover,
                                                    clock=Clock(clock_type=ClockType.STEADY_TIME))
                                  if self._pending else None)
+        self.ready_pub = self.create_publisher(Bool, topics.RECORDER_READY, LATCHED_QOS)
+        self.ready_pub.publish(Bool(data=False))
+        self._ready_timer = self.create_timer(READY_CHECK_S, self._announce_ready,
+                                              clock=STEADY_CLOCK)
         waiting = f'; waiting for the types of {", ".join(self._pending)}' if self._pending else ''
         self.get_logger().info(
             f'recording {len(topic_names)} topics to {self.writer.bag_dir.resolve()} '
@@ -179,6 +185,14 @@ class McapRecorder(GraphNode):
         if self._latest_clock_ns is not None:
             return self._latest_clock_ns
         return max(self.get_clock().now().nanoseconds, 0)
+
+    def _announce_ready(self) -> None:
+        """Publish ready (latched) once every recorded topic has a matched publisher."""
+        if self._pending or any(s.get_publisher_count() == 0 for s in self.subscriptions):
+            return
+        self._ready_timer.cancel()
+        self.ready_pub.publish(Bool(data=True))
+        self.get_logger().info(f'every topic has a matched publisher: {topics.RECORDER_READY}')
 
     def _on_incompatible_qos(self, name: str, info: Any) -> None:
         if name in self._warned_incompatible:

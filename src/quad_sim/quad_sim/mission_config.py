@@ -13,6 +13,7 @@ from quad_common.params import (
     ConfigError, load_params_file, node_values, require_multiple, seconds_to_ns)
 from quad_sim.plant_params import PlantConfig
 from smc_guidance.attitude_pd import AttitudeConfig
+from smc_guidance.guidance_factory import GuidanceSetup
 from smc_guidance.guidance_params import GuidanceConfig
 from waypoint_manager.waypoint_sequence import WaypointConfig
 
@@ -31,6 +32,7 @@ class MissionConfig:
     guidance: GuidanceConfig
     attitude: AttitudeConfig
     sampling_period_ns: int
+    guidance_setup: GuidanceSetup | None = None  # the controller choice (smc/pid) and both configs
 
     @classmethod
     def from_file(cls, path: str | Path, seed: int | None = None) -> 'MissionConfig':
@@ -41,7 +43,8 @@ class MissionConfig:
             plant_values['seed'] = seed
         plant = PlantConfig.from_params(plant_values, PLANT_NODE)
         waypoints = WaypointConfig.from_params(node_values(nodes, WAYPOINT_NODE), WAYPOINT_NODE)
-        guidance = GuidanceConfig.from_params(node_values(nodes, GUIDANCE_NODE), GUIDANCE_NODE)
+        setup = GuidanceSetup.from_params(node_values(nodes, GUIDANCE_NODE), GUIDANCE_NODE)
+        guidance = setup.smc
         attitude = AttitudeConfig.from_params(node_values(nodes, ATTITUDE_NODE), ATTITUDE_NODE)
         period_ns = seconds_to_ns(guidance.sampling_time)
         if seconds_to_ns(waypoints.sampling_time) != period_ns:
@@ -54,4 +57,4 @@ class MissionConfig:
                               f'got {attitude.attitude_rate:g} Hz')
         require_multiple(f'{GUIDANCE_NODE}.sampling_time', period_ns,
                          'the attitude step', plant.attitude_step_ns)
-        return cls(plant, waypoints, guidance, attitude, period_ns)
+        return cls(plant, waypoints, guidance, attitude, period_ns, setup)

@@ -13,6 +13,7 @@ from typing import Any, Mapping
 
 from quad_common.params import ConfigError, ParamSpec, require_multiple, resolve, seconds_to_ns
 from quad_common.shared_params import ATTITUDE_RATE, GRAVITY
+from quad_sim.wind import WIND_MODELS
 
 MIN_PHYSICS_RATE = 1000.0  # Hz; the ground contact and the motor lag need steps <= 1 ms
 RPM_TO_RAD_PER_S = 2.0 * math.pi / 60.0
@@ -46,6 +47,11 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('wind_period', 0.1, 's',
               'wind resampling period (zero-order hold), a whole number of attitude steps',
               'ours', minimum=0.0, exclusive_minimum=True),
+    ParamSpec('wind_model', 'gaussian', '',
+              'wind model inside the bounds: gaussian (truncated Gaussian redrawn every '
+              'wind_period), gust (uniform constant levels, each held 10 s), slow (mean of '
+              '3 sinusoids, periods 60/37/23 s, random phases)',
+              'Section 4.1 (gaussian); ours', kind=str, choices=WIND_MODELS),
     ParamSpec('seed', 0, '', 'wind random seed (numpy PCG64)', 'ours', kind=int, minimum=0),
     ParamSpec('initial_position', [0.0, 0.0, 0.0], 'm',
               'start position r_G (world ENU), at rest; z >= 0 (ground at z = 0)',
@@ -79,6 +85,7 @@ class PlantConfig:
     seed: int
     initial_position: Vector3       # m
     initial_yaw: float              # rad
+    wind_model: str = 'gaussian'    # one of quad_sim.wind.WIND_MODELS
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], owner: str = 'quad_sim_node') -> PlantConfig:
@@ -114,7 +121,8 @@ class PlantConfig:
             wind_period_ns=wind_period_ns, wind_force_min=tuple(p['wind_force_min']),
             wind_force_max=tuple(p['wind_force_max']),
             wind_covariance=tuple(p['wind_covariance']), seed=p['seed'],
-            initial_position=tuple(p['initial_position']), initial_yaw=p['initial_yaw'])
+            initial_position=tuple(p['initial_position']), initial_yaw=p['initial_yaw'],
+            wind_model=p['wind_model'])
 
 
 def _check_wind_bounds(low: list[float], high: list[float], owner: str) -> None:

@@ -19,18 +19,18 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 import numpy as np
 from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Header
+from std_msgs.msg import Bool, Header
 
 from quad_common import topics
 from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3, xyz
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
+from quad_common.ros_qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from quad_sim.plant_params import PlantConfig
 from quad_sim.quadrotor import Quadrotor
 from quad_sim.rotor_allocation import RotorAllocation
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
-from quad_sim.wind import TruncatedGaussianWind
+from quad_sim.wind import plant_wind
 
 NODE_NAME = 'quad_sim_node'
 
@@ -48,9 +48,7 @@ class QuadSimNode(GraphNode):
         self.plant, self.run = self.params.config
         self.quad = Quadrotor(self.plant)
         self.allocation = RotorAllocation(self.plant)
-        self.wind = TruncatedGaussianWind(self.plant.wind_force_min, self.plant.wind_force_max,
-                                          self.plant.wind_covariance,
-                                          np.random.default_rng(self.plant.seed))
+        self.wind = plant_wind(self.plant, np.random.default_rng(self.plant.seed))
         self.wind_force = np.zeros(3)
         self.time_ns = 0
         self.wrenches: dict[int, tuple[float, np.ndarray]] = {}
@@ -65,6 +63,10 @@ class QuadSimNode(GraphNode):
         self.twist_pub = self.create_publisher(TwistStamped, topics.TWIST, STREAM_QOS)
         self.wind_pub = self.create_publisher(Vector3Stamped, topics.WIND, STREAM_QOS)
         self.create_subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench, INPUT_QOS)
+        self.recorder_ready = not self.run.wait_for_recorder
+        if self.run.wait_for_recorder:
+            self.create_subscription(Bool, topics.RECORDER_READY, self.on_recorder_ready,
+                                     LATCHED_QOS)
         if self.run.stop_on_mission_complete:
             self.create_subscription(DiagnosticArray, topics.MISSION_STATUS, self.on_status,
                                      INPUT_QOS)
@@ -75,7 +77,7 @@ class QuadSimNode(GraphNode):
                 else f'real time x{self.run.realtime_factor:g}')
         self.get_logger().info(f'{mode}, physics {1e9 / self.plant.physics_step_ns:g} Hz, '
                                f'state {1e9 / self.plant.attitude_step_ns:g} Hz, '
-                               f'seed {self.plant.seed}; '
+                               f'wind {self.plant.wind_model}, seed {self.plant.seed}; '
                                f'waiting for {list(self.run.wait_for_nodes)}')
 
     # -- start-up -----------------------------------------------------------------------
@@ -93,7 +95,12 @@ class QuadSimNode(GraphNode):
                 return f'{publisher.topic_name}: {matched} of {seen} subscriptions matched'
         if self.count_publishers(topics.WRENCH_COMMAND) == 0:
             return f'no publisher of {topics.WRENCH_COMMAND}'
+        if not self.recorder_ready:
+            return f'the recorder is not ready ({topics.RECORDER_READY})'
         return None
+
+    def on_recorder_ready(self, msg: Bool) -> None:
+        self.recorder_ready = self.recorder_ready or msg.data
 
     def try_start(self) -> None:
         """Publish step 0 once every awaited node is up and every subscription is matched."""

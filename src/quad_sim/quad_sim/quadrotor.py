@@ -18,17 +18,25 @@ Ground at z = 0: after each step a vehicle below it is put back on it with no do
 velocity (it neither sinks nor bounces); while it rests there (z == 0) and the net vertical
 force ``T R_zz + F_z^d - m g`` does not lift it, the ground holds it still (static friction,
 no sliding, no tipping) and only the motors evolve. Free flight is plain RK4.
+
+Batches: :func:`state_derivative`, :func:`rk4_step` and :func:`physics_step` take one state
+``(17,)`` or N of them ``(N, 17)`` (commands ``(N, 4)``, wind ``(N, 3)``); :class:`Quadrotor`
+is one plant, :class:`QuadrotorBatch` N plants of one configuration stepped together (the
+vectorised Monte Carlo). Row i of a batch is bit for bit the single plant fed row i's inputs:
+every sum is written out element-wise (:mod:`quad_common.vectors`), in the same order for both.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from quad_common.rotations import quat_multiply, quat_normalize, quat_to_matrix, yaw_quaternion
+from quad_common.rotations import (
+    body_z_axis_parts, quat_normalize, quat_product_parts, yaw_quaternion)
+from quad_common.vectors import split_last, stack_last
 from quad_sim.plant_params import PlantConfig
-from quad_sim.rotor_allocation import RotorAllocation
+from quad_sim.rotor_allocation import RotorAllocation, wrench_parts
 
 POSITION = slice(0, 3)
 VELOCITY = slice(3, 6)
@@ -49,6 +57,11 @@ class DynamicsConstants:
     inverse_inertia: tuple[float, float, float]  # 1/(kg m^2), diagonal of J^-1
     inverse_motor_time_constant: float          # 1/s
     allocation_matrix: np.ndarray               # squared rotor speeds -> [T (N), tau (N m)]
+    allocation_rows: tuple = field(init=False)  # the same matrix as rows of floats
+
+    def __post_init__(self) -> None:
+        rows = tuple(tuple(row) for row in np.asarray(self.allocation_matrix).tolist())
+        object.__setattr__(self, 'allocation_rows', rows)
 
     @classmethod
     def from_config(cls, config: PlantConfig) -> DynamicsConstants:
@@ -63,44 +76,90 @@ def state_derivative(state: np.ndarray, rotor_speed_command: np.ndarray,
                      wind_force: np.ndarray, constants: DynamicsConstants) -> np.ndarray:
     """Time derivative of ``state`` (17) in free flight: eqs. 1-2, Euler, kinematics, motors.
 
-    ``rotor_speed_command`` in rad/s (4), ``wind_force`` ``F_G^d`` in N (3, world).
+    ``rotor_speed_command`` in rad/s (4), ``wind_force`` ``F_G^d`` in N (3, world). A batch:
+    ``state`` (N, 17), commands (N, 4), wind (N, 3) give (N, 17).
     """
-    rotors = state[ROTOR_SPEEDS]
-    thrust, tau_x, tau_y, tau_z = (constants.allocation_matrix @ (rotors * rotors)).tolist()
-    vx, vy, vz, qx, qy, qz, qw, wx, wy, wz = state[VELOCITY.start:BODY_RATES.stop].tolist()
+    (_, _, _, vx, vy, vz, qx, qy, qz, qw, wx, wy, wz, r1, r2, r3, r4) = split_last(state)
+    c1, c2, c3, c4 = split_last(rotor_speed_command)
+    fx, fy, fz = split_last(wind_force)
+    thrust, tau_x, tau_y, tau_z = wrench_parts(constants.allocation_rows,
+                                               (r1 * r1, r2 * r2, r3 * r3, r4 * r4))
     q = (qx, qy, qz, qw)
-    _, _, body_z = quat_to_matrix(q).T.tolist()
-    q_dot = quat_multiply(q, (0.5 * wx, 0.5 * wy, 0.5 * wz, 0.0)).tolist()
-    fx, fy, fz = np.asarray(wind_force, dtype=float).tolist()
+    bz_x, bz_y, bz_z = body_z_axis_parts(qx, qy, qz, qw)
+    q_dot = quat_product_parts(q, (0.5 * wx, 0.5 * wy, 0.5 * wz, 0.0))
     m, g = constants.mass, constants.gravity
     jx, jy, jz = constants.inertia
     ix, iy, iz = constants.inverse_inertia
-    rigid_body = np.array([
+    inv_tau = constants.inverse_motor_time_constant
+    return stack_last((
         vx, vy, vz,
         # eqs. 1-2: R(q) [0, 0, T] is T times R's third column (body z in the world frame)
-        (thrust * body_z[0] + fx) / m,
-        (thrust * body_z[1] + fy) / m,
-        (thrust * body_z[2] + fz) / m - g,
+        (thrust * bz_x + fx) / m,
+        (thrust * bz_y + fy) / m,
+        (thrust * bz_z + fz) / m - g,
         *q_dot,
         # Euler, diagonal J: w x (J w) = ((jz - jy) wy wz, (jx - jz) wz wx, (jy - jx) wx wy)
         (tau_x - (jz - jy) * wy * wz) * ix,
         (tau_y - (jx - jz) * wz * wx) * iy,
         (tau_z - (jy - jx) * wx * wy) * iz,
-    ])
-    motors = (rotor_speed_command - rotors) * constants.inverse_motor_time_constant
-    return np.concatenate((rigid_body, motors))
+        # motors (Table 1 time constant)
+        (c1 - r1) * inv_tau, (c2 - r2) * inv_tau, (c3 - r3) * inv_tau, (c4 - r4) * inv_tau,
+    ))
 
 
 def rk4_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force: np.ndarray,
              constants: DynamicsConstants, step: float) -> np.ndarray:
-    """One classic 4th-order Runge-Kutta step of ``step`` seconds; ``q`` renormalised after."""
+    """One classic 4th-order Runge-Kutta step of ``step`` seconds; ``q`` renormalised after.
+
+    One state (17) or a batch (N, 17), as :func:`state_derivative`.
+    """
     k1 = state_derivative(state, rotor_speed_command, wind_force, constants)
     k2 = state_derivative(state + (0.5 * step) * k1, rotor_speed_command, wind_force, constants)
     k3 = state_derivative(state + (0.5 * step) * k2, rotor_speed_command, wind_force, constants)
     k4 = state_derivative(state + step * k3, rotor_speed_command, wind_force, constants)
-    result = state + (step / 6.0) * (k1 + 2.0 * (k2 + k3) + k4)
-    result[QUATERNION] = quat_normalize(result[QUATERNION])
+    increment = k2 + k3            # state + (step / 6) (k1 + 2 (k2 + k3) + k4), in place
+    increment *= 2.0
+    increment += k1
+    increment += k4
+    increment *= step / 6.0
+    result = state + increment
+    result[..., QUATERNION] = quat_normalize(result[..., QUATERNION])
     return result
+
+
+def lifts_off(state: np.ndarray, wind_force: np.ndarray,
+              constants: DynamicsConstants) -> np.ndarray:
+    """Whether the net vertical force ``T R_zz + F_z^d - m g`` (N) is upward (per state)."""
+    (_, _, _, _, _, _, x, y, z, w, _, _, _, r1, r2, r3, r4) = split_last(state)
+    thrust = wrench_parts(constants.allocation_rows[:1], (r1 * r1, r2 * r2, r3 * r3, r4 * r4))[0]
+    vertical_thrust = thrust * body_z_axis_parts(x, y, z, w)[2]
+    return np.asarray(vertical_thrust + split_last(wind_force)[2]
+                      - constants.mass * constants.gravity > 0.0)
+
+
+def physics_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force: np.ndarray,
+                 constants: DynamicsConstants, step: float) -> np.ndarray:
+    """One physics step with the ground at z = 0 (module docstring); one state or a batch.
+
+    A state resting on the ground (z == 0) that the net vertical force does not lift keeps
+    its pose with no velocity and no body rates, only its motors evolve; a state that the
+    step takes below the ground is put back on it with no downward velocity.
+    """
+    free = rk4_step(state, rotor_speed_command, wind_force, constants, step)
+    resting = state[..., _Z] == 0.0
+    if resting.any():
+        held = resting & ~lifts_off(state, wind_force, constants)
+        if held.any():
+            kept = state.copy()
+            kept[..., VELOCITY] = 0.0
+            kept[..., BODY_RATES] = 0.0
+            kept[..., ROTOR_SPEEDS] = free[..., ROTOR_SPEEDS]
+            free = np.where(held[..., None], kept, free)
+    below = free[..., _Z] < 0.0
+    if below.any():
+        free[..., _VZ] = np.where(below, np.maximum(free[..., _VZ], 0.0), free[..., _VZ])
+        free[..., _Z] = np.where(below, 0.0, free[..., _Z])
+    return free
 
 
 def initial_state(config: PlantConfig) -> np.ndarray:
@@ -139,24 +198,7 @@ class Quadrotor:
             self._state = self._step(self._state, command, wind)
 
     def _step(self, state: np.ndarray, command: np.ndarray, wind: np.ndarray) -> np.ndarray:
-        free = rk4_step(state, command, wind, self._constants, self._step_s)
-        if state[_Z] == 0.0 and not self._lifts_off(state, wind):
-            held = state.copy()
-            held[VELOCITY] = 0.0
-            held[BODY_RATES] = 0.0
-            held[ROTOR_SPEEDS] = free[ROTOR_SPEEDS]
-            return held
-        if free[_Z] < 0.0:
-            free[_Z] = 0.0
-            free[_VZ] = max(free[_VZ], 0.0)
-        return free
-
-    def _lifts_off(self, state: np.ndarray, wind: np.ndarray) -> bool:
-        """Whether the net vertical force ``T R_zz + F_z^d - m g`` (N) is upward."""
-        rotors = state[ROTOR_SPEEDS]
-        thrust = float(self._constants.allocation_matrix[0] @ (rotors * rotors))
-        vertical_thrust = thrust * quat_to_matrix(state[QUATERNION])[2, 2]
-        return vertical_thrust + wind[2] - self._constants.mass * self._constants.gravity > 0.0
+        return physics_step(state, command, wind, self._constants, self._step_s)
 
     @property
     def position(self) -> np.ndarray:
@@ -189,8 +231,89 @@ class Quadrotor:
         return bool(self._state[_Z] == 0.0)
 
 
-def _finite_vector(value: np.ndarray, size: int, name: str) -> np.ndarray:
+class QuadrotorBatch:
+    """N plants of one :class:`PlantConfig`, integrated together: state (N, 17), column-major.
+
+    The same steps as :class:`Quadrotor` (:func:`physics_step`); each row is one mission.
+    """
+
+    def __init__(self, config: PlantConfig, n: int) -> None:
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f'n: expected a positive number of plants, got {n!r}')
+        self._constants = DynamicsConstants.from_config(config)
+        self._step_ns = config.physics_step_ns
+        self._step_s = config.physics_step_ns * 1e-9
+        self._max_rotor_speed = config.max_rotor_speed
+        self._state = np.asfortranarray(np.tile(initial_state(config), (int(n), 1)))
+
+    @property
+    def size(self) -> int:
+        """N, the number of plants."""
+        return self._state.shape[0]
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the plants ``rows`` (indices, in their order): the batch shrinks to them."""
+        rows = np.asarray(rows, dtype=np.intp)
+        if rows.size == 0:
+            raise ValueError('keep: expected at least one plant to keep')
+        self._state = np.asfortranarray(self._state[rows])
+
+    def advance(self, rotor_speed_commands: np.ndarray, wind_forces: np.ndarray,
+                duration_ns: int) -> None:
+        """Integrate each plant ``duration_ns`` with its inputs held, as :meth:`Quadrotor.advance`.
+
+        ``rotor_speed_commands`` (rad/s, (N, 4)) are clipped to ``[0, w_max]``;
+        ``wind_forces`` are ``F_G^d`` (N, (N, 3), world). Raises ``ValueError`` on bad inputs.
+        """
+        n = self.size
+        command = _finite_vector(rotor_speed_commands, 4, 'rotor_speed_commands', n)
+        command = np.asfortranarray(np.clip(command, 0.0, self._max_rotor_speed))
+        wind = np.asfortranarray(_finite_vector(wind_forces, 3, 'wind_forces', n))
+        if (isinstance(duration_ns, bool) or not isinstance(duration_ns, (int, np.integer))
+                or duration_ns < 0 or duration_ns % self._step_ns):
+            raise ValueError(f'duration_ns: expected a non-negative whole multiple of the '
+                             f'physics step ({self._step_ns} ns), got {duration_ns!r}')
+        state, constants, step_s = self._state, self._constants, self._step_s
+        for _ in range(int(duration_ns) // self._step_ns):
+            state = physics_step(state, command, wind, constants, step_s)
+        self._state = state
+
+    @property
+    def state(self) -> np.ndarray:
+        """The states (N, 17), a copy (column slices as in the module docstring)."""
+        return np.array(self._state)
+
+    @property
+    def positions(self) -> np.ndarray:
+        """``r_G`` (m, world ENU), (N, 3), a copy."""
+        return np.array(self._state[:, POSITION])
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """Velocities (m/s, world), (N, 3), a copy."""
+        return np.array(self._state[:, VELOCITY])
+
+    @property
+    def quaternions(self) -> np.ndarray:
+        """Attitudes ``[x, y, z, w]``, body to world, (N, 4), a copy."""
+        return np.array(self._state[:, QUATERNION])
+
+    @property
+    def body_rates(self) -> np.ndarray:
+        """Angular velocities (rad/s, body frame), (N, 3), a copy."""
+        return np.array(self._state[:, BODY_RATES])
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:
+        """Rotor speeds (rad/s), (N, 4), a copy."""
+        return np.array(self._state[:, ROTOR_SPEEDS])
+
+
+def _finite_vector(value: np.ndarray, size: int, name: str, batch: int | None = None
+                   ) -> np.ndarray:
     array = np.asarray(value, dtype=float)
-    if array.shape != (size,) or not np.isfinite(array).all():
-        raise ValueError(f'{name}: expected {size} finite numbers, got {value!r}')
+    shape = (size,) if batch is None else (batch, size)
+    if array.shape != shape or not np.isfinite(array).all():
+        what = f'{size} finite numbers' if batch is None else f'finite numbers of shape {shape}'
+        raise ValueError(f'{name}: expected {what}, got {value!r}')
     return array

@@ -29,6 +29,9 @@ SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
     PEER_TIMEOUT,
     ParamSpec('wait_for_nodes', LOOP_NODES, '',
               'nodes that must be up before step 0 is published', 'ours', kind=str, length=-1),
+    ParamSpec('wait_for_recorder', False, '',
+              'start only once the recorder says every recorded topic is matched '
+              '(/mcap_recorder/ready): no message before it is lost', 'ours', kind=bool),
 )
 
 SIM_NODE_PARAMS = PLANT_PARAMS + SIM_RUN_PARAMS
@@ -46,6 +49,7 @@ class SimRunConfig:
     stop_on_mission_complete: bool
     peer_timeout: float
     wait_for_nodes: tuple[str, ...]
+    wait_for_recorder: bool
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], owner: str = 'quad_sim_node'
@@ -53,4 +57,4 @@ class SimRunConfig:
         v = resolve(SIM_RUN_PARAMS, values, owner)
         return cls(seconds_to_ns(v['sampling_time']), v['lockstep'], v['realtime_factor'],
                    seconds_to_ns(v['max_duration']), v['stop_on_mission_complete'],
-                   v['peer_timeout'], tuple(v['wait_for_nodes']))
+                   v['peer_timeout'], tuple(v['wait_for_nodes']), v['wait_for_recorder'])

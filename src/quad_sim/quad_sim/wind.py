@@ -1,9 +1,28 @@
-"""Wind disturbance force F_G^d of Section 4.1: zero-mean Gaussian, truncated to eq. 3's bounds.
+"""Wind disturbance force F_G^d (N, world ENU): Section 4.1's model and two stress models.
 
-Each world axis is drawn independently (``Q`` is diagonal) from the normal law ``N(0, Q_ii)``
-conditioned on ``F^d_min,i <= F <= F^d_max,i`` -- by rejection, never by clipping, so the
-draw is exact and no probability piles up on the bounds. Two exact rejection samplers, the
-cheaper chosen per axis:
+All three stay inside eq. 3's bounds [F^d_min, F^d_max] exactly, are drawn from the seeded
+``numpy.random.Generator`` passed in (never the global one), and are sampled by the plant
+once per wind period and held in between (zero-order hold). ``wind_model`` selects one
+(:func:`make_wind`, :data:`WIND_MODELS`):
+
+- ``gaussian`` (the paper's, :class:`TruncatedGaussianWind`): a fresh zero-mean Gaussian
+  draw per period, covariance Q, truncated to the bounds (below).
+- ``gust`` (:class:`GustWind`): piecewise-constant gusts. At t = 0 and then every
+  ``GUST_HOLD_S`` = 10 s (``round(10 s / wind_period)`` periods) each axis takes a new
+  constant level drawn uniformly in [F^d_min,i, F^d_max,i); the paper mission (~33 s) meets
+  four levels, so both a constant push and steps inside the bounds. Q is not used.
+- ``slow`` (:class:`SlowWind`): a slowly varying force, per axis
+  ``F_i(t) = c_i + r_i (1/3) sum_m sin(2 pi t / P_m + phi_im)`` with
+  ``c = (F^d_max + F^d_min) / 2``, ``r = (F^d_max - F^d_min) / 2``, periods
+  ``SLOW_PERIODS_S`` = (60, 37, 23) s and phases phi_im uniform in [0, 2 pi) drawn once;
+  ``|sum / 3| <= 1`` keeps it inside the bounds (a final clip only guards the last ulp),
+  reaching them only when the three phases line up. Evaluated at the sample times
+  t = n wind_period. Q is not used.
+
+The Gaussian model: each world axis is drawn independently (``Q`` is diagonal) from the
+normal law ``N(0, Q_ii)`` conditioned on ``F^d_min,i <= F <= F^d_max,i`` -- by rejection,
+never by clipping, so the draw is exact and no probability piles up on the bounds. Two exact
+rejection samplers, the cheaper chosen per axis:
 
 - propose ``x ~ N(0, s^2)``, accept when inside ``[a, b]``; acceptance ``P = Phi(b/s) - Phi(a/s)``;
 - propose ``x ~ U[a, b]``, accept with probability ``exp(-x^2 / (2 s^2))``; acceptance
@@ -16,10 +35,26 @@ either way the acceptance is at least ``Phi(sqrt(2 pi)) - 1/2 ~ 0.49``, for any 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from quad_sim.plant_params import PlantConfig
+
 SQRT_TWO_PI = math.sqrt(2.0 * math.pi)
+WIND_MODELS = ('gaussian', 'gust', 'slow')
+"""Values of the plant's ``wind_model`` parameter (module docstring)."""
+GUST_HOLD_S = 10.0                    # s, duration of one gust level
+SLOW_PERIODS_S = (60.0, 37.0, 23.0)   # s, periods of the slow wind's three sinusoids
+
+
+class WindModel(Protocol):
+    """What the plant needs of a wind model: one force per wind period."""
+
+    def sample(self) -> np.ndarray:
+        """The next wind force F_G^d (N, 3, world ENU), inside the bounds."""
+        ...
 
 
 class TruncatedGaussianWind:
@@ -36,8 +71,7 @@ class TruncatedGaussianWind:
                              f'{high}')
         if (variance < 0.0).any():
             raise ValueError(f'expected covariance_diag >= 0, got {variance}')
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError(f'expected a numpy.random.Generator, got {type(rng).__name__}')
+        _check_rng(rng)
         self._rng = rng
         self._axes = [(float(a), float(b), math.sqrt(v)) for a, b, v in zip(low, high, variance)]
 
@@ -61,6 +95,86 @@ class TruncatedGaussianWind:
                 return x
 
 
+class GustWind:
+    """Piecewise-constant gusts, uniform inside the bounds, each held ``hold_s`` (docstring)."""
+
+    def __init__(self, force_min: np.ndarray, force_max: np.ndarray, period_s: float,
+                 rng: np.random.Generator, hold_s: float = GUST_HOLD_S) -> None:
+        """Bounds (N, 3), the sampling (wind) period and the gust duration (s, > 0)."""
+        self._low, self._high = _check_bounds(force_min, force_max)
+        _check_rng(rng)
+        if not (math.isfinite(period_s) and period_s > 0.0 and math.isfinite(hold_s)
+                and hold_s > 0.0):
+            raise ValueError(f'expected a positive period and hold, got {period_s!r} and '
+                             f'{hold_s!r}')
+        self._rng = rng
+        self._hold_samples = max(1, round(hold_s / period_s))
+        self._count = 0
+        self._level = np.zeros(3)
+
+    def sample(self) -> np.ndarray:
+        """The force of the next wind period (N, 3): a new level every ``hold`` samples."""
+        if self._count % self._hold_samples == 0:
+            self._level = np.array([self._rng.uniform(a, b) if a < b else a
+                                    for a, b in zip(self._low, self._high)])
+        self._count += 1
+        return self._level.copy()
+
+
+class SlowWind:
+    """Slowly varying force: three sinusoids per axis, random phases, inside the bounds."""
+
+    def __init__(self, force_min: np.ndarray, force_max: np.ndarray, period_s: float,
+                 rng: np.random.Generator, periods_s: tuple[float, ...] = SLOW_PERIODS_S
+                 ) -> None:
+        """Bounds (N, 3), the sampling (wind) period (s) and the sinusoids' periods (s)."""
+        self._low, self._high = _check_bounds(force_min, force_max)
+        _check_rng(rng)
+        if not (math.isfinite(period_s) and period_s > 0.0):
+            raise ValueError(f'expected a positive period, got {period_s!r}')
+        self._period_s = float(period_s)
+        self._frequencies = 2.0 * math.pi / np.asarray(periods_s, dtype=float)  # rad/s
+        self._phases = rng.uniform(0.0, 2.0 * math.pi, size=(3, len(periods_s)))  # rad
+        self._centre = 0.5 * (self._high + self._low)
+        self._radius = 0.5 * (self._high - self._low)
+        self._count = 0
+
+    def force_at(self, t: float) -> np.ndarray:
+        """F_G^d (N, 3) at time ``t`` (s)."""
+        waves = np.sin(self._frequencies * t + self._phases).mean(axis=1)
+        return np.clip(self._centre + self._radius * waves, self._low, self._high)
+
+    def sample(self) -> np.ndarray:
+        """The force at the next sample time n * period (N, 3)."""
+        force = self.force_at(self._count * self._period_s)
+        self._count += 1
+        return force
+
+
+def make_wind(model: str, force_min: np.ndarray, force_max: np.ndarray,
+              covariance_diag: np.ndarray, period_s: float,
+              rng: np.random.Generator) -> WindModel:
+    """The wind model named ``model`` (:data:`WIND_MODELS`), drawing from ``rng``."""
+    if model == 'gaussian':
+        return TruncatedGaussianWind(force_min, force_max, covariance_diag, rng)
+    if model == 'gust':
+        return GustWind(force_min, force_max, period_s, rng)
+    if model == 'slow':
+        return SlowWind(force_min, force_max, period_s, rng)
+    raise ValueError(f'wind model: expected one of {", ".join(WIND_MODELS)}, got {model!r}')
+
+
+def plant_wind(config: 'PlantConfig', rng: np.random.Generator | None = None) -> WindModel:
+    """The plant's wind: ``config.wind_model`` with its bounds, Q and period.
+
+    ``rng`` defaults to ``np.random.default_rng(config.seed)``, as every run seeds it.
+    """
+    return make_wind(config.wind_model, np.asarray(config.wind_force_min),
+                     np.asarray(config.wind_force_max), np.asarray(config.wind_covariance),
+                     config.wind_period_ns * 1e-9,
+                     np.random.default_rng(config.seed) if rng is None else rng)
+
+
 def truncated_gaussian_variance(sigma: float, low: float, high: float) -> float:
     """Variance (units of ``sigma``^2) of ``N(0, sigma^2)`` truncated to ``[low, high]``.
 
@@ -80,6 +194,19 @@ def truncated_gaussian_variance(sigma: float, low: float, high: float) -> float:
 
 def _std_normal_pdf(x: float) -> float:
     return math.exp(-0.5 * x * x) / SQRT_TWO_PI
+
+
+def _check_bounds(force_min: np.ndarray, force_max: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    low, high = _finite_triple(force_min, 'force_min'), _finite_triple(force_max, 'force_max')
+    if (low > high).any():
+        raise ValueError(f'expected force_min <= force_max per axis, got {low} and {high}')
+    return low, high
+
+
+def _check_rng(rng: np.random.Generator) -> None:
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f'expected a numpy.random.Generator, got {type(rng).__name__}')
 
 
 def _finite_triple(value: np.ndarray, name: str) -> np.ndarray:

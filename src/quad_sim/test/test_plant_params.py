@@ -19,7 +19,7 @@ def test_schema_covers_the_yaml_section_and_defaults_are_its_values(paper_values
     assert SHARED <= names
     for spec in PLANT_PARAMS:
         assert spec.default == paper_values[spec.name], spec.name
-        assert spec.unit or spec.name == 'seed', spec.name
+        assert spec.unit or spec.name in ('seed', 'wind_model'), spec.name  # no unit: a name
         assert spec.description and spec.source, spec.name
 
 
@@ -69,6 +69,8 @@ def test_defaults_alone_equal_the_yaml(paper_config):
     ({'initial_position': [0.0, 0.0, -0.1]}, 'initial_position'),
     ({'initial_position': [0.0, 0.0]}, 'initial_position'),
     ({'initial_yaw': 'north'}, 'initial_yaw'),
+    ({'wind_model': 'storm'}, 'wind_model'),           # not one of gaussian, gust, slow
+    ({'wind_model': 1}, 'wind_model'),
 ])
 def test_invalid_input_names_the_parameter_on_one_line(paper_values, overrides, parameter):
     with pytest.raises(ConfigError) as err:
@@ -83,3 +85,9 @@ def test_zero_width_wind_axis_and_zero_covariance_are_valid(paper_values):
                                       'wind_force_max': [0.2, 0.0, 0.15],
                                       'wind_covariance': [0.0, 0.01, 0.005625]})
     assert config.wind_force_min[1] == config.wind_force_max[1] == 0.0
+
+
+@pytest.mark.parametrize('model', ['gaussian', 'gust', 'slow'])
+def test_wind_model_is_one_of_three(paper_values, model):
+    assert PlantConfig.from_params({**paper_values, 'wind_model': model}).wind_model == model
+    assert PlantConfig.from_params({}).wind_model == 'gaussian'  # the paper's, by default

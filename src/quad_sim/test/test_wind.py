@@ -1,11 +1,16 @@
-"""Truncated Gaussian wind (Section 4.1, eq. 3): bounds, variance, determinism, degenerate axes."""
+"""Wind models: the truncated Gaussian (Section 4.1, eq. 3: bounds, variance, determinism,
+degenerate axes) and the gust and slow stress models (bounds, seeds, shape)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from quad_sim.wind import TruncatedGaussianWind, truncated_gaussian_variance
+from quad_sim.plant_params import PlantConfig
+from quad_sim.wind import (
+    GUST_HOLD_S, SLOW_PERIODS_S, WIND_MODELS, GustWind, SlowWind, TruncatedGaussianWind,
+    plant_wind, truncated_gaussian_variance)
+from quad_sim.wind import make_wind as make_wind_model
 
 DRAWS = 40_000
 
@@ -105,3 +110,101 @@ def test_invalid_arguments_raise(low, high, variance):
 def test_global_random_state_is_refused():
     with pytest.raises(TypeError):
         TruncatedGaussianWind(*(np.array(v) for v in PAPER), rng=np.random)
+
+
+# --- the stress models (gust, slow) and the factory --------------------------------------
+
+PERIOD = 0.1  # s, the paper config's wind period
+
+
+def model_draws(model, case, count, seed=0) -> np.ndarray:
+    low, high, variance = (np.array(v) for v in case)
+    wind = make_wind_model(model, low, high, variance, PERIOD, np.random.default_rng(seed))
+    return np.array([wind.sample() for _ in range(count)])
+
+
+@pytest.mark.parametrize('model', WIND_MODELS)
+@pytest.mark.parametrize('case', [PAPER, ASYMMETRIC], ids=['paper', 'asymmetric'])
+def test_every_model_stays_inside_the_bounds(model, case):
+    low, high = np.array(case[0]), np.array(case[1])
+    for seed in range(20):
+        samples = model_draws(model, case, 1200, seed)  # 120 s of wind: a long mission
+        assert (samples >= low).all() and (samples <= high).all(), (model, seed)
+
+
+@pytest.mark.parametrize('model', WIND_MODELS)
+def test_every_model_is_reproducible_by_seed(model):
+    np.testing.assert_array_equal(model_draws(model, PAPER, 600, seed=5),
+                                  model_draws(model, PAPER, 600, seed=5))
+    assert not np.array_equal(model_draws(model, PAPER, 600, seed=5),
+                              model_draws(model, PAPER, 600, seed=6))
+
+
+def test_plant_wind_uses_the_configured_model_and_seed():
+    for model, kind in zip(WIND_MODELS, (TruncatedGaussianWind, GustWind, SlowWind)):
+        config = PlantConfig.from_params({'wind_model': model, 'seed': 4})
+        wind = plant_wind(config)
+        assert isinstance(wind, kind)
+        again = plant_wind(config, np.random.default_rng(4))
+        np.testing.assert_array_equal([wind.sample() for _ in range(50)],
+                                      [again.sample() for _ in range(50)])
+    # the gaussian default draws exactly what the paper's model drew before it was selectable
+    gaussian = plant_wind(PlantConfig.from_params({'seed': 9}))
+    np.testing.assert_array_equal([gaussian.sample() for _ in range(50)], draws(PAPER, 50, 9))
+
+
+def test_gusts_are_constant_levels_held_ten_seconds():
+    samples = model_draws('gust', PAPER, 350)
+    hold = round(GUST_HOLD_S / PERIOD)
+    levels = samples[::hold]
+    for i, level in enumerate(levels):
+        held = samples[i * hold:(i + 1) * hold]
+        np.testing.assert_array_equal(held, np.broadcast_to(level, held.shape))
+    assert len({tuple(level) for level in levels}) == len(levels)  # a new level each time
+    # uniform inside the box: over many missions the levels fill it, mean ~ the centre
+    firsts = np.array([model_draws('gust', PAPER, 1, seed)[0] for seed in range(2000)])
+    half_width = np.array(PAPER[1])
+    # uniform on [-a, a]: mean 0 with standard error a / sqrt(3 n); 5 of them
+    np.testing.assert_array_less(np.abs(firsts.mean(axis=0)),
+                                 5.0 * half_width / np.sqrt(3.0 * len(firsts)))
+    assert (np.abs(firsts).max(axis=0) > 0.98 * half_width).all()
+
+
+def test_slow_wind_is_slow_and_uses_its_range():
+    low, high = np.array(PAPER[0]), np.array(PAPER[1])
+    radius = 0.5 * (high - low)
+    samples = model_draws('slow', PAPER, 1200)
+    # |dF/dt| <= r * (1/3) sum 2 pi / P_m: per 0.1 s sample at most that times 0.1 s
+    rate_bound = radius * np.mean([2.0 * np.pi / p for p in SLOW_PERIODS_S]) * PERIOD
+    steps = np.abs(np.diff(samples, axis=0))
+    np.testing.assert_array_less(steps, np.broadcast_to(rate_bound + 1e-15, steps.shape))
+    # over two minutes it sweeps a good part of the box, not a constant
+    assert (samples.max(axis=0) - samples.min(axis=0) > 0.5 * radius).all()
+    # the formula of the module docstring, by hand, at t = 12.3 s
+    wind = SlowWind(low, high, PERIOD, np.random.default_rng(3))
+    phases = np.random.default_rng(3).uniform(0.0, 2.0 * np.pi, size=(3, 3))
+    t = 12.3
+    by_hand = [0.5 * (high[i] + low[i]) + radius[i] * np.mean(
+        [np.sin(2.0 * np.pi * t / p + phases[i, m]) for m, p in enumerate(SLOW_PERIODS_S)])
+        for i in range(3)]
+    np.testing.assert_allclose(wind.force_at(t), by_hand, rtol=0, atol=1e-15)
+
+
+def test_stress_models_on_degenerate_axes_stay_on_them():
+    low, high = np.array([-0.2, 0.0, 0.1]), np.array([0.2, 0.0, 0.1])  # y: zero width
+    for model in ('gust', 'slow'):
+        wind = make_wind_model(model, low, high, np.zeros(3), PERIOD, np.random.default_rng(1))
+        samples = np.array([wind.sample() for _ in range(300)])
+        np.testing.assert_array_equal(samples[:, 1:], np.tile([0.0, 0.1], (300, 1)))
+
+
+def test_unknown_model_and_bad_arguments_raise():
+    with pytest.raises(ValueError, match='expected one of gaussian, gust, slow'):
+        make_wind_model('storm', *(np.array(v) for v in PAPER), PERIOD,
+                        np.random.default_rng(0))
+    with pytest.raises(ValueError):
+        GustWind(np.array([0.1, 0, 0]), np.array([0.0, 0, 0]), PERIOD, np.random.default_rng(0))
+    with pytest.raises(ValueError):
+        SlowWind(np.array(PAPER[0]), np.array(PAPER[1]), 0.0, np.random.default_rng(0))
+    with pytest.raises(TypeError):
+        GustWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, rng=np.random)

@@ -3,6 +3,8 @@
 torque = sat(K_p e - K_d omega), with e the rotation (rad, body frame) that takes the
 measured attitude to the setpoint and omega the body rates (rad/s); each body axis is
 saturated at ``torque_limit`` (N m). The thrust setpoint (N) passes through unchanged.
+Attitudes (4,) and rates (3,), or batches (N, 4) and (N, 3) with the same float operations
+per row.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
     the short way round.
     """
     q_e = quat_multiply(quat_conjugate(attitude), setpoint)
-    return (2.0 if q_e[3] >= 0.0 else -2.0) * q_e[:3]
+    return np.where(q_e[..., 3:] >= 0.0, 2.0, -2.0) * q_e[..., :3]
 
 
 ATTITUDE_NODE_PARAMS = ATTITUDE_PARAMS + (SAMPLING_TIME, LOCKSTEP, PEER_TIMEOUT)
@@ -82,7 +84,10 @@ class AttitudePD:
 
     def torque(self, attitude: np.ndarray, body_rates: np.ndarray,
                setpoint: np.ndarray) -> np.ndarray:
-        """Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint."""
+        """Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint.
+
+        One attitude (4,) or a batch (N, 4) with rates (N, 3) and setpoints (N, 4).
+        """
         c = self.config
         raw = c.kp * attitude_error(attitude, setpoint) - c.kd * np.asarray(body_rates)
         return np.clip(raw, -c.torque_limit, c.torque_limit)

@@ -2,6 +2,11 @@
 
 Units: positions m, velocities m/s, control input u m/s^2, forces N, time steps in samples
 of the sampling time T (s). All vectors are in the ground frame S_G (ENU, z up).
+
+Every function takes one mission's vectors (x (6,), u (3,), ...) or a batch with leading
+axes (x (N, 6), k_start (N,), ...), the components on the last axis; the matrix products are
+written out element-wise (:func:`quad_common.vectors.matvec_last`), so row i of a batch is
+bit for bit the single call on row i.
 """
 
 from __future__ import annotations
@@ -10,6 +15,8 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
+
+from quad_common.vectors import matvec_last
 
 I3 = np.eye(3)
 Z3 = np.zeros((3, 3))
@@ -37,7 +44,7 @@ class DiscreteModel:
 
     def step(self, x: np.ndarray, u: np.ndarray, f: np.ndarray) -> np.ndarray:
         """x_{k+1} = A x_k + B u_k + f_k (eq. 6)."""
-        return self.A @ x + self.B @ u + f
+        return matvec_last(self.A, x) + matvec_last(self.B, u) + f
 
 
 @dataclass(frozen=True)
@@ -61,31 +68,37 @@ class DisturbanceBounds:
 
 def reference_state(waypoint: np.ndarray) -> np.ndarray:
     """x_bar = [w_j^T 0 0 0]^T (below eq. 12)."""
-    return np.concatenate([np.asarray(waypoint, dtype=float), np.zeros(3)])
+    waypoint = np.asarray(waypoint, dtype=float)
+    return np.concatenate([waypoint, np.zeros_like(waypoint)], axis=-1)
 
 
 def sliding_variable(x: np.ndarray, x_ref: np.ndarray) -> np.ndarray:
     """s_k = sigma^T (x_k - x_bar_k) (eq. 12), m."""
-    return SIGMA.T @ (x - x_ref)
+    return matvec_last(SIGMA.T, np.asarray(x, dtype=float) - x_ref)
 
 
-def reaching_reference(k: int, k_start: int, s_0: np.ndarray,
+def reaching_reference(k: int | np.ndarray, k_start: int | np.ndarray, s_0: np.ndarray,
                        convergence_steps: np.ndarray) -> np.ndarray:
-    """s_bar_k of eq. 21: linear from s_0 at k = k_start to 0 at k = k_start + tau, then 0."""
+    """s_bar_k of eq. 21: linear from s_0 at k = k_start to 0 at k = k_start + tau, then 0.
+
+    ``k`` and ``k_start`` are ticks, or arrays of the batch shape of ``s_0`` (..., 3).
+    """
     tau = np.asarray(convergence_steps, dtype=float)
-    remaining = tau + k_start - k
+    remaining = tau + np.asarray(k_start)[..., None] - np.asarray(k)[..., None]
     return np.where(remaining > 0.0, remaining / tau * s_0, 0.0)
 
 
 def control_input(model: DiscreteModel, x: np.ndarray, x_ref_next: np.ndarray,
                   s_bar_next: np.ndarray, d_0: np.ndarray) -> np.ndarray:
     """u_k = (sigma^T B)^-1 [s_bar_{k+1} - sigma^T A x_k + sigma^T x_bar_{k+1} - d_0] (eq. 23)."""
-    rhs = s_bar_next - SIGMA.T @ model.A @ x + SIGMA.T @ x_ref_next - d_0
-    return np.linalg.solve(SIGMA.T @ model.B, rhs)
+    rhs = (s_bar_next - matvec_last(SIGMA.T @ model.A, x) + matvec_last(SIGMA.T, x_ref_next)
+           - d_0)
+    # a stack of right-hand sides (..., 3, 1): LAPACK solves each as it solves a single one
+    return np.linalg.solve(SIGMA.T @ model.B, rhs[..., None])[..., 0]
 
 
 def force_command(u: np.ndarray, mass: float, gravity: float) -> np.ndarray:
-    """F_bar = m (u_k - g_G) with g_G = [0, 0, -g] (eq. 5), N."""
+    """F_bar = m (u_k - g_G) with g_G = [0, 0, -g] (eq. 5), N; u (3,) or (..., 3)."""
     return mass * (np.asarray(u, dtype=float) + np.array([0.0, 0.0, gravity]))
 
 

@@ -2,6 +2,8 @@
 
 At a guidance tick t it waits for ``/quad/pose``, ``/quad/twist`` and ``/waypoints/active``
 all stamped t, then publishes the attitude and thrust setpoints, s_k and u_k, stamped t.
+With ``controller: pid`` the cascaded PID baseline (``cascaded_pid.py``) computes them
+instead, through the same topics (s_k = (r - w_j) + v for comparison, u_k = its a_sp).
 """
 
 from __future__ import annotations
@@ -20,21 +22,21 @@ from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
+from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS, GuidanceSetup, make_guidance
 from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
-from smc_guidance.guidance_params import GUIDANCE_PARAMS, GuidanceConfig
 
 NODE_NAME = 'smc_guidance_node'
 
 
 class SmcGuidanceNode(GraphNode):
-    """Thin ROS shell around :class:`SmcGuidance`."""
+    """Thin ROS shell around :class:`SmcGuidance` (or, ``controller: pid``, ``CascadedPid``)."""
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.params = ParameterBinding(
-            self, GUIDANCE_PARAMS, lambda v: GuidanceConfig.from_params(v, NODE_NAME),
+            self, GUIDANCE_NODE_PARAMS, lambda v: GuidanceSetup.from_params(v, NODE_NAME),
             on_change=self.on_new_parameters)
-        self.guidance = SmcGuidance(self.params.config)
+        self.guidance = make_guidance(self.params.config)
         self.period_ns = seconds_to_ns(self.params.config.sampling_time)
         self.inputs = StampedInputs(('pose', 'twist', 'waypoint'))
         self.last_tick_ns = -1
@@ -52,17 +54,33 @@ class SmcGuidanceNode(GraphNode):
                                  self.on_twist), INPUT_QOS, raw=True)
         self.create_subscription(PointStamped, topics.ACTIVE_WAYPOINT, at_ticks(
             PointStamped, period, self.on_waypoint), INPUT_QOS, raw=True)
-        bounds = self.guidance.bounds
-        self.get_logger().info(f'T = {self.params.config.sampling_time:g} s, delta_d = '
-                               f'{np.round(bounds.delta_d, 6).tolist()} m, d_0 = '
-                               f'{np.round(bounds.d_0, 6).tolist()} m')
+        self.log_controller()
 
-    def on_new_parameters(self, config: GuidanceConfig) -> None:
-        if seconds_to_ns(config.sampling_time) != self.period_ns:
+    def log_controller(self) -> None:
+        setup = self.params.config
+        if isinstance(self.guidance, SmcGuidance):
+            bounds = self.guidance.bounds
+            self.get_logger().info(f'controller smc, T = {setup.sampling_time:g} s, delta_d = '
+                                   f'{np.round(bounds.delta_d, 6).tolist()} m, d_0 = '
+                                   f'{np.round(bounds.d_0, 6).tolist()} m')
+        else:
+            pid = setup.pid
+            self.get_logger().info(
+                f'controller pid, T = {setup.sampling_time:g} s, K_p = '
+                f'{pid.position_gain.tolist()} 1/s, K_v = {pid.velocity_gain.tolist()} 1/s, '
+                f'K_i = {pid.integral_gain.tolist()} 1/s^2, K_d = '
+                f'{pid.derivative_gain.tolist()}, speed limits xy/up/down = '
+                f'{pid.max_horizontal_speed:g}/{pid.max_climb_rate:g}/'
+                f'{pid.max_descent_rate:g} m/s')
+
+    def on_new_parameters(self, setup: GuidanceSetup) -> None:
+        if seconds_to_ns(setup.sampling_time) != self.period_ns:
             self.get_logger().warn('sampling_time changed: ticks follow the new period')
-            self.period_ns = seconds_to_ns(config.sampling_time)
-        self.guidance = SmcGuidance(config)
-        self.get_logger().info('new parameters: a fresh reaching phase starts at the next tick')
+            self.period_ns = seconds_to_ns(setup.sampling_time)
+        self.guidance = make_guidance(setup)
+        self.get_logger().info('new parameters: a fresh reaching phase (PID: a zero integrator) '
+                               'starts at the next tick')
+        self.log_controller()
 
     def on_pose(self, t: int, msg: PoseStamped) -> None:
         self.store('pose', t, xyz(msg.pose.position))
@@ -95,7 +113,11 @@ class SmcGuidanceNode(GraphNode):
                                                vector=vector3([0.0, 0.0, c.thrust])))
         self.attitude_pub.publish(QuaternionStamped(header=world,
                                                     quaternion=quaternion(c.attitude)))
-        if c.new_phase is not None:
+        if c.new_phase is not None and not c.new_phase.condition_22:  # the PID: no (22)
+            self.get_logger().info(
+                f'pursuing {c.new_phase.waypoint.tolist()} from k = {c.k}, '
+                f's = {np.round(c.new_phase.s_0, 4).tolist()} m')
+        elif c.new_phase is not None:
             verdicts = ', '.join(v.value for v in c.new_phase.condition_22)
             self.get_logger().info(
                 f'reaching phase towards {c.new_phase.waypoint.tolist()} from k = {c.k}, '

@@ -40,7 +40,9 @@ class WaypointManagerNode(GraphNode):
         self.sequencer = WaypointSequencer(config)
         self.period_ns = seconds_to_ns(config.sampling_time)
         self.inputs = StampedInputs(('pose', 'twist'))
-        self.active_pub = self.create_publisher(PointStamped, topics.ACTIVE_WAYPOINT, LATCHED_QOS)
+        # A per-tick stream (TRANSIENT_LOCAL like every publisher here): its history lets a
+        # recorder that matched late still get the first ticks.
+        self.active_pub = self.create_publisher(PointStamped, topics.ACTIVE_WAYPOINT, STREAM_QOS)
         self.status_pub = self.create_publisher(DiagnosticArray, topics.MISSION_STATUS,
                                                 STREAM_QOS)
         self.path_pub = self.create_publisher(Path, topics.PATH, LATCHED_QOS)

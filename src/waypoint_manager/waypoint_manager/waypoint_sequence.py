@@ -6,6 +6,11 @@ detected at k_j = k and w_{j+1} becomes active (at most one switch per tick). Th
 waypoint w_q stays active for good (hover). The mission is complete once w_q has been
 detected and the vehicle has stayed inside its sphere slower than ``settle_speed`` (m/s)
 for ``settle_time`` (s).
+
+:class:`WaypointSequencerBatch` is the same state machine for N missions at once (the
+vectorised Monte Carlo), with arrays in place of the counters; both use
+:func:`in_detection_sphere` and :func:`settle_ticks_needed`, so a batch row judges as the
+single sequencer does, bit for bit.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ import numpy as np
 
 from quad_common.params import ConfigError, ParamSpec, resolve
 from quad_common.shared_params import SAMPLING_TIME
+from quad_common.vectors import norm_last
 
 WAYPOINT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('waypoints',
@@ -57,6 +63,22 @@ class WaypointConfig:
                    v['settle_time'])
 
 
+def in_detection_sphere(position: np.ndarray, waypoint: np.ndarray,
+                        radius: float) -> np.ndarray:
+    """Eq. 19: y_k in the closed ball of radius lambda (m) around w_j; (3,) or (..., 3)."""
+    return norm_last(np.asarray(position, dtype=float) - waypoint) <= radius
+
+
+def is_slow(velocity: np.ndarray, settle_speed: float) -> np.ndarray:
+    """|r_G dot| below ``settle_speed`` (m/s); (3,) or (..., 3)."""
+    return norm_last(np.asarray(velocity, dtype=float)) < settle_speed
+
+
+def settle_ticks_needed(config: WaypointConfig) -> int:
+    """Ticks the vehicle must stay settled in the last sphere before the mission completes."""
+    return int(np.ceil(config.settle_time / config.sampling_time - 1e-9))  # 1e-9: float noise
+
+
 class WaypointSequencer:
     """The active waypoint w_j, the detection instants k_j and mission completion."""
 
@@ -66,8 +88,7 @@ class WaypointSequencer:
         self.detection_ticks: list[int] = []
         self.complete_tick: int | None = None
         self._settled_ticks = 0
-        self._settle_ticks_needed = int(np.ceil(
-            config.settle_time / config.sampling_time - 1e-9))  # 1e-9: float noise in T ratios
+        self._settle_ticks_needed = settle_ticks_needed(config)
 
     @property
     def active_waypoint(self) -> np.ndarray:
@@ -85,18 +106,74 @@ class WaypointSequencer:
 
     def judge(self, k: int, position: np.ndarray, velocity: np.ndarray) -> bool:
         """Apply eq. 19 to the state of tick ``k``; return True when w_j was detected now."""
-        inside = bool(np.linalg.norm(np.asarray(position) - self.active_waypoint)
-                      <= self.config.detection_radius)
+        inside = bool(in_detection_sphere(position, self.active_waypoint,
+                                          self.config.detection_radius))
         detected = inside and len(self.detection_ticks) == self.active_index
         if detected:
             self.detection_ticks.append(k)
             if not self.is_final:
                 self.active_index += 1
         if self.is_final and inside and len(self.detection_ticks) == len(self.config.waypoints):
-            slow = float(np.linalg.norm(velocity)) < self.config.settle_speed
+            slow = bool(is_slow(velocity, self.config.settle_speed))
             self._settled_ticks = self._settled_ticks + 1 if slow else 0
             if self.complete_tick is None and self._settled_ticks > self._settle_ticks_needed:
                 self.complete_tick = k
         else:
             self._settled_ticks = 0
+        return detected
+
+
+class WaypointSequencerBatch:
+    """:class:`WaypointSequencer` for N missions at once; every counter is an (N,) array.
+
+    ``detection_ticks`` is (N, q) with -1 where w_j is not detected yet, ``complete_tick``
+    (N,) with -1 while incomplete. :meth:`judge` applies the single sequencer's rules to
+    each row; rows are independent.
+    """
+
+    def __init__(self, config: WaypointConfig, n: int) -> None:
+        self.config = config
+        self.n = int(n)
+        q = len(config.waypoints)
+        self.active_index = np.zeros(self.n, dtype=np.int64)
+        self.detected_count = np.zeros(self.n, dtype=np.int64)
+        self.detection_ticks = np.full((self.n, q), -1, dtype=np.int64)
+        self.complete_tick = np.full(self.n, -1, dtype=np.int64)
+        self._settled_ticks = np.zeros(self.n, dtype=np.int64)
+        self._settle_ticks_needed = settle_ticks_needed(config)
+
+    @property
+    def active_waypoint(self) -> np.ndarray:
+        """w_j of every mission, m, (N, 3)."""
+        return self.config.waypoints[self.active_index]
+
+    @property
+    def complete(self) -> np.ndarray:
+        """(N,) bool: the mission is complete."""
+        return self.complete_tick >= 0
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the missions ``rows`` (indices, in their order): the batch shrinks."""
+        rows = np.asarray(rows, dtype=np.intp)
+        for name in ('active_index', 'detected_count', 'detection_ticks', 'complete_tick',
+                     '_settled_ticks'):
+            setattr(self, name, getattr(self, name)[rows])
+        self.n = len(rows)
+
+    def judge(self, k: int, positions: np.ndarray, velocities: np.ndarray) -> np.ndarray:
+        """Eq. 19 on the states of tick ``k`` ((N, 3) each); returns (N,) bool: detected now."""
+        q = len(self.config.waypoints)
+        inside = in_detection_sphere(positions, self.active_waypoint,
+                                     self.config.detection_radius)
+        detected = inside & (self.detected_count == self.active_index)
+        rows = np.flatnonzero(detected)
+        self.detection_ticks[rows, self.active_index[rows]] = k
+        self.detected_count += detected
+        self.active_index += detected & (self.active_index < q - 1)
+        settling = (self.active_index == q - 1) & inside & (self.detected_count == q)
+        slow = is_slow(velocities, self.config.settle_speed)
+        self._settled_ticks = np.where(settling & slow, self._settled_ticks + 1, 0)
+        done = (settling & (self.complete_tick < 0)
+                & (self._settled_ticks > self._settle_ticks_needed))
+        self.complete_tick[done] = k
         return detected

@@ -1,0 +1,310 @@
+"""The paper's figures (Figs. 3-8) and two more, for one flight, as PNG files (matplotlib).
+
+Made with :class:`matplotlib.figure.Figure` directly (no pyplot, no GUI backend: the Agg
+renderer writes the PNG), at 120 dpi. Units: m, m/s, m/s^2, N, s of sim time. Each function
+takes the :class:`~mission_analysis.flight_record.FlightRecord` and the metrics dict of
+:func:`mission_analysis.metrics.compute_metrics` and returns the figure;
+:func:`write_figures` saves them all.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from mission_analysis.flight_record import FlightRecord
+from mission_analysis.path_metrics import segment_of_states
+
+DPI = 120
+AXES = ('x', 'y', 'z')
+AXIS_LABELS = ('$X_G$', '$Y_G$', '$Z_G$')
+
+
+def _seconds(t_ns: np.ndarray) -> np.ndarray:
+    return np.asarray(t_ns, dtype=float) / 1e9
+
+
+def _phase_colour(j: int) -> str:
+    return f'C{j % 10}'
+
+
+def _detection_lines(ax: Axes, metrics: dict, label: bool) -> None:
+    """Dotted vertical lines at the waypoint detections, named w_j on the top axes."""
+    for w in metrics['waypoints']:
+        if w['detected_time_s'] is None:
+            continue
+        ax.axvline(w['detected_time_s'], color='0.6', linestyle=':', linewidth=1)
+        if label:
+            ax.annotate(f"w{w['index']}", (w['detected_time_s'], 1.0), xycoords=('data',
+                        'axes fraction'), xytext=(2, -10), textcoords='offset points',
+                        fontsize=8, color='0.35')
+
+
+def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
+    """Fig. 3: the 3D path flown (blue) against the reference polyline (dashed red), the
+    waypoints as stars, the last one red."""
+    m = record.mission
+    fig = Figure(figsize=(8.0, 6.5), layout='constrained')
+    ax = fig.add_subplot(projection='3d')
+    reference = np.vstack([m.start_position, m.waypoints])
+    ax.plot(*record.position.T, color='tab:blue', linewidth=1.6, label='path flown')
+    ax.plot(*reference.T, color='red', linestyle='--', linewidth=1.2,
+            label='reference $\\bar{r}$ (segments)')
+    ax.scatter(*m.waypoints[:-1].T, marker='*', s=180, color='tab:orange',
+               edgecolor='black', depthshade=False, label='waypoints $w_j$', zorder=5)
+    ax.scatter(*m.waypoints[-1], marker='*', s=240, color='red', edgecolor='black',
+               depthshade=False, label=f'last waypoint $w_{{{len(m.waypoints)}}}$', zorder=5)
+    ax.scatter(*m.start_position, marker='o', s=40, color='black', depthshade=False,
+               label='start')
+    for j, w in enumerate(m.waypoints):
+        ax.text(w[0], w[1], w[2] + 0.15, f'w{j + 1}', fontsize=9)
+    span = np.ptp(np.vstack([reference, record.position]), axis=0)
+    ax.set_box_aspect(np.maximum(span, 0.2 * span.max()))
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('y (m)')
+    ax.set_zlabel('z (m)')
+    ax.view_init(elev=22, azim=-62)
+    deviation = metrics['path_deviation']
+    ax.set_title(f"Fig. 3: 3D path; distance to the reference RMS {deviation['rms_m']:.3f} m, "
+                 f"max {deviation['max_m']:.3f} m; largest overshoot "
+                 f"{metrics['max_overshoot_m'] or 0.0:.3f} m", fontsize=10)
+    ax.legend(loc='upper left', fontsize=8)
+    return fig
+
+
+def _sliding_line(ax: Axes, delta: float, band: bool) -> None:
+    """The line s = e + v = 0 across the axes' current limits, and the band |s| <= delta."""
+    (low, high), y_limits = ax.get_xlim(), ax.get_ylim()
+    e = np.array([low, high])
+    ax.plot(e, -e, color='black', linestyle='--', linewidth=1.0,
+            label='sliding line $s = 0$ ($v = -e$)')
+    if band:
+        ax.fill_between(e, -e - delta, -e + delta, color='0.5', alpha=0.3, linewidth=0,
+                        label=f'band $|s| \\leq \\delta_d$ = {delta:.4f} m')
+    ax.set_xlim(low, high)
+    ax.set_ylim(*y_limits)
+
+
+def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
+    """Figs. 4-6: phase plane of one axis, position error e = r^i - w_j^i (m) against the
+    velocity v^i (m/s), one colour per reaching phase (segment to w_j), with the sliding line
+    s^i = e + v = 0 (v = -e: in error coordinates the same line for every phase). Right: the
+    states within 1.2 lambda of w_j, where they slide, with the band |s^i| <= delta_d^i."""
+    fig = Figure(figsize=(12.0, 5.2), layout='constrained')
+    whole, near = fig.subplots(1, 2, width_ratios=[1.5, 1.0])
+    segment = segment_of_states(record)
+    waypoints = record.mission.waypoints
+    delta = record.mission.delta_d[axis]
+    error = record.position[:, axis] - waypoints[segment, axis]
+    velocity = record.velocity[:, axis]
+    zoom = 1.2 * record.mission.detection_radius
+    for ax in (whole, near):
+        for j in np.unique(segment):
+            mask = segment == j
+            ax.plot(error[mask], velocity[mask], color=_phase_colour(j), linewidth=1.3,
+                    label=f'to w{j + 1}')
+            ax.plot(error[mask][0], velocity[mask][0], 'o', color=_phase_colour(j),
+                    markersize=5)
+        ax.axhline(0.0, color='0.7', linewidth=0.8)
+        ax.axvline(0.0, color='0.7', linewidth=0.8)
+        ax.grid(True, alpha=0.4)
+        ax.set_xlabel(f'position error $e = r^{axis + 1} - w_j^{axis + 1}$ (m)')
+        ax.set_ylabel(f'velocity $v^{axis + 1}$ (m/s)')
+    whole.margins(0.05)
+    whole.autoscale_view()
+    _sliding_line(whole, delta, band=False)
+    whole.legend(fontsize=8, loc='best')
+    whole.set_title('whole flight (o = start of a phase)', fontsize=10)
+    close = np.abs(error) <= zoom
+    v_close = velocity[close] if close.any() else np.zeros(1)
+    near.set_xlim(-zoom, zoom)
+    near.set_ylim(min(v_close.min(), -zoom) - 0.03, max(v_close.max(), zoom) + 0.03)
+    _sliding_line(near, delta, band=True)
+    handles, labels = near.get_legend_handles_labels()
+    near.legend(handles[-2:], labels[-2:], fontsize=8, loc='upper right')
+    near.set_title(f'within {zoom:.1f} m of $w_j$: sliding', fontsize=10)
+    fig.suptitle(f'Fig. {4 + axis}: phase plane, {AXIS_LABELS[axis]} direction')
+    return fig
+
+
+def fig7_landing_band(record: FlightRecord, metrics: dict) -> Figure:
+    """Fig. 7: the landing (the reaching phase towards the last waypoint w_q, then the hover
+    there), s^3 and s_bar^3 against time; right, the ticks after s_bar^3 reached 0 with the
+    band s^3 = +-delta_d^3 (Section 4.2)."""
+    delta = record.mission.delta_d[2]
+    target = len(record.mission.waypoints)
+    mask = record.active_index == target - 1
+    t = _seconds(record.tick_t_ns[mask])
+    s = record.sliding_surface[mask, 2]
+    s_bar = record.reaching_reference[mask, 2]
+    fig = Figure(figsize=(11.0, 4.8), layout='constrained')
+    left, right = fig.subplots(1, 2)
+    fig.suptitle('Fig. 7: landing detail, sliding variable $s^3$ and the band '
+                 '$|s^3| \\leq \\delta_d^3$')
+    if not mask.any():
+        for ax in (left, right):
+            ax.text(0.5, 0.5, f'the record ends before w{target} became active:\nno landing '
+                    f'in it', transform=ax.transAxes, ha='center', va='center')
+            ax.set_axis_off()
+        return fig
+    left.step(t, s, where='post', color='tab:red', label='$s^3_k$')
+    left.step(t, s_bar, where='post', color='black', linestyle='--', label='$\\bar{s}^3_k$')
+    left.set_title(f'landing phase towards w{target}: $s^3$ and its reference')
+    settled = s_bar == 0.0
+    if settled.any():
+        left.axvspan(t[settled][0], t[-1], color='tab:green', alpha=0.12,
+                     label='$\\bar{s}^3 = 0$ (right)')
+        ts, ss = t[settled], s[settled]
+        out = np.abs(ss) > delta
+        right.plot(ts, ss, color='tab:red', linewidth=1.0)
+        right.plot(ts[~out], ss[~out], 'o', color='tab:red', markersize=4,
+                   label='$s^3_k$ inside the band')
+        right.plot(ts[out], ss[out], 'x', color='black', markersize=6,
+                   label=f'outside: {int(out.sum())} of {len(ss)} ticks')
+        right.axhspan(-delta, delta, color='tab:green', alpha=0.15)
+        for sign in (1.0, -1.0):
+            right.axhline(sign * delta, color='black', linewidth=1.4,
+                          label=(f'$\\pm\\delta_d^3$ = $\\pm${delta:.4f} m' if sign > 0
+                                 else None))
+        right.axhline(ss.mean(), color='tab:red', linestyle=':', linewidth=1.2,
+                      label=f'mean {ss.mean():+.4f} m')
+        span = max(np.abs(ss).max(), delta)
+        right.set_ylim(min(ss.min(), -delta) - 0.15 * span, max(ss.max(), delta) + 0.45 * span)
+        right.set_title(f'after $\\bar{{s}}^3$ reached 0: max $|s^3|/\\delta_d^3$ = '
+                        f'{np.abs(ss).max() / delta:.2f}')
+        right.legend(fontsize=8, loc='upper center', ncol=2)
+    else:
+        right.text(0.5, 0.5, '$\\bar{s}^3$ never reached 0 in this phase',
+                   transform=right.transAxes, ha='center')
+    for ax in (left, right):
+        ax.set_xlabel('time (s)')
+        ax.set_ylabel('$s^3$ (m)')
+        ax.grid(True, alpha=0.4)
+    left.legend(fontsize=8, loc='best')
+    return fig
+
+
+def _three_axes(title: str, ylabel: str) -> tuple[Figure, np.ndarray]:
+    fig = Figure(figsize=(10.0, 7.5), layout='constrained')
+    axes = fig.subplots(3, 1, sharex=True)
+    fig.suptitle(title)
+    for i, ax in enumerate(axes):
+        ax.set_ylabel(f'{ylabel.format(i=i + 1, axis=AXES[i])}')
+        ax.grid(True, alpha=0.4)
+    axes[-1].set_xlabel('time (s)')
+    return fig, axes
+
+
+def _figure_legend(fig: Figure, axes: np.ndarray) -> None:
+    """One legend for the three axes, above the top one (each label once)."""
+    labelled: dict[str, object] = {}
+    for ax in axes:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            labelled.setdefault(label, handle)
+    axes[0].legend(list(labelled.values()), list(labelled), loc='lower center',
+                   bbox_to_anchor=(0.5, 1.0), ncol=len(labelled), fontsize=9, frameon=False)
+
+
+def fig8_control_inputs(record: FlightRecord, metrics: dict) -> Figure:
+    """Fig. 8: u_k (eq. 23) per axis against time, the applied u where a limit changed it,
+    and the configured bounds +-limit_i (black)."""
+    m = record.mission
+    limited = metrics['limits']['any']['ticks']
+    state = (f'ticks at a limit: {limited} of {len(record.tick_t_ns)}' if m.has_limits
+             else 'no limits configured')
+    fig, axes = _three_axes(f'Fig. 8: control inputs $u_k$ (eq. 23), {state}',
+                            '$u^{i}$ {axis} (m/s$^2$)')
+    t = _seconds(record.tick_t_ns)
+    for i, ax in enumerate(axes):
+        ax.step(t, record.control_input[:, i], where='post', color='tab:blue',
+                label='$u_k$ (eq. 23)')
+        if limited:
+            ax.step(t, record.applied_control_input[:, i], where='post', color='tab:orange',
+                    linestyle='--', label='applied (after limits)')
+        if m.control_input_limit[i] > 0.0:
+            for sign in (1.0, -1.0):
+                ax.axhline(sign * m.control_input_limit[i], color='black', linewidth=1.4,
+                           label=None if sign < 0 else 'configured bound $\\pm$limit$_i$')
+        _detection_lines(ax, metrics, label=i == 0)
+    _figure_legend(fig, axes)
+    return fig
+
+
+def sliding_vs_reference(record: FlightRecord, metrics: dict) -> Figure:
+    """s_k (eq. 12) and s_bar_k (eq. 21) per axis against time."""
+    fig, axes = _three_axes('Sliding variable $s_k$ and its reaching reference '
+                            '$\\bar{s}_k$ (eq. 21)', '$s^{i}$ {axis} (m)')
+    t = _seconds(record.tick_t_ns)
+    for i, ax in enumerate(axes):
+        ax.step(t, record.sliding_surface[:, i], where='post', color='tab:red',
+                label=f'$s^{i + 1}_k$')
+        ax.step(t, record.reaching_reference[:, i], where='post', color='black',
+                linestyle='--', linewidth=1.0, label=f'$\\bar{{s}}^{i + 1}_k$')
+        _detection_lines(ax, metrics, label=i == 0)
+        ax.legend(fontsize=8, loc='lower right')
+    return fig
+
+
+def wind(record: FlightRecord, metrics: dict) -> Figure:
+    """The wind force F_G^d per axis (N) against time, with the plant's truncation bounds and,
+    when they differ, the bounds the guidance assumes (eq. 3)."""
+    m = record.mission
+    fig, axes = _three_axes('Wind force $F_G^d$ and its bounds (eq. 3)', '$F^d$ {axis} (N)')
+    t = _seconds(record.wind_t_ns)
+    for i, ax in enumerate(axes):
+        ax.step(t, record.wind_force[:, i], where='post', color='tab:blue', linewidth=0.9,
+                label='$F_G^d$ (applied)')
+        for k, bound in enumerate((m.wind_force_min[i], m.wind_force_max[i])):
+            ax.axhline(bound, color='black', linewidth=1.4,
+                       label='wind bounds (plant)' if k == 0 else None)
+        if not (np.array_equal(m.wind_force_min, m.disturbance_force_min)
+                and np.array_equal(m.wind_force_max, m.disturbance_force_max)):
+            for k, bound in enumerate((m.disturbance_force_min[i], m.disturbance_force_max[i])):
+                ax.axhline(bound, color='tab:gray', linestyle='--', linewidth=1.2,
+                           label='bounds the guidance assumes' if k == 0 else None)
+        ax.margins(y=0.12)
+    _figure_legend(fig, axes)
+    return fig
+
+
+def _phase_plane_of(axis: int) -> Callable[[FlightRecord, dict], Figure]:
+    return lambda record, metrics: phase_plane(record, metrics, axis)
+
+
+FIGURES: dict[str, Callable[[FlightRecord, dict], Figure]] = {
+    'fig3_path_3d.png': fig3_path_3d,
+    'fig4_phase_plane_x.png': _phase_plane_of(0),
+    'fig5_phase_plane_y.png': _phase_plane_of(1),
+    'fig6_phase_plane_z.png': _phase_plane_of(2),
+    'fig7_landing_band.png': fig7_landing_band,
+    'fig8_control_inputs.png': fig8_control_inputs,
+    'sliding_vs_reference.png': sliding_vs_reference,
+    'wind.png': wind,
+}
+"""File name -> figure function, in the order of the report."""
+
+CAPTIONS: dict[str, str] = {
+    'fig3_path_3d.png': 'Fig. 3: path flown against the reference polyline',
+    'fig4_phase_plane_x.png': 'Fig. 4: phase plane, x',
+    'fig5_phase_plane_y.png': 'Fig. 5: phase plane, y',
+    'fig6_phase_plane_z.png': 'Fig. 6: phase plane, z',
+    'fig7_landing_band.png': 'Fig. 7: landing detail with the band +-delta_d^3',
+    'fig8_control_inputs.png': 'Fig. 8: control inputs u_k',
+    'sliding_vs_reference.png': 's_k against s_bar_k',
+    'wind.png': 'wind force F_G^d',
+}
+
+
+def write_figures(record: FlightRecord, metrics: dict, out_dir: str | Path) -> list[Path]:
+    """Save every figure of :data:`FIGURES` into ``out_dir``; the paths written."""
+    out_dir = Path(out_dir)
+    written = []
+    for name, make in FIGURES.items():
+        fig = make(record, metrics)
+        fig.savefig(out_dir / name, dpi=DPI)
+        written.append(out_dir / name)
+    return written

@@ -1,0 +1,26 @@
+from setuptools import find_packages, setup
+
+package_name = 'mission_analysis'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='Smcwaypoint maintainers',
+    maintainer_email='maintainers@users.noreply.smcwaypoint.example',
+    description='Figures, metrics, Monte Carlo and baseline comparison of recorded missions',
+    license='Apache-2.0',
+    extras_require={'test': ['pytest']},
+    entry_points={
+        'console_scripts': [
+            'analyze = mission_analysis.analyze:main',
+            'monte_carlo = mission_analysis.monte_carlo:main',
+        ],
+    },
+)

@@ -1,0 +1,131 @@
+"""Sliding-band, condition (22), tilt, limit and chattering metrics with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mission_analysis import control_metrics as cm
+from quad_common.rotations import quat_multiply
+from smc_guidance.thrust_attitude import CommandLimits
+from synthetic_flights import make_mission, make_record, polyline_path
+
+DELTA = np.array([0.02, 0.02, 0.01])
+
+
+def test_band_violations_are_counted_exactly():
+    s_bar = np.array([[1.0, 0.0, 0.3], [0.5, 0.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0],
+                      [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    s = np.array([[1.0, 0.001, 0.3], [0.5, 0.05, 0.002], [0.01, -0.02, 0.0],
+                  [-0.03, 0.0, -0.011], [0.02, 0.0, 0.01], [0.019, 0.0, 0.0]])
+    result = cm.band_counts(s, s_bar, DELTA)
+    # x: 4 ticks with s_bar = 0; |s| = 0.01, 0.03, 0.02 (on the band: inside), 0.019
+    assert result['x'] == {'ticks': 4, 'inside': 3, 'outside': 1, 'fraction_inside': 0.75,
+                           'max_ratio': pytest.approx(1.5)}
+    # y: s_bar = 0 from the start (s_0 = 0): 6 ticks, one outside (0.05)
+    assert result['y']['ticks'] == 6 and result['y']['outside'] == 1
+    assert result['y']['max_ratio'] == pytest.approx(2.5)
+    assert result['z']['ticks'] == 5 and result['z']['outside'] == 1
+    assert result['z']['fraction_inside'] == 0.8
+
+
+def test_band_without_settled_ticks_has_no_fraction():
+    result = cm.band_counts(np.ones((3, 3)), np.ones((3, 3)), DELTA)
+    assert result['x'] == {'ticks': 0, 'inside': 0, 'outside': 0, 'fraction_inside': None,
+                           'max_ratio': None}
+
+
+@pytest.mark.parametrize('s_0, tau, delta, expected', [
+    ([0.0, 3.0, 0.5], [60, 60, 60], [0.021, 0.021, 0.021],
+     ['not applicable', 'satisfied', 'violated']),     # 3 / 0.042 = 71.4; 0.5 / 0.042 = 11.9
+    ([-3.0, 30.0, 1.0], [60, 60, 60], [0.021, 0.25, 0.0],
+     ['satisfied', 'violated', 'satisfied']),           # 30 / 0.5 = 60: not < 60; delta 0
+])
+def test_condition_22_verdicts(s_0, tau, delta, expected):
+    assert cm.condition_22(np.array(s_0), np.array(tau), np.array(delta)) == expected
+
+
+def test_condition_22_per_segment_uses_s_at_each_phase_start():
+    mission = make_mission([[0.0, 0.0, 3.0], [3.0, 0.0, 3.0]])
+    record = make_record(mission, polyline_path([[0, 0, 0], [0, 0, 3], [3, 0, 3]], 6.0))
+    s = np.zeros((len(record.tick_t_ns), 3))
+    switch = int(np.flatnonzero(np.diff(record.active_index))[0]) + 1
+    s[0] = [0.0, 0.0, -3.0]
+    s[switch] = [-3.0, 0.01, -0.5]
+    record.sliding_surface = s
+    result = cm.condition_22_per_segment(record)
+    assert [c['k_start'] for c in result] == [0, switch]
+    assert result[0]['verdict'] == ['not applicable', 'not applicable', 'satisfied']
+    assert result[1]['verdict'] == ['satisfied', 'violated', 'violated']
+    np.testing.assert_allclose(result[1]['bound_samples'],
+                               [3.0 / 0.042, 0.01 / 0.042, 0.5 / 0.0315])
+
+
+def quaternion(axis, angle):
+    axis = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    return np.concatenate([np.sin(angle / 2) * axis, [np.cos(angle / 2)]])
+
+
+def test_tilt_of_known_quaternions():
+    yaw = quaternion([0, 0, 1], 1.2)
+    roll = quaternion([1, 0, 0], np.radians(30))
+    yaw_then_roll = quat_multiply(yaw, roll)       # body z = R_yaw R_roll e_z: 30 deg
+    tilt = cm.tilt_rad(np.array([[0, 0, 0, 1.0], yaw, roll, quaternion([0, 1, 0], np.pi),
+                                 yaw_then_roll]))
+    np.testing.assert_allclose(np.degrees(tilt), [0.0, 0.0, 30.0, 180.0, 30.0], atol=1e-12)
+
+
+def test_total_variation_of_a_known_sequence():
+    u = np.array([[0.0, 0.0, 0.0], [1.0, -1.0, 2.0], [0.5, 0.0, 2.0]])
+    np.testing.assert_allclose(cm.total_variation(u), [1.5, 2.0, 2.0])
+    np.testing.assert_allclose(cm.total_variation(u, np.array([0, 0, 1])), [1.0, 1.0, 2.0])
+
+
+def limited_record(mission, u, u_applied):
+    n = len(u)
+    positions = np.zeros((10 * (n - 1) + 1, 3))
+    return make_record(mission, positions, control_input=np.asarray(u, dtype=float),
+                       applied_control_input=np.asarray(u_applied, dtype=float),
+                       active_index=np.zeros(n, dtype=int))
+
+
+def test_limit_fraction_on_a_known_clipping():
+    mission = make_mission([[0.0, 0.0, 1.0]], control_input_limit=np.array([0.5, 0.0, 0.0]))
+    u = np.array([[0.2, 0.1, 0.0], [0.7, 3.0, 0.0], [-0.9, 0.0, 1.0], [0.5, 0.0, 0.0]])
+    applied = u.copy()
+    applied[:, 0] = np.clip(u[:, 0], -0.5, 0.5)
+    record = limited_record(mission, u, applied)
+    result = cm.limit_usage(u, applied, record)
+    assert result['any'] == {'ticks': 2, 'fraction': 0.5, 'seconds': pytest.approx(0.2)}
+    assert result['u_bound_x']['ticks'] == 2 and result['u_bound']['ticks'] == 2
+    assert 'u_bound_y' not in result and 'tilt' not in result
+    assert result['configured']['control_input_limit_m_s2'] == [0.5, None, None]
+
+
+def test_limit_attribution_agrees_with_the_guidance_limiter():
+    """Random commands through the guidance's own limiter: every limit's tick count equals
+    the limiter's flags."""
+    limit = np.array([1.0, 0.8, 1.5])
+    mission = make_mission([[0.0, 0.0, 1.0]], control_input_limit=limit, max_tilt=0.08,
+                           thrust_min=9.0, thrust_max=11.0)
+    limiter = CommandLimits(limit, 0.08, 9.0, 11.0)
+    rng = np.random.default_rng(7)
+    u = rng.normal(0.0, 1.0, (400, 3))
+    applied, flags = [], []
+    for row in u:
+        ua, _, f = limiter.apply(row, mission.mass, mission.gravity)
+        applied.append(ua)
+        flags.append([f.control_input, f.tilt, f.thrust])
+    flags = np.array(flags)
+    result = cm.limit_usage(u, np.array(applied), limited_record(mission, u, applied))
+    assert result['u_bound']['ticks'] == flags[:, 0].sum() > 0
+    assert result['tilt']['ticks'] == flags[:, 1].sum() > 0
+    assert result['thrust']['ticks'] == flags[:, 2].sum() > 0
+    assert result['any']['ticks'] == flags.any(axis=1).sum()
+
+
+def test_no_limits_configured_reports_none_at_a_limit():
+    mission = make_mission([[0.0, 0.0, 1.0]])
+    u = np.array([[0.1, 0.0, 0.0], [0.0, 0.2, 0.0]])
+    result = cm.limit_usage(u, u + 1e-14, limited_record(mission, u, u + 1e-14))
+    assert result['any']['ticks'] == 0 and set(result) == {'configured', 'any'}

@@ -1,0 +1,126 @@
+"""Path metrics on synthetic flights with known answers: cross-track error, path deviation,
+overshoot, waypoint detection and the settle rule."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mission_analysis import path_metrics as pm
+from mission_analysis.metrics import compute_metrics, timing
+from synthetic_flights import make_mission, make_record, polyline_path
+
+
+def test_straight_path_along_the_segment_has_zero_cross_track_error():
+    mission = make_mission([[0.0, 0.0, 3.0]])
+    record = make_record(mission, polyline_path([[0, 0, 0], [0, 0, 3]], 6.0))
+    result = pm.cross_track(record)
+    assert result['rms_m'] < 1e-15 and result['max_m'] < 1e-15      # 0 to rounding
+    assert result['segments'][0]['states'] == len(record.position)
+
+
+def test_path_offset_by_0_3_m_has_rms_and_max_0_3_m():
+    mission = make_mission([[0.0, 0.0, 3.0]])
+    path = polyline_path([[0, 0, 0], [0, 0, 3]], 6.0) + [0.0, 0.3, 0.0]
+    result = pm.cross_track(make_record(mission, path))
+    np.testing.assert_allclose([result['rms_m'], result['max_m']], 0.3, rtol=1e-12)
+    np.testing.assert_allclose(result['segments'][0]['rms_m'], 0.3, rtol=1e-12)
+
+
+def test_corner_cut_counts_against_the_new_segment_not_against_the_polyline():
+    """Flown exactly along both segments: once w1 is detected (0.5 m short of it) the states
+    belong to the segment w1 -> w2, lambda = 0.5 m away at most; the polyline distance is 0."""
+    mission = make_mission([[0.0, 0.0, 3.0], [3.0, 0.0, 3.0]])
+    record = make_record(mission, polyline_path([[0, 0, 0], [0, 0, 3], [3, 0, 3]], 6.0))
+    result = pm.cross_track(record)
+    assert result['segments'][0]['max_m'] < 1e-15
+    np.testing.assert_allclose(result['segments'][1]['max_m'], 0.5, atol=1e-12)
+    deviation = pm.path_deviation(record)
+    assert deviation['rms_m'] < 1e-15 and deviation['max_m'] < 1e-15
+
+
+def test_distance_to_a_segment_clamps_at_its_ends():
+    a, b = np.zeros(3), np.array([2.0, 0.0, 0.0])
+    points = np.array([[1.0, 0.4, 0.0], [-0.3, 0.0, 0.4], [2.0, 0.0, 0.0], [2.6, 0.8, 0.0]])
+    np.testing.assert_allclose(pm.distance_to_segment(points, a, b), [0.4, 0.5, 0.0, 1.0],
+                               atol=1e-15)
+    np.testing.assert_allclose(pm.distance_to_segment(points[:1], a, a), [np.hypot(1.0, 0.4)])
+
+
+def overshoot_flight():
+    """Along x at 1 m/s from 0 to 2.25 m (0.25 m past w1 = (2, 0, 0)), then to (2, 2, 0) and
+    0.1 m past w2 = (2, 2, 0) along y, where it stays."""
+    mission = make_mission([[2.0, 0.0, 0.0], [2.0, 2.0, 0.0]])
+    leg_a = np.column_stack([np.arange(226) / 100.0, np.zeros(226), np.zeros(226)])
+    i = np.arange(1, 201)
+    leg_b = np.column_stack([2.25 - 0.25 * i / 200, 2.0 * i / 200, np.zeros(200)])
+    i = np.arange(1, 11)
+    leg_c = np.column_stack([np.full(10, 2.0), 2.0 + 0.1 * i / 10, np.zeros(10)])
+    hold = np.tile(leg_c[-1], (25, 1))
+    return make_record(mission, np.vstack([leg_a, leg_b, leg_c, hold]))
+
+
+def test_detection_is_the_first_tick_inside_the_sphere_of_the_active_waypoint():
+    record = overshoot_flight()
+    ticks = pm.detection_ticks(record)
+    # w1: x = 1.5 m at t = 1.5 s is exactly lambda = 0.5 m away (closed ball); w2: at 3.8 s.
+    assert [record.tick_t_ns[t] for t in ticks] == [1_500_000_000, 3_800_000_000]
+    assert record.active_index[ticks[0]] == 1 and record.active_index[ticks[0] - 1] == 0
+
+
+def test_known_overshoot_is_measured_exactly():
+    record = overshoot_flight()
+    result = pm.overshoot(record, pm.detection_ticks(record))
+    assert result[0]['overshoot_m'] == 0.25
+    assert result[0]['window_s'] == [1.5, 3.79]
+    np.testing.assert_allclose(result[1]['overshoot_m'], 0.1, rtol=1e-12)
+    assert result[1]['window_s'][0] == 3.8
+
+
+def test_no_overshoot_is_zero_and_an_undetected_waypoint_has_none():
+    mission = make_mission([[0.0, 0.0, 3.0], [3.0, 0.0, 3.0]])
+    record = make_record(mission, polyline_path([[0, 0, 0], [0, 0, 2.9]], 6.0))
+    ticks = pm.detection_ticks(record)
+    assert ticks[1] is None
+    result = pm.overshoot(record, ticks)
+    assert result[0]['overshoot_m'] == 0.0      # stopped 0.1 m short of w1: clipped at 0
+    assert result[1]['overshoot_m'] is None
+
+
+def rise_and_hover():
+    """Up to w1 = (0, 0, 1) at 1 m/s (0.01 m per state), then at rest for 2 s."""
+    mission = make_mission([[0.0, 0.0, 1.0]])
+    z = np.concatenate([np.arange(101) / 100.0, np.ones(200)])
+    velocity = np.zeros((301, 3))
+    velocity[:100, 2] = 1.0
+    positions = np.column_stack([np.zeros(301), np.zeros(301), z])
+    return mission, positions, velocity
+
+
+def test_settle_rule_completes_after_settle_time_at_rest_in_the_last_sphere():
+    mission, positions, velocity = rise_and_hover()
+    record = make_record(mission, positions, velocity)
+    ticks = pm.detection_ticks(record)
+    assert ticks == [5]                       # z = 0.5 m: on the sphere
+    # at rest from tick 10; complete when more than ceil(1.0 s / 0.1 s) = 10 ticks settled
+    assert pm.settle_completion_tick(record, ticks[-1]) == 20
+    result = timing(record, ticks)
+    assert result['mission_time_s'] == 2.0 and result['completion_source'] == 'settle rule'
+
+
+def test_mission_status_wins_over_the_settle_rule_and_a_disagreement_is_reported():
+    mission, positions, velocity = rise_and_hover()
+    record = make_record(mission, positions, velocity, status_known=True,
+                         status_complete_ns=2_500_000_000)
+    metrics = compute_metrics(record)
+    assert metrics['mission_time_s'] == 2.5
+    assert metrics['completion_source'] == 'mission status'
+    assert metrics['settle_rule_time_s'] == 2.0
+    assert any('settle rule' in p for p in metrics['problems'])
+
+
+def test_final_hover_error_is_the_distance_to_the_last_waypoint():
+    mission, positions, velocity = rise_and_hover()
+    positions[-1] = [0.03, 0.04, 1.0]
+    assert pm.final_hover_error(make_record(mission, positions, velocity)) == pytest.approx(
+        0.05, rel=1e-12)

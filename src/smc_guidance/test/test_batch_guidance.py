@@ -1,0 +1,80 @@
+"""The batched guidance, limits, setpoints and PD: row i is the single call on row i, exactly."""
+
+import numpy as np
+import pytest
+
+from smc_guidance.attitude_pd import AttitudeConfig, AttitudePD
+from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch
+from smc_guidance.guidance_params import GuidanceConfig
+from smc_guidance.thrust_attitude import CommandLimits, limit_command, thrust_and_attitude
+
+LIMITED = {'control_input_limit': [0.8, 0.8, 0.0], 'max_tilt': 0.3, 'thrust_min': 9.0,
+           'thrust_max': 11.0}
+
+
+@pytest.mark.parametrize('values', [{}, LIMITED], ids=['paper', 'limits on'])
+def test_batched_smc_rows_equal_single_guidance_across_waypoint_switches(values):
+    config = GuidanceConfig.from_params(values)
+    rng = np.random.default_rng(8)
+    n = 6
+    batch = SmcGuidanceBatch(config, n)
+    singles = [SmcGuidance(config) for _ in range(n)]
+    waypoints = np.array([[0.0, 0.0, 3.0], [3.0, 0.0, 3.0], [3.0, 3.0, 3.0]])
+    active = np.zeros(n, dtype=int)
+    for k in range(120):
+        positions = rng.normal(0.0, 2.0, (n, 3))
+        velocities = rng.normal(0.0, 1.0, (n, 3))
+        active = np.minimum(active + (rng.random(n) < 0.05), 2)  # rows switch at their ticks
+        command = batch.update(k, positions, velocities, waypoints[active])
+        for i, single in enumerate(singles):
+            c = single.update(k, positions[i], velocities[i], waypoints[active[i]])
+            for name in ('sliding_surface', 'reaching_reference', 'control_input',
+                         'applied_control_input', 'force', 'attitude'):
+                np.testing.assert_array_equal(getattr(command, name)[i], getattr(c, name),
+                                              f'{name}, row {i}, tick {k}')
+            assert command.thrust[i] == c.thrust
+            assert command.limited[i].tolist() == [c.limits.control_input, c.limits.tilt,
+                                                   c.limits.thrust]
+            assert bool(command.new_phase[i]) == (c.new_phase is not None)
+    assert (active == 2).sum() > 1 and len(singles[0].phases) >= 1
+    if values:
+        assert command.limited.any()  # the limits acted, so their batched form was checked
+
+
+def test_limit_command_rows_equal_command_limits_apply():
+    limits = CommandLimits(np.array([0.8, 0.0, 2.0]), 0.25, 9.5, 10.5)
+    rng = np.random.default_rng(3)
+    u = rng.normal(0.0, 2.0, (200, 3))
+    u[:5] = [[0.0, 0.0, -9.81], [0.0, 0.0, -20.0], [5.0, 0.0, -9.81], [0.1, 0.1, 0.0],
+             [0.0, 0.0, 0.0]]  # zero force, downward force, horizontal only, small, hover
+    applied, force, flags = limit_command(limits, u, 1.0, 9.81)
+    for i in range(len(u)):
+        a, f, flag = limits.apply(u[i], 1.0, 9.81)
+        np.testing.assert_array_equal(applied[i], a)
+        np.testing.assert_array_equal(force[i], f)
+        assert flags[i].tolist() == [flag.control_input, flag.tilt, flag.thrust]
+    assert flags.any(axis=0).all()  # every limit acted on some row
+
+
+def test_batched_setpoints_equal_single_calls_including_degenerate_forces():
+    forces = np.array([[0.0, 0.0, 9.81], [0.5, -0.2, 9.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0],
+                       [0.0, 0.0, -4.0], [0.3, 0.3, -9.0], [-2.0, 0.0, 0.5]])
+    for yaw in (0.0, 0.7, np.pi):
+        thrust, attitude = thrust_and_attitude(forces, yaw)
+        for i, force in enumerate(forces):
+            t, q = thrust_and_attitude(force, yaw)
+            assert thrust[i] == t
+            np.testing.assert_array_equal(attitude[i], q)
+
+
+def test_batched_pd_equals_single_calls():
+    pd = AttitudePD(AttitudeConfig.from_params({}))
+    rng = np.random.default_rng(5)
+    attitude = rng.normal(size=(50, 4))
+    attitude /= np.linalg.norm(attitude, axis=1)[:, None]
+    setpoint = rng.normal(size=(50, 4))
+    setpoint /= np.linalg.norm(setpoint, axis=1)[:, None]
+    rates = rng.normal(0.0, 2.0, (50, 3))
+    torque = pd.torque(attitude, rates, setpoint)
+    np.testing.assert_array_equal(
+        torque, [pd.torque(a, w, s) for a, w, s in zip(attitude, rates, setpoint)])
