@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import re
 import statistics
 import subprocess
@@ -22,25 +21,14 @@ import sys
 import tempfile
 from pathlib import Path
 
+from quad_common.run_output import describe_machine
+
 ROOT = Path(__file__).resolve().parent.parent
 PACE = re.compile(r'([\d.]+) s of sim time in ([\d.]+) s of wall time: ([\d.]+)x real time'
                   r'; state-to-wrench round trip median ([\d.]+) ms, p95 ([\d.]+) ms')
 CPU = re.compile(r'([\d.]+) s of CPU time')
 NODES = ('quad_sim_node', 'attitude_pd_node', 'smc_guidance_node', 'waypoint_manager_node',
          'mcap_recorder')
-
-
-def machine() -> str:
-    cpu = 'unknown CPU'
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                cpu = line.split(':', 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (f'{os.cpu_count()} cores, {cpu}, {platform.system()} {platform.release()}, '
-            f'Python {platform.python_version()}')
 
 
 def fly(out: Path, seed: int) -> dict:
@@ -79,7 +67,7 @@ def main() -> int:
     args = parser.parse_args()
     if args.runs < 1:
         parser.error('--runs: expected an integer >= 1')
-    print(f'machine: {machine()}')
+    print(f'machine: {describe_machine()}')
     with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
         runs = [fly(Path(tmp) / f'run{i}', args.seed) for i in range(args.runs)]
         offline = offline_factor(Path(tmp) / 'offline', args.seed)

@@ -36,7 +36,6 @@ import dataclasses
 import json
 import math
 import os
-import platform
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -48,6 +47,7 @@ from typing import Any
 import numpy as np
 
 from quad_common.params import ConfigError, load_params_file, node_values
+from quad_common.run_output import describe_machine, writable_output_dir
 from quad_sim.mission_config import GUIDANCE_NODE, MissionConfig
 from quad_sim.wind import WIND_MODELS
 from mission_analysis.batch_loop import (
@@ -167,20 +167,6 @@ def distribution(values: np.ndarray, name: str) -> dict[str, float | int | None]
             'worst': float(v.min() if low else v.max()), 'mean': float(v.mean())}
 
 
-def machine() -> str:
-    """CPU model, cores, OS, Python and numpy versions, for the record."""
-    model = platform.processor() or platform.machine()
-    try:
-        for line in Path('/proc/cpuinfo').read_text().splitlines():
-            if line.startswith('model name'):
-                model = line.split(':', 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return (f'{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, '
-            f'Python {platform.python_version()}, numpy {np.__version__}')
-
-
 def report(study: Study, seeds: list[int], workers: int, results: dict[str, np.ndarray],
            wall_s: float) -> dict[str, Any]:
     """The JSON document: set-up, success rate, distributions and per-mission values."""
@@ -204,7 +190,7 @@ def report(study: Study, seeds: list[int], workers: int, results: dict[str, np.n
         'workers': workers,
         'wall_time_s': round(wall_s, 3),
         'missions_per_s': round(len(seeds) / wall_s, 3) if wall_s > 0 else None,
-        'machine': machine(),
+        'machine': describe_machine(),
         'completed': int(completed.sum()),
         'success_rate': float(completed.mean()),
         'metrics': {name: {'unit': unit, **distribution(values, name)}
@@ -395,13 +381,9 @@ def main(argv: list[str] | None = None) -> int:
     out_dir = args.out or Path('runs') / (
         f"monte_carlo_{datetime.now().strftime('%Y%m%d-%H%M%S')}_seed{args.seed}_n{args.runs}")
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / '.write_test'
-        probe.write_bytes(b'')
-        probe.unlink()
-    except OSError as err:
-        print(f'{PROG}: error: --out {out_dir}: cannot write there ({err.strerror or err})',
-              file=sys.stderr)
+        writable_output_dir(out_dir)
+    except ConfigError as err:
+        print(f'{PROG}: error: {err}', file=sys.stderr)
         return 2
     workers = min(args.workers, args.runs)
     started = time.perf_counter()

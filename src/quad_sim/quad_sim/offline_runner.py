@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from quad_common.params import ConfigError
+from quad_common.run_output import writable_output_dir
 from quad_sim.closed_loop import ClosedLoop
 from quad_sim.mission_config import MissionConfig
 
@@ -97,13 +98,9 @@ def main(argv: list[str] | None = None) -> int:
     out_dir = args.out or Path('runs') / (
         f"offline_{datetime.now().strftime('%Y%m%d-%H%M%S')}_seed{mission.plant.seed}")
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-        probe = out_dir / '.write_test'
-        probe.write_bytes(b'')
-        probe.unlink()
-    except OSError as err:
-        print(f'{PROG}: error: --out {out_dir}: cannot write there ({err.strerror or err})',
-              file=sys.stderr)
+        writable_output_dir(out_dir)
+    except ConfigError as err:
+        print(f'{PROG}: error: {err}', file=sys.stderr)
         return 2
     loop = ClosedLoop(mission)
     started = time.perf_counter()

@@ -1,0 +1,37 @@
+"""Where a tool writes its results, and the machine its figures came from."""
+
+from __future__ import annotations
+
+import os
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from quad_common.params import ConfigError
+
+
+def writable_output_dir(path: Path, option: str = '--out') -> Path:
+    """Create ``path`` if needed and prove it writable; ConfigError (one line) if not."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / '.write_test'
+        probe.write_bytes(b'')
+        probe.unlink()
+    except OSError as err:
+        raise ConfigError(f'{option} {path}: cannot write there ({err.strerror or err})') from None
+    return path
+
+
+def describe_machine() -> str:
+    """CPU model, cores, OS, Python and numpy versions: quote figures with it."""
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path('/proc/cpuinfo').read_text().splitlines():
+            if line.startswith('model name'):
+                model = line.split(':', 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return (f'{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, '
+            f'Python {platform.python_version()}, numpy {np.__version__}')
