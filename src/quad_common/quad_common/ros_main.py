@@ -15,7 +15,7 @@ from __future__ import annotations
 import signal
 import sys
 import time
-from typing import Callable
+from typing import Any, Callable
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -25,6 +25,8 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from quad_common.params import ConfigError
+from quad_common.ros_conversions import at_ticks
+from quad_common.ros_qos import INPUT_QOS
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor
@@ -86,6 +88,17 @@ class GraphNode(Node):
                 last_report[0] = now
                 self.get_logger().error(f'{text} (waited {now - since:.0f} s of wall time)')
         self.create_timer(min(0.5, timeout_s / 2), check, clock=STEADY_CLOCK)
+
+    def subscribe_at_ticks(self, msg_type: type, topic: str,
+                           callback: Callable[[int, Any], None]) -> None:
+        """Subscribe ``callback(stamp_ns, message)`` to the messages stamped on a guidance tick.
+
+        Raw subscription: the stamp is read from the bytes and only tick messages are
+        deserialized (``ros_conversions.at_ticks``); ticks follow ``self.period_ns`` (ns).
+        """
+        self.create_subscription(msg_type, topic,
+                                 at_ticks(msg_type, lambda: self.period_ns, callback),
+                                 INPUT_QOS, raw=True)
 
     def wind_down(self, executor: Executor, stop: StopRequest) -> None:
         """Called once the spin has ended normally; the default does nothing."""

@@ -17,10 +17,10 @@ from std_msgs.msg import Header
 
 from quad_common import topics
 from quad_common.params import seconds_to_ns
-from quad_common.ros_conversions import at_ticks, quaternion, ros_time, vector3, xyz
+from quad_common.ros_conversions import quaternion, ros_time, vector3, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
+from quad_common.ros_qos import STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS, GuidanceSetup, make_guidance
 from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
@@ -47,13 +47,9 @@ class SmcGuidanceNode(GraphNode):
         self.surface_pub = self.create_publisher(Vector3Stamped, topics.SLIDING_SURFACE,
                                                  STREAM_QOS)
         self.input_pub = self.create_publisher(Vector3Stamped, topics.CONTROL_INPUT, STREAM_QOS)
-        period = lambda: self.period_ns  # noqa: E731 (read at each message)
-        self.create_subscription(PoseStamped, topics.POSE, at_ticks(PoseStamped, period,
-                                 self.on_pose), INPUT_QOS, raw=True)
-        self.create_subscription(TwistStamped, topics.TWIST, at_ticks(TwistStamped, period,
-                                 self.on_twist), INPUT_QOS, raw=True)
-        self.create_subscription(PointStamped, topics.ACTIVE_WAYPOINT, at_ticks(
-            PointStamped, period, self.on_waypoint), INPUT_QOS, raw=True)
+        self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)
+        self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
+        self.subscribe_at_ticks(PointStamped, topics.ACTIVE_WAYPOINT, self.on_waypoint)
         self.log_controller()
 
     def log_controller(self) -> None:

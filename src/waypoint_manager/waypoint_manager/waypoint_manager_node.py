@@ -17,10 +17,10 @@ from std_msgs.msg import Header
 
 from quad_common import topics
 from quad_common.params import seconds_to_ns
-from quad_common.ros_conversions import at_ticks, point, ros_time, xyz
+from quad_common.ros_conversions import point, ros_time, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.ros_qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
+from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
 from waypoint_manager.waypoint_sequence import (
     WAYPOINT_PARAMS, WaypointConfig, WaypointSequencer)
@@ -46,11 +46,8 @@ class WaypointManagerNode(GraphNode):
         self.status_pub = self.create_publisher(DiagnosticArray, topics.MISSION_STATUS,
                                                 STREAM_QOS)
         self.path_pub = self.create_publisher(Path, topics.PATH, LATCHED_QOS)
-        period = lambda: self.period_ns  # noqa: E731 (read at each message)
-        self.create_subscription(PoseStamped, topics.POSE, at_ticks(PoseStamped, period,
-                                 self.on_pose), INPUT_QOS, raw=True)
-        self.create_subscription(TwistStamped, topics.TWIST, at_ticks(TwistStamped, period,
-                                 self.on_twist), INPUT_QOS, raw=True)
+        self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)
+        self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
         self.publish_path()
         self.get_logger().info(f'mission of {len(config.waypoints)} waypoints, '
                                f'detection radius {config.detection_radius:g} m')
