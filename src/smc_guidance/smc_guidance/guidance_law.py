@@ -50,16 +50,24 @@ class GuidanceCommand:
     new_phase: ReachingPhase | None   # set when a reaching phase started at this tick
 
 
+def smc_design(config: GuidanceConfig
+               ) -> tuple[DiscreteModel, DisturbanceBounds, CommandLimits]:
+    """What the law derives from its parameters once: the ZOH model (eqs. 6-10), the
+    disturbance bounds d_0, delta_d (eqs. 14-18) and the optional command limits."""
+    model = DiscreteModel.zoh(config.sampling_time)
+    bounds = DisturbanceBounds.from_forces(
+        config.disturbance_force_min, config.disturbance_force_max, config.mass, model)
+    limits = CommandLimits(config.control_input_limit, config.max_tilt,
+                           config.thrust_min, config.thrust_max)
+    return model, bounds, limits
+
+
 class SmcGuidance:
     """Discrete-time quasi-sliding-mode guidance (Bartoszewicz reaching law, eqs. 20-23)."""
 
     def __init__(self, config: GuidanceConfig) -> None:
         self.config = config
-        self.model = DiscreteModel.zoh(config.sampling_time)
-        self.bounds = DisturbanceBounds.from_forces(
-            config.disturbance_force_min, config.disturbance_force_max, config.mass, self.model)
-        self.limits = CommandLimits(config.control_input_limit, config.max_tilt,
-                                    config.thrust_min, config.thrust_max)
+        self.model, self.bounds, self.limits = smc_design(config)
         self.phases: list[ReachingPhase] = []
         self._phase: ReachingPhase | None = None
 
@@ -147,11 +155,7 @@ class SmcGuidanceBatch:
 
     def __init__(self, config: GuidanceConfig, n: int) -> None:
         self.config = config
-        self.model = DiscreteModel.zoh(config.sampling_time)
-        self.bounds = DisturbanceBounds.from_forces(
-            config.disturbance_force_min, config.disturbance_force_max, config.mass, self.model)
-        self.limits = CommandLimits(config.control_input_limit, config.max_tilt,
-                                    config.thrust_min, config.thrust_max)
+        self.model, self.bounds, self.limits = smc_design(config)
         self.n = int(n)
         self.phase_waypoint = np.full((self.n, 3), np.nan)  # w_j of each phase (NaN: none)
         self.k_start = np.zeros(self.n, dtype=np.int64)     # k_{j-1}, ticks
