@@ -13,6 +13,7 @@ import sys
 from geometry_msgs.msg import (
     PointStamped, PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped)
 import numpy as np
+from rclpy.context import Context
 from std_msgs.msg import Header
 
 from quad_common import topics
@@ -31,8 +32,8 @@ NODE_NAME = 'smc_guidance_node'
 class SmcGuidanceNode(GraphNode):
     """Thin ROS shell around :class:`SmcGuidance` (or, ``controller: pid``, ``CascadedPid``)."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, context: Context | None = None) -> None:
+        super().__init__(NODE_NAME, context=context)
         self.params = ParameterBinding(
             self, GUIDANCE_NODE_PARAMS, lambda v: GuidanceSetup.from_params(v, NODE_NAME),
             on_change=self.on_new_parameters)
