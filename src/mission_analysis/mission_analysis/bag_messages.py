@@ -3,8 +3,8 @@
 Read through :mod:`quad_sim.bag_reader`, which reads a whole bag and, from a truncated or
 damaged one (a recorder killed before it wrote the summary), everything up to the first
 unreadable part. Each message's CDR bytes are decoded with ``mcap-ros2-support``'s decoder,
-built from the message definition the recorder wrote for that type
-(:func:`quad_sim.bag_format.message_definition`), so the same code serves whole and cut bags.
+built from the message definition of that type (:func:`quad_sim.bag_reading.decoder`), so
+the same code serves whole and cut bags.
 Times are the header stamps: integer ns of sim time.
 """
 
@@ -12,15 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
-from mcap.records import Schema
-from mcap_ros2.decoder import DecoderFactory
 
 from quad_common import topics
-from quad_sim import bag_format as fmt
 from quad_sim.bag_reader import open_bag
+from quad_sim.bag_reading import decoder
 
 WANTED = (topics.POSE, topics.TWIST, topics.WIND, topics.ACTIVE_WAYPOINT,
           topics.MISSION_STATUS, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
@@ -70,14 +68,6 @@ def _row(topic: str, message: Any) -> list[float]:
     return _xyz(message.vector)                    # wind, thrust, s_k, u_k
 
 
-def _decoder(type_name: str, cache: dict[str, Callable]) -> Callable[[bytes], Any]:
-    if type_name not in cache:
-        schema = Schema(id=len(cache) + 1, name=type_name, encoding=fmt.SCHEMA_ENCODING,
-                        data=fmt.message_definition(type_name).encode('utf-8'))
-        cache[type_name] = DecoderFactory().decoder_for(fmt.SERIALIZATION_FORMAT, schema)
-    return cache[type_name]
-
-
 def _is_complete(message: Any) -> bool:
     return any(kv.key == 'complete' and kv.value == 'true'
                for status in message.status for kv in status.values)
@@ -92,7 +82,6 @@ def read_bag_arrays(bag: str | Path) -> BagArrays:
     """
     opened = open_bag(bag)
     rows: dict[str, list[tuple[int, list[float]]]] = {t: [] for t in WANTED}
-    decoders: dict[str, Callable] = {}
     problems: list[str] = []
     broken: set[str] = set()
     status_known = False
@@ -107,7 +96,7 @@ def read_bag_arrays(bag: str | Path) -> BagArrays:
             broken.add(item.topic)
             continue
         try:
-            message = _decoder(expected, decoders)(item.data)
+            message = decoder(expected)(item.data)
             stamp = _stamp_ns(message)
         except Exception as err:    # a corrupt record: keep what came before it, say so
             problems.append(f'{item.topic}: message at log time {item.log_time_ns / 1e9:.3f} s '
