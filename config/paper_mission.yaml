@@ -33,6 +33,7 @@ quad_sim_node:
     realtime_factor: 1.0                    # sim s per wall s, pace of the real-time mode (lockstep false)
     max_duration: 120.0                     # s of sim time; an unfinished mission then fails (exit 1)
     stop_on_mission_complete: true          # stop and exit 0 when /mission/status says complete
+    peer_grace_period: 30.0                 # s of wall time the run waits for a missing node before it gives up (exit 3)
     wait_for_nodes: [waypoint_manager_node, smc_guidance_node, attitude_pd_node]  # up before step 0
     wait_for_recorder: false                # true: start once /mcap_recorder/ready (run_mission.sh sets it)
 
@@ -43,6 +44,7 @@ waypoint_manager_node:
     detection_radius: 0.5       # m, lambda of the detection sphere (Table 2, eq. 19)
     settle_speed: 0.1           # m/s, mission complete once inside the last sphere below this speed (ours)
     settle_time: 1.0            # s, ... for this long (ours)
+    progress_file: ''           # -, file kept after every detection so a restarted node resumes ('' = none; run_mission.sh sets one)
 
 smc_guidance_node:
   ros__parameters:
@@ -77,3 +79,5 @@ attitude_pd_node:
     kp: 40.0                        # N m/rad, proportional gain K_p (Section 4.1)
     kd: 2.0                         # N m s/rad, derivative gain K_d (Section 4.1)
     torque_limit: [1.0, 1.0, 0.1]   # N m, saturation of the PD torque per body axis (ours: within the hover envelope)
+    setpoint_timeout: 0.5           # s of sim time without setpoints before the failsafe hold (real-time mode; as PX4 offboard)
+    hover_thrust: 9.81              # N, thrust of the failsafe hold: m g (Table 1)

@@ -18,9 +18,9 @@ from quad_sim.mission_config import ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WA
 from quad_sim.sim_run_params import SIM_NODE_PARAMS
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS
-from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS
+from waypoint_manager.mission_progress import WAYPOINT_NODE_PARAMS
 
-NODES = ((PLANT_NODE, SIM_NODE_PARAMS), (WAYPOINT_NODE, WAYPOINT_PARAMS),
+NODES = ((PLANT_NODE, SIM_NODE_PARAMS), (WAYPOINT_NODE, WAYPOINT_NODE_PARAMS),
          (GUIDANCE_NODE, GUIDANCE_NODE_PARAMS), (ATTITUDE_NODE, ATTITUDE_NODE_PARAMS))
 
 

@@ -11,7 +11,10 @@
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
 # logs/<node>.log, config.yaml (the config flown, with its seed), and the analysis: figures,
 # metrics.json, report.md.
-# Exit status: 0 only when the mission completed; 2 for bad input.
+# A node of the loop that dies (waypoint manager, guidance, PD) may be started again, by hand,
+# with the command printed: the run waits peer_grace_period s for it, then stops everything.
+# Exit status: 0 only when the mission completed; 1 when it did not (or the recorder died);
+# 2 for bad input; 3 when a node stayed missing longer than peer_grace_period.
 set -uo pipefail
 
 prog=run_mission.sh
@@ -31,7 +34,7 @@ while [ "$#" -gt 0 ]; do
         --seed) need_value "$@"; seed=$2; shift 2 ;;
         --out) need_value "$@"; out=$2; shift 2 ;;
         --realtime) need_value "$@"; realtime=$2; shift 2 ;;
-        -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h | --help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime)" ;;
     esac
 done
@@ -52,12 +55,16 @@ source "$root/scripts/setup_env.sh" >/dev/null || exit 1
 check_args=(--config "$config" --check)
 [ -n "$seed" ] && check_args+=(--seed "$seed")
 "$root/install/quad_sim/lib/quad_sim/offline_runner" "${check_args[@]}" >/dev/null || exit 2
-seed=${seed:-$(python - "$config" <<'EOF'
+read -r config_seed grace < <(python - "$config" <<'EOF'
 import sys
 from quad_common.params import load_params_file, node_values
-print(node_values(load_params_file(sys.argv[1]), 'quad_sim_node').get('seed', 0))
+from quad_sim.mission_config import PLANT_NODE
+from quad_sim.sim_run_params import SimRunConfig
+values = node_values(load_params_file(sys.argv[1]), PLANT_NODE)
+print(values.get('seed', 0), f'{SimRunConfig.from_params(values).peer_grace_period:g}')
 EOF
-)}
+)
+seed=${seed:-$config_seed}
 
 if [ -z "$out" ]; then
     out="$root/runs/$(date +%Y%m%d-%H%M%S)_seed$seed"
@@ -94,7 +101,7 @@ export ROS_DOMAIN_ID
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export PYTHONUNBUFFERED=1 RCUTILS_COLORIZED_OUTPUT=0
 
-declare -A pids=()
+declare -A pids=() commands=()
 start_node() {  # start_node <package> <executable> [extra ros args...]
     local pkg=$1 exe=$2 cmd
     shift 2
@@ -103,9 +110,27 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
     else
         cmd=("$root/install/$pkg/lib/$pkg/$exe")
     fi
-    setsid "${cmd[@]}" --ros-args --params-file "$config" "$@" \
-        >"$out/logs/$exe.log" 2>&1 </dev/null &
+    cmd+=(--ros-args --params-file "$config" "$@")
+    commands[$exe]="ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE$(printf ' %q' "${cmd[@]}")"
+    setsid "${cmd[@]}" >"$out/logs/$exe.log" 2>&1 </dev/null &
     pids[$exe]=$!
+}
+
+lost=()   # loop nodes that died during the run
+recorder_lost=''
+node_exited() {  # node_exited <executable>: it is gone; say what that means for the run
+    local exe=$1 status
+    wait "${pids[$exe]}" 2>/dev/null
+    status=$?
+    unset "pids[$exe]"
+    if [ "$exe" = mcap_recorder ]; then
+        echo "$prog: error: mcap_recorder exited (status $status): the bag is incomplete; stopping the run (see $out/logs/$exe.log)" >&2
+        recorder_lost=1
+        return
+    fi
+    lost+=("$exe")
+    echo "$prog: $exe exited (status $status, see $out/logs/$exe.log); the run waits up to $grace s for it. Start it again with:" >&2
+    echo "    ${commands[$exe]}" >&2
 }
 
 stop_node() {  # stop_node <executable> <seconds>: SIGINT to its group, SIGKILL if it lingers
@@ -135,6 +160,7 @@ trap 'echo "$prog: interrupted: stopping the nodes" >&2; stop_all; exit 130' INT
 # Overrides name their node (-p node:param:=value): a node's own section of the params
 # file takes precedence over a plain -p, which rcl files under the /** wildcard.
 pd_args=()
+wm_args=(-p "waypoint_manager_node:progress_file:=$out/mission_progress.yaml")
 sim_args=(-p "quad_sim_node:seed:=$seed"
           -p "quad_sim_node:wait_for_nodes:=[waypoint_manager_node, smc_guidance_node, attitude_pd_node, mcap_recorder]"
           -p quad_sim_node:wait_for_recorder:=true)
@@ -145,22 +171,23 @@ fi
 
 echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, ${realtime:+real time x$realtime}${realtime:-lockstep}"
 start_node quad_sim mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
-start_node waypoint_manager waypoint_manager_node
+start_node waypoint_manager waypoint_manager_node "${wm_args[@]}"
 start_node smc_guidance smc_guidance_node
 start_node smc_guidance attitude_pd_node "${pd_args[@]}"
 started=$(date +%s.%N)
 start_node quad_sim quad_sim_node "${sim_args[@]}"
 
-# The simulator ends the run: exit 0 when the mission completed, 1 when it did not.
+# The simulator ends the run: exit 0 when the mission completed, 1 when it did not, 3 when
+# it gave up waiting for a node.
 sim_pid=${pids[quad_sim_node]}
 for _ in $(seq $((wall_limit * 10))); do
     kill -0 -- "$sim_pid" 2>/dev/null || break
-    for exe in "${!pids[@]}"; do   # a node that died early ends the run
+    for exe in "${!pids[@]}"; do
         if [ "$exe" != quad_sim_node ] && ! kill -0 -- "${pids[$exe]}" 2>/dev/null; then
-            echo "$prog: $exe exited early (see $out/logs/$exe.log)" >&2
-            break 3
+            node_exited "$exe"
         fi
     done
+    [ -z "$recorder_lost" ] || break
     sleep 0.1
 done
 if kill -0 -- "$sim_pid" 2>/dev/null; then
@@ -175,6 +202,16 @@ fi
 ended=$(date +%s.%N)
 stop_all
 trap - INT TERM
+[ -z "$recorder_lost" ] || sim_status=1
+if [ "$sim_status" -eq 3 ]; then
+    if [ "${#lost[@]}" -gt 0 ]; then
+        echo "$prog: error: ${lost[*]} did not come back within $grace s: the run was stopped" >&2
+    else
+        echo "$prog: error: quad_sim_node gave up waiting: $(grep -o 'giving up.*' "$out/logs/quad_sim_node.log" | tail -n 1)" >&2
+    fi
+elif [ "${#lost[@]}" -gt 0 ]; then
+    echo "$prog: ${lost[*]} exited during the run and came back" >&2
+fi
 
 echo "$prog: bag $out/bag, logs $out/logs"
 python -m quad_sim.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" ||

@@ -11,7 +11,7 @@ from quad_sim.mission_config import MissionConfig
 from quad_sim.sim_run_params import SIM_NODE_PARAMS
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS
-from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS
+from waypoint_manager.mission_progress import WAYPOINT_NODE_PARAMS
 
 
 def test_readme_parameter_tables_are_generated_from_the_schemas(repo_root):
@@ -29,7 +29,7 @@ def test_paper_config_sets_every_parameter_to_its_paper_default(repo_root):
     path = repo_root / 'config/paper_mission.yaml'
     nodes = load_params_file(path)
     for node, specs in (('quad_sim_node', SIM_NODE_PARAMS),
-                        ('waypoint_manager_node', WAYPOINT_PARAMS),
+                        ('waypoint_manager_node', WAYPOINT_NODE_PARAMS),
                         ('smc_guidance_node', GUIDANCE_NODE_PARAMS),
                         ('attitude_pd_node', ATTITUDE_NODE_PARAMS)):
         values = node_values(nodes, node)

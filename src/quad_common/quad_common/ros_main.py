@@ -24,6 +24,7 @@ from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedE
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import at_ticks
 from quad_common.ros_qos import INPUT_QOS
@@ -58,6 +59,14 @@ class GraphNode(Node):
 
     exit_code: int | None = None
 
+    def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
+        """``values`` if the message is valid input, the last valid input in place of bad
+        content, or None to drop it; a throttled warning says what was rejected."""
+        admission = gate.admit(stamp_ns, frame_id, values, time.monotonic())
+        if admission.warning is not None:
+            self.get_logger().warn(admission.warning)
+        return admission.value
+
     def finish(self, code: int) -> None:
         """Stop spinning after the current callback; ``main`` returns ``code``."""
         if self.exit_code is None:
@@ -68,9 +77,9 @@ class GraphNode(Node):
         for publisher in self.publishers:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
-    def report_silent_peers(self, timeout_s: float,
+    def report_silent_peers(self, timeout_s: Callable[[], float],
                             awaited: Callable[[], tuple[float, str] | None]) -> None:
-        """Name what the node waits for, once every ``timeout_s`` of wall time it stays missing.
+        """Name what the node waits for, once every ``timeout_s()`` of wall time it stays missing.
 
         ``awaited()`` returns None when nothing is awaited, else (since when, on
         ``time.monotonic``; what is missing and from whom). Wall time, not sim time: in
@@ -83,11 +92,11 @@ class GraphNode(Node):
             if waiting is None or self.exit_code is not None:
                 return
             since, text = waiting
-            now = time.monotonic()
-            if now - since >= timeout_s and now - last_report[0] >= timeout_s:
+            now, timeout = time.monotonic(), timeout_s()
+            if now - since >= timeout and now - last_report[0] >= timeout:
                 last_report[0] = now
                 self.get_logger().error(f'{text} (waited {now - since:.0f} s of wall time)')
-        self.create_timer(min(0.5, timeout_s / 2), check, clock=STEADY_CLOCK)
+        self.create_timer(0.25, check, clock=STEADY_CLOCK)
 
     def subscribe_at_ticks(self, msg_type: type, topic: str,
                            callback: Callable[[int, Any], None]) -> None:

@@ -56,13 +56,16 @@ class ParameterBinding(Generic[Config]):
     """A node's declared parameters and the validated config built from them.
 
     ``build(values) -> Config`` validates (raising :class:`ConfigError`); ``on_change`` is
-    called with a new config after an accepted ``ros2 param set``. Without ``on_change`` the
-    parameters are read-only once the node runs.
+    called with a new config after an accepted ``ros2 param set``; ``fixed`` names the
+    parameters that are validated on set but keep their start value.
     """
 
     def __init__(self, node: Node, specs: Sequence[ParamSpec],
                  build: Callable[[Mapping[str, Any]], Config],
-                 on_change: Callable[[Config], None] | None = None) -> None:
+                 on_change: Callable[[Config], None],
+                 fixed: frozenset[str] = frozenset()) -> None:
+        self._owner = node.get_name()
+        self._fixed = fixed
         self._specs = {spec.name: spec for spec in specs}
         self._build = build
         self._on_change = on_change
@@ -77,7 +80,7 @@ class ParameterBinding(Generic[Config]):
         self.values = values
         self.config: Config = build(values)
         for spec in specs:
-            node.set_descriptor(spec.name, descriptor(spec, read_only=on_change is None))
+            node.set_descriptor(spec.name, descriptor(spec, read_only=False))
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)
 
@@ -92,6 +95,12 @@ class ParameterBinding(Generic[Config]):
             self._pending = self._build(candidate)
         except ConfigError as err:
             return SetParametersResult(successful=False, reason=str(err))
+        for name in sorted(self._fixed):
+            if candidate.get(name) != self.values.get(name):
+                self._pending = None
+                return SetParametersResult(successful=False, reason=(
+                    f'{self._owner}.{name}: fixed while the node runs (it sets up the run); '
+                    f'set it in the params file and restart the node'))
         self._candidate = candidate
         return SetParametersResult(successful=True)
 
@@ -99,5 +108,4 @@ class ParameterBinding(Generic[Config]):
         if self._pending is None:
             return
         self.values, self.config, self._pending = self._candidate, self._pending, None
-        if self._on_change is not None:
-            self._on_change(self.config)
+        self._on_change(self.config)

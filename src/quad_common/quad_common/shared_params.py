@@ -22,3 +22,8 @@ PEER_TIMEOUT = ParamSpec(
     'peer_timeout', 3.0, 'wall s',
     'how long an awaited input may be missing before the node names the silent peer', 'ours',
     minimum=0.0, exclusive_minimum=True, maximum=3600.0)
+
+RUN_SHAPE = frozenset({SAMPLING_TIME.name, ATTITUDE_RATE.name, LOCKSTEP.name})
+"""Shared parameters every node must agree on for the whole run: validated on
+``ros2 param set`` but fixed while the node runs (one node alone changing them would break
+the lockstep)."""

@@ -7,6 +7,12 @@ on completion, ``/mission/status`` stamped t). Nothing depends on wall-clock tim
 mode (``lockstep: false``): steps at ``realtime_factor`` times wall-clock pace with the latest
 wrench received. Before step 0 it waits until the nodes of ``wait_for_nodes`` are up and its
 publishers are matched to every subscription the graph shows.
+
+Faults: a wrench or status with NaN/inf, a wrong frame or a stamp going backwards is
+rejected with a throttled warning (the last valid wrench stands in for bad content). A node
+of ``wait_for_nodes`` that leaves the graph, or an input lockstep waits for, is named after
+``peer_timeout``; the run waits ``peer_grace_period`` (wall s) for it to come back, then
+gives up: exit 3, naming it. In real-time mode the same holds for the wrench stream.
 """
 
 from __future__ import annotations
@@ -18,11 +24,13 @@ from typing import Any, Mapping
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 import numpy as np
+from rclpy.context import Context
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Bool, Header
 
 from quad_common import topics
-from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3, xyz
+from quad_common.input_gate import InputGate
+from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
@@ -33,6 +41,9 @@ from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from quad_sim.wind import plant_wind
 
 NODE_NAME = 'quad_sim_node'
+EXIT_PEER_MISSING = 3
+LIVE_PARAMS = frozenset({'max_duration', 'peer_timeout', 'peer_grace_period'})
+"""The parameters a ``ros2 param set`` changes mid-run; the others set up the run."""
 
 
 def build_config(values: Mapping[str, Any]) -> tuple[PlantConfig, SimRunConfig]:
@@ -42,9 +53,11 @@ def build_config(values: Mapping[str, Any]) -> tuple[PlantConfig, SimRunConfig]:
 class QuadSimNode(GraphNode):
     """Thin ROS shell around :class:`Quadrotor`, its rotors and its wind."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self.params = ParameterBinding(self, SIM_NODE_PARAMS, build_config)
+    def __init__(self, context: Context | None = None) -> None:
+        super().__init__(NODE_NAME, context=context)
+        self.params = ParameterBinding(
+            self, SIM_NODE_PARAMS, build_config, on_change=self.on_new_parameters,
+            fixed=frozenset(spec.name for spec in SIM_NODE_PARAMS) - LIVE_PARAMS)
         self.plant, self.run = self.params.config
         self.quad = Quadrotor(self.plant)
         self.allocation = RotorAllocation(self.plant)
@@ -54,6 +67,10 @@ class QuadSimNode(GraphNode):
         self.wrenches: dict[int, tuple[float, np.ndarray]] = {}
         self.statuses: dict[int, bool] = {}
         self.latest_wrench: tuple[float, np.ndarray] = (0.0, np.zeros(3))
+        self.last_wrench_wall = time.monotonic()
+        self.wrench_gate = InputGate(topics.WRENCH_COMMAND, topics.BODY_FRAME)
+        self.status_gate = InputGate(topics.MISSION_STATUS, topics.WORLD_FRAME)
+        self.absent_since: dict[str, float] = {}  # wait_for_nodes gone from the graph
         self.waiting_since = time.monotonic()
         self.round_trips: list[float] = []  # wall s from publishing a state to its wrench
         self.stepping_since = 0.0
@@ -72,7 +89,8 @@ class QuadSimNode(GraphNode):
                                      INPUT_QOS)
         self.start_timer = self.create_timer(0.05, self.try_start, clock=STEADY_CLOCK)
         self.created_at = time.monotonic()
-        self.report_silent_peers(self.run.peer_timeout, self.awaited)
+        self.report_silent_peers(lambda: self.run.peer_timeout, self.awaited)
+        self.create_timer(0.25, self.check_peers, clock=STEADY_CLOCK)
         mode = ('lockstep' if self.run.lockstep
                 else f'real time x{self.run.realtime_factor:g}')
         self.get_logger().info(f'{mode}, physics {1e9 / self.plant.physics_step_ns:g} Hz, '
@@ -116,11 +134,22 @@ class QuadSimNode(GraphNode):
         self.publish_state()
 
     # -- inputs -------------------------------------------------------------------------
+    def on_new_parameters(self, config: tuple[PlantConfig, SimRunConfig]) -> None:
+        self.run = config[1]   # only LIVE_PARAMS can have changed
+        self.get_logger().info(f'new parameters: max_duration {self.run.max_duration_ns / 1e9:g}'
+                               f' s, peer_timeout {self.run.peer_timeout:g} s, '
+                               f'peer_grace_period {self.run.peer_grace_period:g} s')
+
     def on_wrench(self, msg: WrenchStamped) -> None:
-        wrench = (msg.wrench.force.z, xyz(msg.wrench.torque))
+        t = stamp_ns(msg.header.stamp)
+        values = self.admit(self.wrench_gate, t, msg.header.frame_id, np.array(
+            [msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z]))
+        if values is None:
+            return
+        wrench = (float(values[0]), values[1:])
         self.latest_wrench = wrench
+        self.last_wrench_wall = time.monotonic()
         if self.run.lockstep:
-            t = stamp_ns(msg.header.stamp)
             if t == self.time_ns:
                 self.round_trips.append(time.monotonic() - self.waiting_since)
             self.wrenches[t] = wrench
@@ -128,8 +157,12 @@ class QuadSimNode(GraphNode):
 
     def on_status(self, msg: DiagnosticArray) -> None:
         values = {kv.key: kv.value for status in msg.status for kv in status.values}
-        complete = values.get('complete') == 'true'
         t = stamp_ns(msg.header.stamp)
+        complete = self.admit(self.status_gate, t, msg.header.frame_id,
+                              np.array([float(values.get('complete') == 'true')]))
+        if complete is None:
+            return
+        complete = bool(complete[0])
         self.statuses[t] = complete
         if self.run.lockstep:
             self.try_advance()
@@ -210,12 +243,41 @@ class QuadSimNode(GraphNode):
             self.get_logger().info(text)
         super().finish(code)
 
+    def check_peers(self) -> None:
+        """Name nodes that left the graph; give up (exit 3) on what is missing too long."""
+        if self.exit_code is not None:
+            return
+        now = time.monotonic()
+        present = set(self.get_node_names())
+        for name in self.run.wait_for_nodes:
+            if name in present:
+                if self.absent_since.pop(name, None) is not None:
+                    self.get_logger().info(f'{name} is back in the graph')
+            elif self.started and name not in self.absent_since:
+                self.absent_since[name] = now
+                self.get_logger().warn(f'{name} left the graph at t = {self.time_ns / 1e9:.2f} s'
+                                       f' of sim time: waiting up to '
+                                       f'{self.run.peer_grace_period:g} s for it')
+        waits = [(since, f'{name} is not in the graph')
+                 for name, since in self.absent_since.items()]
+        awaited = self.awaited()
+        if awaited is not None:
+            waits.append(awaited)
+        grace = self.run.peer_grace_period
+        overdue = [text for since, text in waits if now - since > grace]
+        if overdue:
+            gone = sorted(n for n in self.run.wait_for_nodes if n not in present)
+            self.get_logger().error(f'giving up after {grace:g} s of wall time: '
+                                    f'{"; ".join(overdue)}; missing nodes: {gone or "none"}')
+            self.finish(EXIT_PEER_MISSING)
+
     def awaited(self) -> tuple[float, str] | None:
-        """What lockstep waits for, since when (see GraphNode.report_silent_peers)."""
-        if not self.run.lockstep:
-            return None
+        """What the run waits for, since when (see GraphNode.report_silent_peers)."""
         if not self.started:
             return self.created_at, f'cannot start: {self.start_blocker()}'
+        if not self.run.lockstep:
+            return self.last_wrench_wall, (f'no {topics.WRENCH_COMMAND} '
+                                           f'(is attitude_pd_node running?)')
         peers = {topics.WRENCH_COMMAND: 'attitude_pd_node',
                  topics.MISSION_STATUS: 'waypoint_manager_node'}
         missing = self.awaiting()

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from quad_common.params import ParamSpec, resolve, seconds_to_ns
+from quad_common.params import ConfigError, ParamSpec, resolve, seconds_to_ns
 from quad_common.shared_params import LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 from quad_sim.plant_params import PLANT_PARAMS
 
@@ -27,6 +27,10 @@ SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
               'stop and exit 0 when /mission/status says complete (lockstep: waits for the '
               'status of every tick)', 'ours', kind=bool),
     PEER_TIMEOUT,
+    ParamSpec('peer_grace_period', 30.0, 'wall s',
+              'how long the run waits for a missing node (not up at start, silent or gone in '
+              'flight) before it gives up and exits 3 naming it', 'ours',
+              minimum=0.0, exclusive_minimum=True, maximum=3600.0),
     ParamSpec('wait_for_nodes', LOOP_NODES, '',
               'nodes that must be up before step 0 is published', 'ours', kind=str, length=-1),
     ParamSpec('wait_for_recorder', False, '',
@@ -48,6 +52,7 @@ class SimRunConfig:
     max_duration_ns: int
     stop_on_mission_complete: bool
     peer_timeout: float
+    peer_grace_period: float
     wait_for_nodes: tuple[str, ...]
     wait_for_recorder: bool
 
@@ -55,6 +60,11 @@ class SimRunConfig:
     def from_params(cls, values: Mapping[str, Any], owner: str = 'quad_sim_node'
                     ) -> 'SimRunConfig':
         v = resolve(SIM_RUN_PARAMS, values, owner)
+        if v['peer_grace_period'] < v['peer_timeout']:
+            raise ConfigError(f"{owner}.peer_grace_period: expected >= peer_timeout "
+                              f"({v['peer_timeout']:g} s: a missing node is named before the "
+                              f"run gives up on it), got {v['peer_grace_period']:g} s")
         return cls(seconds_to_ns(v['sampling_time']), v['lockstep'], v['realtime_factor'],
                    seconds_to_ns(v['max_duration']), v['stop_on_mission_complete'],
-                   v['peer_timeout'], tuple(v['wait_for_nodes']), v['wait_for_recorder'])
+                   v['peer_timeout'], v['peer_grace_period'], tuple(v['wait_for_nodes']),
+                   v['wait_for_recorder'])

@@ -14,9 +14,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from quad_common.params import ParamSpec, resolve, seconds_to_ns
+from quad_common.params import ConfigError, ParamSpec, resolve, seconds_to_ns
 from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
-from quad_common.rotations import quat_conjugate, quat_multiply
+from quad_common.rotations import quat_conjugate, quat_multiply, yaw_quaternion
 
 ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('kp', 40.0, 'N m/rad', 'proportional gain K_p', 'Section 4.1',
@@ -55,8 +55,26 @@ def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
     return np.where(q_e[..., 3:] >= 0.0, 2.0, -2.0) * q_e[..., :3]
 
 
-ATTITUDE_NODE_PARAMS = ATTITUDE_PARAMS + (SAMPLING_TIME, LOCKSTEP, PEER_TIMEOUT)
-"""attitude_pd_node's parameters: the PD's, the tick period, lockstep and the peer timeout."""
+def level_attitude(attitude: np.ndarray) -> np.ndarray:
+    """The level attitude ([x, y, z, w], zero roll and pitch) with the heading of ``attitude``."""
+    x, y, z, w = attitude
+    return yaw_quaternion(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
+
+
+FAILSAFE_PARAMS: tuple[ParamSpec, ...] = (
+    ParamSpec('setpoint_timeout', 0.5, 's',
+              'sim time without fresh setpoints after which the PD holds a level attitude at '
+              'hover_thrust (real-time mode; lockstep waits instead)',
+              'ours, as PX4 offboard mode (0.5 s)', minimum=0.0, exclusive_minimum=True,
+              maximum=60.0),
+    ParamSpec('hover_thrust', 9.81, 'N', 'thrust of the failsafe hold: m g of Table 1',
+              'Table 1', minimum=0.0, maximum=1.0e3),
+)
+
+ATTITUDE_NODE_PARAMS = (ATTITUDE_PARAMS + FAILSAFE_PARAMS
+                        + (SAMPLING_TIME, LOCKSTEP, PEER_TIMEOUT))
+"""attitude_pd_node's parameters: the PD's, its failsafe hold, the tick period, lockstep and
+the peer timeout."""
 
 
 @dataclass(frozen=True)
@@ -67,13 +85,20 @@ class AttitudeNodeConfig:
     period_ns: int   # guidance ticks: in lockstep the PD waits for setpoints stamped there
     lockstep: bool
     peer_timeout: float  # wall s
+    setpoint_timeout_ns: int  # sim time
+    hover_thrust: float  # N
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], owner: str = 'attitude_pd_node'
                     ) -> 'AttitudeNodeConfig':
-        v = resolve((SAMPLING_TIME, LOCKSTEP, PEER_TIMEOUT), values, owner)
+        v = resolve(FAILSAFE_PARAMS + (SAMPLING_TIME, LOCKSTEP, PEER_TIMEOUT), values, owner)
+        if v['setpoint_timeout'] <= v['sampling_time']:
+            raise ConfigError(f"{owner}.setpoint_timeout: expected > sampling_time "
+                              f"({v['sampling_time']:g} s: setpoints come once a tick), got "
+                              f"{v['setpoint_timeout']:g} s")
         return cls(AttitudeConfig.from_params(values, owner), seconds_to_ns(v['sampling_time']),
-                   v['lockstep'], v['peer_timeout'])
+                   v['lockstep'], v['peer_timeout'], seconds_to_ns(v['setpoint_timeout']),
+                   v['hover_thrust'])
 
 
 class AttitudePD:

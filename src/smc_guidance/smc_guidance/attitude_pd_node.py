@@ -4,6 +4,12 @@ For each state stamped t (``/quad/pose`` and ``/quad/twist``) it publishes
 ``/attitude/wrench_command`` stamped t: force.z = the thrust setpoint (N), torque from the
 attitude error and body rates (N m), frame ``base_link``. At a guidance tick in lockstep it
 waits for the setpoints stamped t; between ticks it holds the latest ones.
+
+Faults: an input with NaN/inf, an unexpected frame, a quaternion that is no rotation or a
+stamp going backwards is rejected with a throttled warning (the last valid input stands in for
+bad content). In real-time mode, setpoints older than ``setpoint_timeout`` (sim time) are
+replaced by the failsafe hold: level attitude at the vehicle's heading, ``hover_thrust``; the
+node says when it enters and leaves it. In lockstep it waits instead, naming the silent peer.
 """
 
 from __future__ import annotations
@@ -15,15 +21,19 @@ from dataclasses import dataclass
 from geometry_msgs.msg import (
     PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped)
 import numpy as np
+from rclpy.context import Context
 from std_msgs.msg import Header
 
 from quad_common import topics
+from quad_common.input_gate import InputGate
 from quad_common.ros_conversions import ros_time, stamp_ns, vector3, xyz, xyzw
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
+from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
-from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS, AttitudeNodeConfig, AttitudePD
+from smc_guidance.attitude_pd import (
+    ATTITUDE_NODE_PARAMS, AttitudeNodeConfig, AttitudePD, level_attitude)
 
 NODE_NAME = 'attitude_pd_node'
 SETPOINTS = ('attitude', 'thrust')
@@ -41,15 +51,21 @@ class HeldSetpoints:
 class AttitudePdNode(GraphNode):
     """Thin ROS shell around :class:`AttitudePD`."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
+    def __init__(self, context: Context | None = None) -> None:
+        super().__init__(NODE_NAME, context=context)
         self.params = ParameterBinding(
             self, ATTITUDE_NODE_PARAMS, lambda v: AttitudeNodeConfig.from_params(v, NODE_NAME),
-            on_change=self.on_new_parameters)
+            on_change=self.on_new_parameters, fixed=RUN_SHAPE)
         self.pd = AttitudePD(self.params.config.pd)
         self.states = StampedInputs(('pose', 'twist'))
         self.setpoints = StampedInputs(SETPOINTS)
         self.held: HeldSetpoints | None = None
+        self.failsafe_since: int | None = None  # stamp (ns) the failsafe hold began
+        self.gates = {
+            'pose': InputGate(topics.POSE, topics.WORLD_FRAME, quaternion=True),
+            'twist': InputGate(topics.TWIST, topics.WORLD_FRAME),
+            'attitude': InputGate(topics.ATTITUDE_SETPOINT, topics.WORLD_FRAME, quaternion=True),
+            'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
         self.create_subscription(PoseStamped, topics.POSE, self.on_pose, INPUT_QOS)
@@ -58,7 +74,7 @@ class AttitudePdNode(GraphNode):
                                  INPUT_QOS)
         self.create_subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust,
                                  INPUT_QOS)
-        self.report_silent_peers(self.params.config.peer_timeout, self.awaited)
+        self.report_silent_peers(lambda: self.params.config.peer_timeout, self.awaited)
         pd = self.params.config.pd
         self.get_logger().info(f'K_p = {pd.kp:g} N m/rad, K_d = {pd.kd:g} N m s/rad, torque limit '
                                f'{pd.torque_limit.tolist()} N m, '
@@ -68,20 +84,24 @@ class AttitudePdNode(GraphNode):
         self.pd = AttitudePD(config.pd)
 
     def on_pose(self, msg: PoseStamped) -> None:
-        self.states.put('pose', stamp_ns(msg.header.stamp), xyzw(msg.pose.orientation))
-        self.serve()
+        self.store(self.states, 'pose', msg.header, xyzw(msg.pose.orientation))
 
     def on_twist(self, msg: TwistStamped) -> None:
-        self.states.put('twist', stamp_ns(msg.header.stamp), xyz(msg.twist.angular))
-        self.serve()
+        self.store(self.states, 'twist', msg.header, xyz(msg.twist.angular))
 
     def on_attitude(self, msg: QuaternionStamped) -> None:
-        self.setpoints.put('attitude', stamp_ns(msg.header.stamp), xyzw(msg.quaternion))
-        self.serve()
+        self.store(self.setpoints, 'attitude', msg.header, xyzw(msg.quaternion))
 
     def on_thrust(self, msg: Vector3Stamped) -> None:
-        self.setpoints.put('thrust', stamp_ns(msg.header.stamp), msg.vector.z)
-        self.serve()
+        self.store(self.setpoints, 'thrust', msg.header, msg.vector.z)
+
+    def store(self, table: StampedInputs, name: str, header: Header, value) -> None:
+        """Keep a valid input under its stamp, then serve what is complete."""
+        t = stamp_ns(header.stamp)
+        value = self.admit(self.gates[name], t, header.frame_id, value)
+        if value is not None:
+            table.put(name, t, value)
+            self.serve()
 
     def serve(self) -> None:
         """Publish a wrench for every complete state, oldest first, once its setpoints hold."""
@@ -96,10 +116,29 @@ class AttitudePdNode(GraphNode):
                     self.waiting = (time.monotonic(), t)
                 return  # wait for the setpoints stamped t
             self.waiting = None
-            torque = self.pd.torque(self.states.get('pose', t), self.states.get('twist', t),
-                                    self.held.attitude)
+            attitude = self.states.get('pose', t)
+            thrust, setpoint = self.setpoints_in_force(t, attitude)
+            torque = self.pd.torque(attitude, self.states.get('twist', t), setpoint)
             self.states.drop_through(t)
-            self.wrench_pub.publish(self.wrench(t, self.held.thrust, torque))
+            self.wrench_pub.publish(self.wrench(t, thrust, torque))
+
+    def setpoints_in_force(self, t: int, attitude: np.ndarray) -> tuple[float, np.ndarray]:
+        """The held setpoints, or the failsafe hold once they are older than the timeout."""
+        config = self.params.config
+        stale = t - self.held.stamp_ns > config.setpoint_timeout_ns
+        log = self.get_logger()
+        if stale and self.failsafe_since is None:
+            self.failsafe_since = t
+            log.warn(f'no setpoints since t = {self.held.stamp_ns / 1e9:.2f} s (timeout '
+                     f'{config.setpoint_timeout_ns / 1e9:g} s): holding a level attitude at '
+                     f'hover thrust {config.hover_thrust:g} N from t = {t / 1e9:.2f} s')
+        elif not stale and self.failsafe_since is not None:
+            log.info(f'setpoints back at t = {self.held.stamp_ns / 1e9:.2f} s: failsafe hold '
+                     f'of {(t - self.failsafe_since) / 1e9:.2f} s ended')
+            self.failsafe_since = None
+        if stale:
+            return config.hover_thrust, level_attitude(attitude)
+        return self.held.thrust, self.held.attitude
 
     def awaited(self) -> tuple[float, str] | None:
         """The setpoints the PD waits for, since when (GraphNode.report_silent_peers)."""

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from quad_common.params import ConfigError, ParamSpec, resolve
+from quad_common.shared_params import PEER_TIMEOUT
 from smc_guidance.cascaded_pid import PID_PARAMS, BatchedCascadedPid, CascadedPid, PidConfig
 from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch
 from smc_guidance.guidance_params import GUIDANCE_PARAMS, GuidanceConfig
@@ -32,8 +33,10 @@ CONTROLLER = ParamSpec(
     "position controller at every tick: smc (the paper's law, eqs. 12-23) or pid "
     '(the cascaded PX4-style baseline, pid_* parameters)', 'ours', kind=str)
 
-GUIDANCE_NODE_PARAMS: tuple[ParamSpec, ...] = GUIDANCE_PARAMS + (CONTROLLER,) + PID_PARAMS
-"""Every parameter of ``smc_guidance_node``, in the order the README table lists them."""
+GUIDANCE_NODE_PARAMS: tuple[ParamSpec, ...] = (GUIDANCE_PARAMS + (CONTROLLER,) + PID_PARAMS
+                                               + (PEER_TIMEOUT,))
+"""Every parameter of ``smc_guidance_node``, in the order the README table lists them
+(``peer_timeout``: how long the state may stop before the node says it stopped publishing)."""
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,7 @@ class GuidanceSetup:
     controller: str
     smc: GuidanceConfig
     pid: PidConfig
+    peer_timeout: float   # wall s
 
     @property
     def sampling_time(self) -> float:
@@ -57,7 +61,8 @@ class GuidanceSetup:
         if choice not in CONTROLLERS:
             raise ConfigError(f"{owner}.controller: expected 'smc' or 'pid', got {choice!r}")
         return cls(choice, GuidanceConfig.from_params(values, owner),
-                   PidConfig.from_params(values, owner))
+                   PidConfig.from_params(values, owner),
+                   resolve((PEER_TIMEOUT,), values, owner)['peer_timeout'])
 
 
 def _setup(config_values: Mapping[str, Any] | GuidanceSetup, owner: str) -> GuidanceSetup:

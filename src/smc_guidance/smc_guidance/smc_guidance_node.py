@@ -4,11 +4,18 @@ At a guidance tick t it waits for ``/quad/pose``, ``/quad/twist`` and ``/waypoin
 all stamped t, then publishes the attitude and thrust setpoints, s_k and u_k, stamped t.
 With ``controller: pid`` the cascaded PID baseline (``cascaded_pid.py``) computes them
 instead, through the same topics (s_k = (r - w_j) + v for comparison, u_k = its a_sp).
+
+Faults: an input with NaN/inf, a frame other than ``world`` or a stamp going backwards is
+rejected with a throttled warning (the last valid input stands in for bad content); when the
+state stops for ``peer_timeout`` wall seconds the node says it is not publishing (it publishes
+only on a complete tick). Started mid-mission (a restart), it begins a fresh reaching phase
+from where the vehicle is, and says so.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 
 from geometry_msgs.msg import (
     PointStamped, PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped)
@@ -17,10 +24,12 @@ from rclpy.context import Context
 from std_msgs.msg import Header
 
 from quad_common import topics
+from quad_common.input_gate import InputGate
 from quad_common.params import seconds_to_ns
 from quad_common.ros_conversions import quaternion, ros_time, vector3, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
+from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS, GuidanceSetup, make_guidance
@@ -36,11 +45,14 @@ class SmcGuidanceNode(GraphNode):
         super().__init__(NODE_NAME, context=context)
         self.params = ParameterBinding(
             self, GUIDANCE_NODE_PARAMS, lambda v: GuidanceSetup.from_params(v, NODE_NAME),
-            on_change=self.on_new_parameters)
+            on_change=self.on_new_parameters, fixed=RUN_SHAPE)
         self.guidance = make_guidance(self.params.config)
         self.period_ns = seconds_to_ns(self.params.config.sampling_time)
         self.inputs = StampedInputs(('pose', 'twist', 'waypoint'))
+        self.gates = {name: InputGate(topic, topics.WORLD_FRAME) for name, topic in (
+            ('pose', topics.POSE), ('twist', topics.TWIST), ('waypoint', topics.ACTIVE_WAYPOINT))}
         self.last_tick_ns = -1
+        self.last_tick_wall = 0.0
         self.attitude_pub = self.create_publisher(QuaternionStamped, topics.ATTITUDE_SETPOINT,
                                                   STREAM_QOS)
         self.thrust_pub = self.create_publisher(Vector3Stamped, topics.THRUST_SETPOINT,
@@ -51,6 +63,7 @@ class SmcGuidanceNode(GraphNode):
         self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)
         self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
         self.subscribe_at_ticks(PointStamped, topics.ACTIVE_WAYPOINT, self.on_waypoint)
+        self.report_silent_peers(lambda: self.params.config.peer_timeout, self.awaited)
         self.log_controller()
 
     def log_controller(self) -> None:
@@ -71,35 +84,52 @@ class SmcGuidanceNode(GraphNode):
                 f'{pid.max_descent_rate:g} m/s')
 
     def on_new_parameters(self, setup: GuidanceSetup) -> None:
-        if seconds_to_ns(setup.sampling_time) != self.period_ns:
-            self.get_logger().warn('sampling_time changed: ticks follow the new period')
-            self.period_ns = seconds_to_ns(setup.sampling_time)
         self.guidance = make_guidance(setup)
         self.get_logger().info('new parameters: a fresh reaching phase (PID: a zero integrator) '
                                'starts at the next tick')
         self.log_controller()
 
     def on_pose(self, t: int, msg: PoseStamped) -> None:
-        self.store('pose', t, xyz(msg.pose.position))
+        self.store('pose', t, msg.header.frame_id, xyz(msg.pose.position))
 
     def on_twist(self, t: int, msg: TwistStamped) -> None:
-        self.store('twist', t, xyz(msg.twist.linear))
+        self.store('twist', t, msg.header.frame_id, xyz(msg.twist.linear))
 
     def on_waypoint(self, t: int, msg: PointStamped) -> None:
-        self.store('waypoint', t, xyz(msg.point))
+        self.store('waypoint', t, msg.header.frame_id, xyz(msg.point))
 
-    def store(self, name: str, t: int, value: np.ndarray) -> None:
-        """Keep a tick's input; compute the tick once pose, twist and waypoint are in."""
+    def store(self, name: str, t: int, frame_id: str, value: np.ndarray) -> None:
+        """Keep a tick's valid input; compute the tick once pose, twist and waypoint are in."""
         if t <= self.last_tick_ns:
             return  # a tick already served
+        value = self.admit(self.gates[name], t, frame_id, value)
+        if value is None:
+            return
         self.inputs.put(name, t, value)
         if self.inputs.complete(t):
+            if self.last_tick_ns < 0 and t > 0:
+                self.get_logger().warn(
+                    f'started mid-mission at t = {t / 1e9:.2f} s: a fresh reaching phase from '
+                    f'where the vehicle is')
             self.last_tick_ns = t
+            self.last_tick_wall = time.monotonic()
             command = self.guidance.update(t // self.period_ns, self.inputs.get('pose', t),
                                            self.inputs.get('twist', t),
                                            self.inputs.get('waypoint', t))
             self.inputs.drop_through(t)
             self.publish(t, command)
+
+    def awaited(self) -> tuple[float, str] | None:
+        """Once flying: what the next tick lacks, since the last tick (report_silent_peers)."""
+        if self.last_tick_ns < 0:
+            return None
+        t = self.last_tick_ns + self.period_ns
+        missing = [self.gates[name].topic for name in ('pose', 'twist', 'waypoint')
+                   if not self.inputs.has(name, t)]
+        if not missing:
+            return None
+        return self.last_tick_wall, (f'not publishing setpoints: no {", ".join(missing)} '
+                                     f'stamped {t / 1e9:.2f} s')
 
     def publish(self, t: int, c: GuidanceCommand) -> None:
         world = Header(stamp=ros_time(t), frame_id=topics.WORLD_FRAME)

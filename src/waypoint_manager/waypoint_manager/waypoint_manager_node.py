@@ -4,42 +4,67 @@ Subscribes ``/quad/pose`` and ``/quad/twist``; at each tick (stamp a whole multi
 judges that state, then publishes the active waypoint ``/waypoints/active`` and the mission
 status ``/mission/status`` stamped with the state's stamp. ``/waypoints/path`` (the whole
 mission, for RViz and Foxglove) is latched once at start.
+
+Faults: a pose or twist with NaN/inf, a frame other than ``world`` or a stamp going
+backwards is rejected with a throttled warning (the last valid input stands in for bad
+content). With ``progress_file`` set, the progress is kept there after every detection and a
+restarted node resumes the mission from it (``mission_progress.py``). A ``ros2 param set``
+that changes the waypoints starts the new mission at w1; other changes keep the progress.
 """
 
 from __future__ import annotations
 
+import pathlib
 import sys
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Path
+from rclpy.context import Context
 from std_msgs.msg import Header
 
 from quad_common import topics
-from quad_common.params import seconds_to_ns
+from quad_common.input_gate import InputGate
+from quad_common.params import ConfigError, resolve, seconds_to_ns
 from quad_common.ros_conversions import point, ros_time, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
+from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
-from waypoint_manager.waypoint_sequence import (
-    WAYPOINT_PARAMS, WaypointConfig, WaypointSequencer)
+from waypoint_manager.mission_progress import (
+    PROGRESS_FILE, WAYPOINT_NODE_PARAMS, MissionProgress, load_progress)
+from waypoint_manager.waypoint_sequence import WaypointConfig, WaypointSequencer
 
 NODE_NAME = 'waypoint_manager_node'
 STATUS_NAME = 'waypoint_manager: mission'
 
 
+def build_config(values) -> tuple[WaypointConfig, str]:
+    """The mission and the progress file, validated (one-line ConfigError)."""
+    progress_file = resolve((PROGRESS_FILE,), values, NODE_NAME)['progress_file']
+    if progress_file and not pathlib.Path(progress_file).parent.is_dir():
+        raise ConfigError(f'{NODE_NAME}.progress_file: expected a file in an existing folder, '
+                          f'got {progress_file!r}')
+    return WaypointConfig.from_params(values, NODE_NAME), progress_file
+
+
 class WaypointManagerNode(GraphNode):
     """Thin ROS shell around :class:`WaypointSequencer`."""
 
-    def __init__(self) -> None:
-        super().__init__(NODE_NAME)
-        self.params = ParameterBinding(
-            self, WAYPOINT_PARAMS, lambda v: WaypointConfig.from_params(v, NODE_NAME))
-        config = self.params.config
+    def __init__(self, context: Context | None = None) -> None:
+        super().__init__(NODE_NAME, context=context)
+        self.params = ParameterBinding(self, WAYPOINT_NODE_PARAMS, build_config,
+                                       on_change=self.on_new_parameters, fixed=RUN_SHAPE)
+        config, progress_file = self.params.config
+        self.progress_file = pathlib.Path(progress_file) if progress_file else None
         self.sequencer = WaypointSequencer(config)
+        self.judged_through = -1   # ticks up to here were judged before a restart
+        self.resume()
         self.period_ns = seconds_to_ns(config.sampling_time)
         self.inputs = StampedInputs(('pose', 'twist'))
+        self.gates = {'pose': InputGate(topics.POSE, topics.WORLD_FRAME),
+                      'twist': InputGate(topics.TWIST, topics.WORLD_FRAME)}
         # A per-tick stream (TRANSIENT_LOCAL like every publisher here): its history lets a
         # recorder that matched late still get the first ticks.
         self.active_pub = self.create_publisher(PointStamped, topics.ACTIVE_WAYPOINT, STREAM_QOS)
@@ -52,6 +77,43 @@ class WaypointManagerNode(GraphNode):
         self.get_logger().info(f'mission of {len(config.waypoints)} waypoints, '
                                f'detection radius {config.detection_radius:g} m')
 
+    def resume(self) -> None:
+        """Take up the progress a previous run of this node kept in ``progress_file``."""
+        if self.progress_file is None:
+            return
+        progress = load_progress(self.progress_file, self.sequencer.config)
+        if progress is None:
+            return
+        progress.restore(self.sequencer)
+        self.judged_through = progress.judged_through
+        detected = ', '.join(f'w{j + 1} at {k * self.sequencer.config.sampling_time:.2f} s'
+                             for j, k in enumerate(progress.detection_ticks)) or 'none'
+        self.get_logger().warn(f'resuming the mission kept in {self.progress_file}: detected '
+                               f'{detected}; active w{self.sequencer.active_index + 1}')
+
+    def keep_progress(self) -> None:
+        if self.progress_file is None:
+            return
+        try:
+            MissionProgress.of(self.sequencer).save(self.progress_file)
+        except OSError as err:
+            self.get_logger().error(f'cannot keep the mission progress in '
+                                    f'{self.progress_file}: {err.strerror}')
+
+    def on_new_parameters(self, new: tuple[WaypointConfig, str]) -> None:
+        config, progress_file = new
+        old = self.sequencer
+        self.progress_file = pathlib.Path(progress_file) if progress_file else None
+        self.sequencer = WaypointSequencer(config)
+        if MissionProgress.of(old).belongs_to(config):
+            MissionProgress.of(old).restore(self.sequencer)
+            self.get_logger().info('new parameters: the mission goes on')
+        else:
+            self.get_logger().warn(f'new mission of {len(config.waypoints)} waypoints: '
+                                   f'w1 {config.waypoints[0].tolist()} active')
+            self.publish_path()
+        self.keep_progress()
+
     def publish_path(self) -> None:
         header = Header(stamp=ros_time(0), frame_id=topics.WORLD_FRAME)
         path = Path(header=header)
@@ -63,13 +125,18 @@ class WaypointManagerNode(GraphNode):
         self.path_pub.publish(path)
 
     def on_pose(self, t: int, msg: PoseStamped) -> None:
-        self.store('pose', t, xyz(msg.pose.position))
+        self.store('pose', t, msg.header.frame_id, xyz(msg.pose.position))
 
     def on_twist(self, t: int, msg: TwistStamped) -> None:
-        self.store('twist', t, xyz(msg.twist.linear))
+        self.store('twist', t, msg.header.frame_id, xyz(msg.twist.linear))
 
-    def store(self, name: str, t: int, value) -> None:
-        """Keep a tick's input; judge the tick once both its pose and twist are in."""
+    def store(self, name: str, t: int, frame_id: str, value) -> None:
+        """Keep a tick's valid input; judge the tick once both its pose and twist are in."""
+        if t // self.period_ns <= self.judged_through:
+            return  # judged before a restart
+        value = self.admit(self.gates[name], t, frame_id, value)
+        if value is None:
+            return
         self.inputs.put(name, t, value)
         if self.inputs.complete(t):
             self.judge(t)
@@ -80,6 +147,8 @@ class WaypointManagerNode(GraphNode):
         was_complete = self.sequencer.complete
         detected = self.sequencer.judge(k, self.inputs.get('pose', t), self.inputs.get('twist', t))
         self.inputs.drop_through(t)
+        if detected or (self.sequencer.complete and not was_complete):
+            self.keep_progress()
         stamp = ros_time(t)
         self.active_pub.publish(PointStamped(
             header=Header(stamp=stamp, frame_id=topics.WORLD_FRAME),
