@@ -103,17 +103,20 @@ class ParamSpec:
             return item
         if isinstance(item, bool) or not isinstance(item, (int, float)):
             raise fail()
-        if self.kind is int and not (isinstance(item, int) or float(item).is_integer()):
-            raise fail()
-        number = float(item)
-        if not math.isfinite(number):
+        try:
+            number = float(item)
+        except OverflowError:  # an int beyond the float range is no finite number either
+            raise fail() from None
+        if not math.isfinite(number) or (self.kind is int and not number.is_integer()):
             raise fail()
         if self.minimum is not None and (
                 number < self.minimum or (self.exclusive_minimum and number == self.minimum)):
             raise fail()
         if self.maximum is not None and number > self.maximum:
             raise fail()
-        return int(number) if self.kind is int else number
+        if self.kind is int:
+            return item if isinstance(item, int) else int(number)  # exact beyond 2^53
+        return number
 
 
 def resolve(specs: Sequence[ParamSpec], values: Mapping[str, Any], owner: str) -> dict[str, Any]:
@@ -144,12 +147,24 @@ def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
         text = path.read_text(encoding='utf-8')
     except OSError as err:
         raise ConfigError(f'{path}: cannot read the file ({err.strerror or err})') from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f'{path}: expected UTF-8 text, got byte '
+                          f'{err.object[err.start]:#04x} at offset {err.start}') from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as err:
         mark = getattr(err, 'problem_mark', None)
         where = f' at line {mark.line + 1}' if mark is not None else ''
         raise ConfigError(f'{path}: malformed YAML{where}') from None
+    except RecursionError:
+        raise ConfigError(f'{path}: malformed YAML (nested too deeply)') from None
+    except (ValueError, TypeError, AttributeError) as err:
+        # PyYAML's scalar constructors raise these, not a YAMLError, on some malformed values:
+        # ValueError for a date 2001-13-45 or `!!int abc` (its message names the problem),
+        # AttributeError for `!!timestamp x`
+        reason = (' '.join(str(err).split()) if isinstance(err, ValueError)  # on one line
+                  else 'a tagged value it cannot construct')
+        raise ConfigError(f'{path}: malformed YAML value ({reason})') from None
     if not isinstance(data, dict) or not data:
         raise ConfigError(f'{path}: expected a mapping of node names to ros__parameters')
     nodes: dict[str, dict[str, Any]] = {}

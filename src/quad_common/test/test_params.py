@@ -26,6 +26,13 @@ def test_defaults_fill_missing_and_ignore_undeclared():
                         'got [1, 0]'),
     ({'flag': 1}, 'n.flag: expected a boolean, got 1'),
     ({'gain': None}, 'n.gain: expected a finite number > 0 (N), got nothing'),
+    ({'gain': math.nan}, 'n.gain: expected a finite number > 0 (N), got nan'),
+    ({'gain': 10 ** 400}, f'n.gain: expected a finite number > 0 (N), got {10 ** 400}'),
+    ({'steps': [1, math.inf]}, 'n.steps: expected a list of 2 finite integers each >= 1 '
+                               '(samples), got [1, inf]'),
+    ({'steps': [1, 2, 3]}, 'n.steps: expected a list of 2 finite integers each >= 1 (samples), '
+                           'got [1, 2, 3]'),
+    ({'steps': 2}, 'n.steps: expected a list of 2 finite integers each >= 1 (samples), got 2'),
 ])
 def test_errors_name_the_parameter(values, message):
     with pytest.raises(ConfigError) as err:
@@ -37,6 +44,10 @@ def test_integers_given_as_whole_floats_are_accepted():
     assert resolve(SPECS, {'steps': [3.0, 4]}, 'n')['steps'] == [3, 4]
 
 
+def test_integers_beyond_float_precision_are_kept_exact():
+    assert resolve(SPECS, {'steps': [2 ** 60 + 1, 1]}, 'n')['steps'] == [2 ** 60 + 1, 1]
+
+
 def test_params_file_merges_wildcard_then_node(tmp_path):
     path = tmp_path / 'p.yaml'
     path.write_text('/**:\n  ros__parameters:\n    a: 1\n    b: 2\n'
@@ -46,19 +57,30 @@ def test_params_file_merges_wildcard_then_node(tmp_path):
     assert node_values(nodes, 'other') == {'a': 1, 'b': 2}
 
 
-@pytest.mark.parametrize('text, fragment', [
-    ('a: [1, 2\n', 'malformed YAML at line'),
-    ('', 'expected a mapping of node names'),
-    ('- 1\n- 2\n', 'expected a mapping of node names'),
-    ('node:\n  gain: 1\n', "node 'node' must hold a ros__parameters mapping"),
+@pytest.mark.parametrize('data, fragment', [
+    (b'a: [1, 2\n', ': malformed YAML at line 2'),
+    (b'', ': expected a mapping of node names to ros__parameters'),
+    (b'- 1\n- 2\n', ': expected a mapping of node names to ros__parameters'),
+    (b'node:\n  gain: 1\n', ": node 'node' must hold a ros__parameters mapping"),
+    (b'node:\n  ros__parameters: [1]\n', ": node 'node' must hold a ros__parameters mapping"),
+    (b'\xff\xfenode: 1\n', ': expected UTF-8 text, got byte 0xff at offset 0'),
+    (b'\x07', ': malformed YAML'),                                   # not printable
+    pytest.param(b'[' * 5000 + b']' * 5000, ': malformed YAML (nested too deeply)',
+                 id='deep-nesting'),
+    # PyYAML's constructors raise ValueError or AttributeError here, not a YAMLError
+    (b'n:\n  ros__parameters:\n    day: 2001-13-45\n',
+     ': malformed YAML value (month must be in 1..12)'),
+    (b'n:\n  ros__parameters:\n    k: !!int abc\n',
+     ": malformed YAML value (invalid literal for int() with base 10: 'abc')"),
+    (b'n:\n  ros__parameters:\n    t: !!timestamp x\n',
+     ': malformed YAML value (a tagged value it cannot construct)'),
 ])
-def test_bad_files_name_the_file(tmp_path, text, fragment):
+def test_bad_files_name_the_file(tmp_path, data, fragment):
     path = tmp_path / 'bad.yaml'
-    path.write_text(text)
+    path.write_bytes(data)
     with pytest.raises(ConfigError) as err:
         load_params_file(path)
-    assert str(err.value).startswith(str(path)) and fragment in str(err.value)
-    assert '\n' not in str(err.value)
+    assert str(err.value) == f'{path}{fragment}'
 
 
 def test_missing_file(tmp_path):
