@@ -16,6 +16,8 @@ from quad_common.shared_params import ATTITUDE_RATE, GRAVITY
 from quad_sim.wind import WIND_MODELS
 
 MIN_PHYSICS_RATE = 1000.0  # Hz; the ground contact and the motor lag need steps <= 1 ms
+MAX_PHYSICS_RATE = 1.0e6   # Hz; a step of 1 us, still a whole number of ns
+MAX_WIND_PERIOD = 3600.0   # s; a wind held longer is a constant wind for any mission
 RPM_TO_RAD_PER_S = 2.0 * math.pi / 60.0
 
 PLANT_PARAMS: tuple[ParamSpec, ...] = (
@@ -34,7 +36,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('moment_coefficient', 7.5e-7, 'N m s^2', 'k_t: rotor drag moment k_t omega^2',
               'Table 1', minimum=0.0, exclusive_minimum=True),
     ParamSpec('physics_rate', 1000.0, 'Hz', 'fixed-step RK4 integration rate', 'ours',
-              minimum=MIN_PHYSICS_RATE),
+              minimum=MIN_PHYSICS_RATE, maximum=MAX_PHYSICS_RATE),
     ParamSpec('wind_force_min', [-0.2, -0.2, -0.15], 'N',
               'lower truncation bound F^d_min of the wind force (eq. 3), each <= 0', 'Table 2',
               length=3),
@@ -46,7 +48,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               'Section 4.1', length=3, minimum=0.0),
     ParamSpec('wind_period', 0.1, 's',
               'wind resampling period (zero-order hold), a whole number of attitude steps',
-              'ours', minimum=0.0, exclusive_minimum=True),
+              'ours', minimum=0.0, exclusive_minimum=True, maximum=MAX_WIND_PERIOD),
     ParamSpec('wind_model', 'gaussian', '',
               'wind model inside the bounds: gaussian (truncated Gaussian redrawn every '
               'wind_period), gust (uniform constant levels, each held 10 s), slow (mean of '
@@ -99,7 +101,8 @@ class PlantConfig:
             raise ConfigError(f'{owner}.initial_position: expected z >= 0 (the ground is at '
                               f'z = 0), got {p["initial_position"]!r}')
         max_rotor_speed = p['max_rotor_speed'] * RPM_TO_RAD_PER_S
-        max_thrust = 4.0 * p['thrust_coefficient'] * max_rotor_speed ** 2
+        # a product, not ** 2: a huge speed then gives inf instead of raising OverflowError
+        max_thrust = 4.0 * p['thrust_coefficient'] * max_rotor_speed * max_rotor_speed
         weight = p['mass'] * p['gravity']
         if max_thrust <= weight:
             raise ConfigError(f'{owner}.max_rotor_speed: expected 4 k_f omega_max^2 '

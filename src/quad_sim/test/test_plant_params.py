@@ -1,11 +1,12 @@
 """PlantConfig: the paper's values load; each invalid input gives a one-line ConfigError."""
 
 import math
+import re
 
 import pytest
 
 from quad_common.params import ConfigError
-from quad_sim.plant_params import PLANT_PARAMS, PlantConfig
+from quad_sim.plant_params import PLANT_PARAMS, RPM_TO_RAD_PER_S, PlantConfig
 from quad_sim.sim_run_params import SIM_RUN_PARAMS
 
 SHARED = {'attitude_rate', 'gravity'}
@@ -41,16 +42,25 @@ def test_defaults_alone_equal_the_yaml(paper_config):
     ({'mass': 0.0}, 'mass'),
     ({'mass': -1.0}, 'mass'),
     ({'mass': math.nan}, 'mass'),
+    ({'mass': math.inf}, 'mass'),
+    ({'mass': [1.0]}, 'mass'),
     ({'inertia': [0.0171, 0.0, 0.0286]}, 'inertia'),
     ({'inertia': [-0.0171, 0.0171, 0.0286]}, 'inertia'),
     ({'inertia': [0.0171, 0.0171]}, 'inertia'),
     ({'inertia': [0.0171, math.inf, 0.0286]}, 'inertia'),
+    ({'inertia': [0.0171, 0.0171, math.nan]}, 'inertia'),
+    ({'inertia': [0.0171, 0.0171, 0.0286, 0.0]}, 'inertia'),
+    ({'inertia': [[0.0171], [0.0171], [0.0286]]}, 'inertia'),
+    ({'inertia': 0.0171}, 'inertia'),
     ({'physics_rate': math.inf}, 'physics_rate'),
     ({'physics_rate': 500.0}, 'physics_rate'),
+    ({'physics_rate': 2.0e9}, 'physics_rate'),         # a step of 0.5 ns: no whole ns
     ({'attitude_rate': 0.0}, 'attitude_rate'),
     ({'attitude_rate': 300.0}, 'attitude_rate'),       # 3.333 ms is not a whole number of 1 ms
     ({'attitude_rate': 2000.0}, 'attitude_rate'),      # shorter than the physics step
     ({'wind_period': 0.015}, 'wind_period'),           # 1.5 attitude steps
+    ({'wind_period': 1.0e300}, 'wind_period'),         # beyond int64 ns
+    ({'wind_period': 1.0e-12}, 'wind_period'),         # rounds to 0 ns
     ({'wind_force_min': [0.3, -0.2, -0.15]}, 'wind_force_min'),  # above max
     ({'wind_force_min': [0.1, -0.2, -0.15]}, 'wind_force_min'),  # 0 not inside
     ({'wind_force_max': [0.2, -0.1, 0.15], 'wind_force_min': [-0.2, -0.3, -0.15]},
@@ -76,8 +86,14 @@ def test_invalid_input_names_the_parameter_on_one_line(paper_values, overrides, 
     with pytest.raises(ConfigError) as err:
         PlantConfig.from_params({**paper_values, **overrides})
     message = str(err.value)
-    assert message.startswith(f'quad_sim_node.{parameter}'), message
-    assert '\n' not in message
+    assert re.fullmatch(rf'quad_sim_node\.{parameter}( period)?: expected .+, got .+', message), \
+        message  # one line: '.' matches no newline
+
+
+def test_huge_rotor_speed_does_not_overflow_the_hover_check(paper_values):
+    # 4 k_f omega^2 once raised OverflowError above about 1e155 rpm
+    config = PlantConfig.from_params({**paper_values, 'max_rotor_speed': 1.0e200})
+    assert config.max_rotor_speed == 1.0e200 * RPM_TO_RAD_PER_S
 
 
 def test_zero_width_wind_axis_and_zero_covariance_are_valid(paper_values):
