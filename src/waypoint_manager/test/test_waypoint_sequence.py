@@ -69,15 +69,34 @@ def test_leaving_the_last_sphere_resets_settling():
 @pytest.mark.parametrize('values, fragment', [
     ({'waypoints': []}, 'waypoints: expected a non-empty list'),
     ({'waypoints': [0.0, 0.0]}, 'whose length is a multiple of 3'),
+    ({'waypoints': [0.0, 0.0, 1.0, 0.0]}, 'whose length is a multiple of 3'),
     ({'waypoints': [0.0, 0.0, math.nan]}, 'waypoints: expected'),
-    ({'waypoints': [0.0, 0.0, 1.0, 0.0, 0.0, 1.0]}, 'no two consecutive equal waypoints'),
+    ({'waypoints': [0.0, 0.0, 1.0, math.inf, 0.0, 1.0]}, 'waypoints: expected'),
+    ({'waypoints': [0.0, 0.0, 1.0, 0.0, 0.0, 1.0]},
+     'expected no two consecutive equal waypoints, got w1 = w2 = [0.0, 0.0, 1.0]'),
+    ({'waypoints': [1.0, 0.0, 1.0, 0.0, 0.0, 1.0, -0.0, 0.0, 1.0]},
+     'expected no two consecutive equal waypoints, got w2 = w3 = [-0.0, 0.0, 1.0]'),
+    ({'waypoints': [[0.0, 0.0, 1.0]]}, 'waypoints: expected'),
+    ({'waypoints': None}, 'waypoints: expected a non-empty list of finite numbers whose length '
+                          'is a multiple of 3 (m), got nothing'),
     ({'detection_radius': 0.0}, 'detection_radius: expected a finite number > 0'),
     ({'detection_radius': -0.5}, 'detection_radius: expected'),
+    ({'detection_radius': math.nan}, 'detection_radius: expected'),
+    ({'detection_radius': math.inf}, 'detection_radius: expected'),
     ({'sampling_time': 0.0}, 'sampling_time: expected'),
+    ({'sampling_time': -0.1}, 'sampling_time: expected'),
     ({'waypoints': 'w1'}, 'waypoints: expected'),
 ])
 def test_invalid_mission(values, fragment):
     with pytest.raises(ConfigError) as err:
         WaypointConfig.from_params(values)
-    assert str(err.value).startswith('waypoint_manager_node.')
+    name = next(iter(values))
+    assert str(err.value).startswith(f'waypoint_manager_node.{name}: expected ')
     assert fragment in str(err.value) and '\n' not in str(err.value)
+
+
+@pytest.mark.parametrize('points', [[[1.0, 2.0, 3.0]],                       # one waypoint
+                                    [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 0.0, 1.0]]])
+def test_single_waypoint_and_revisits_are_valid_missions(points):
+    config = WaypointConfig.from_params({'waypoints': [c for p in points for c in p]})
+    np.testing.assert_array_equal(config.waypoints, points)
