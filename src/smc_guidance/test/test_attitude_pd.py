@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from quad_common.rotations import quat_multiply
-from smc_guidance.attitude_pd import AttitudeConfig, AttitudePD, attitude_error
+from quad_common.params import ConfigError
+from smc_guidance.attitude_pd import (
+    AttitudeConfig, AttitudeNodeConfig, AttitudePD, attitude_error, level_attitude)
 
 J_XX = 0.0171  # kg m^2, Table 1
 PAPER = AttitudeConfig.from_params({})
@@ -68,3 +70,20 @@ def test_torque_is_pd_then_saturated():
     np.testing.assert_allclose(torque, [expected_x, -1.0, 0.0], atol=1e-12)
     big = pd.torque(level, np.zeros(3), axis_angle([0, 0, 1], 1.0))
     np.testing.assert_allclose(big, [0.0, 0.0, 0.1])  # yaw saturates at torque_limit[2]
+
+
+def test_level_attitude_keeps_the_heading_and_drops_roll_and_pitch():
+    yaw = axis_angle([0, 0, 1], 0.7)
+    tilt = quat_multiply(axis_angle([0, 1, 0], 0.3), axis_angle([1, 0, 0], -0.2))
+    tilted = quat_multiply(yaw, tilt)   # Z-Y-X Euler angles: yaw 0.7, pitch 0.3, roll -0.2
+    np.testing.assert_allclose(level_attitude(tilted), axis_angle([0, 0, 1], 0.7), atol=1e-12)
+    np.testing.assert_allclose(level_attitude(np.array([0.0, 0.0, 0.0, 1.0])),
+                               [0.0, 0.0, 0.0, 1.0], atol=0.0)
+
+
+def test_failsafe_parameters():
+    config = AttitudeNodeConfig.from_params({})
+    assert config.setpoint_timeout_ns == 500_000_000 and config.hover_thrust == 9.81
+    with pytest.raises(ConfigError, match=r'^attitude_pd_node.setpoint_timeout: expected > '
+                                          r'sampling_time \(0.1 s'):
+        AttitudeNodeConfig.from_params({'setpoint_timeout': 0.1})

@@ -20,6 +20,7 @@ import sys
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Path
+import numpy as np
 from rclpy.context import Context
 from std_msgs.msg import Header
 
@@ -105,7 +106,7 @@ class WaypointManagerNode(GraphNode):
         old = self.sequencer
         self.progress_file = pathlib.Path(progress_file) if progress_file else None
         self.sequencer = WaypointSequencer(config)
-        if MissionProgress.of(old).belongs_to(config):
+        if np.array_equal(old.config.waypoints, config.waypoints):
             MissionProgress.of(old).restore(self.sequencer)
             self.get_logger().info('new parameters: the mission goes on')
         else:
