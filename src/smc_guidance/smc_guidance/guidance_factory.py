@@ -20,7 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from quad_common.params import ConfigError, ParamSpec, resolve
+from quad_common.params import ParamSpec, resolve
 from quad_common.shared_params import PEER_TIMEOUT
 from smc_guidance.cascaded_pid import PID_PARAMS, BatchedCascadedPid, CascadedPid, PidConfig
 from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch
@@ -31,7 +31,8 @@ CONTROLLERS = ('smc', 'pid')
 CONTROLLER = ParamSpec(
     'controller', 'smc', '',
     "position controller at every tick: smc (the paper's law, eqs. 12-23) or pid "
-    '(the cascaded PX4-style baseline, pid_* parameters)', 'ours', kind=str)
+    '(the cascaded PX4-style baseline, pid_* parameters)', 'ours', kind=str,
+    choices=CONTROLLERS)
 
 GUIDANCE_NODE_PARAMS: tuple[ParamSpec, ...] = (GUIDANCE_PARAMS + (CONTROLLER,) + PID_PARAMS
                                                + (PEER_TIMEOUT,))
@@ -58,8 +59,6 @@ class GuidanceSetup:
                     ) -> 'GuidanceSetup':
         """Validate all of ``values`` (defaults filled in); one-line :class:`ConfigError`."""
         choice = resolve((CONTROLLER,), values, owner)['controller']
-        if choice not in CONTROLLERS:
-            raise ConfigError(f"{owner}.controller: expected 'smc' or 'pid', got {choice!r}")
         return cls(choice, GuidanceConfig.from_params(values, owner),
                    PidConfig.from_params(values, owner),
                    resolve((PEER_TIMEOUT,), values, owner)['peer_timeout'])
