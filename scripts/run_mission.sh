@@ -114,6 +114,7 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
     commands[$exe]="ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE$(printf ' %q' "${cmd[@]}")"
     setsid "${cmd[@]}" >"$out/logs/$exe.log" 2>&1 </dev/null &
     pids[$exe]=$!
+    echo "$prog: started $exe, pid $!"
 }
 
 lost=()   # loop nodes that died during the run
@@ -214,8 +215,9 @@ elif [ "${#lost[@]}" -gt 0 ]; then
 fi
 
 echo "$prog: bag $out/bag, logs $out/logs"
-python -m quad_sim.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" ||
-    sim_status=1
+python -m quad_sim.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" \
+    ${realtime:+--realtime} ||
+    [ "$sim_status" -ne 0 ] || sim_status=1
 # Figures, metrics.json and report.md into the run folder (also for an unfinished mission).
 "$root/install/mission_analysis/lib/mission_analysis/analyze" "$out/bag" --out "$out" \
     --config "$out/config.yaml" || echo "$prog: the analysis failed (see above)" >&2

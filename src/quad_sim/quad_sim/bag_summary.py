@@ -4,7 +4,9 @@ Prints, from sim time only: the message count of every topic, whether ``/quad/po
 gap or another stream lacks a message (one per state, or per tick as counted by
 ``/mission/status``; exit 1 if so: a lost message is never silent), when each waypoint
 became active, when the mission completed and the final position. ``--wall-seconds`` adds
-the real-time factor of the run.
+the real-time factor of the run. ``--realtime`` (a real-time run, where a node that was away
+for a while honestly leaves its ticks empty): a short stream is listed with the sim-time
+spans it lacks, and fails the summary only if ``/quad/pose`` itself has gaps.
 """
 
 from __future__ import annotations
@@ -24,8 +26,18 @@ PER_TICK = (topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPOINT, topics.THRUST_SETP
             topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
 
 
-def summarize(bag: Path, wall_seconds: float | None) -> bool:
-    """Print the summary; True when the pose stream is present and has no gap."""
+def missing_spans(expected: np.ndarray, present: np.ndarray, step: int) -> list[tuple[int, int]]:
+    """The runs of ``expected`` stamps (ns, sorted) absent from ``present``: (first, last)."""
+    absent = np.setdiff1d(expected, present)
+    if absent.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(absent) > step) + 1
+    return [(int(run[0]), int(run[-1])) for run in np.split(absent, breaks)]
+
+
+def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> bool:
+    """Print the summary; True when the bag is whole (``realtime``: when the pose stream is
+    present and has no gap; other streams' gaps are listed)."""
     counts = message_counts(bag)
     recorded = read_topics(bag, (topics.POSE, topics.ACTIVE_WAYPOINT, topics.MISSION_STATUS))
     poses = recorded.get(topics.POSE, [])
@@ -50,6 +62,18 @@ def summarize(bag: Path, wall_seconds: float | None) -> bool:
     for topic, (got, n) in sorted(short.items()):
         print(f'  {topic}: {got} messages, expected {n} (one per '
               f"{'state' if topic in PER_STATE else 'tick'}): MISSING MESSAGES")
+    if realtime and short:
+        reference = {topics.POSE: stamps, topics.MISSION_STATUS: np.array(
+            [r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])], dtype=np.int64)}
+        held = read_topics(bag, tuple(short))
+        for topic in sorted(short):
+            base = topics.POSE if topic in PER_STATE else topics.MISSION_STATUS
+            present = np.array([r.log_time_ns for r in held.get(topic, [])], dtype=np.int64)
+            expected = reference[base]
+            spans = missing_spans(expected, present, int(np.median(np.diff(expected))))
+            print(f'  {topic}: none from ' + ', '.join(
+                f'{a / 1e9:.2f} to {b / 1e9:.2f} s' for a, b in spans)
+                + ' (real time: a node was away)')
     previous = None
     for r in recorded.get(topics.ACTIVE_WAYPOINT, []):
         point = [r.message.point.x, r.message.point.y, r.message.point.z]
@@ -66,7 +90,7 @@ def summarize(bag: Path, wall_seconds: float | None) -> bool:
     if wall_seconds:
         print(f'  {wall_seconds:.2f} s wall time for the run: '
               f'{span / wall_seconds:.1f}x real time')
-    return gaps == 0 and not short
+    return gaps == 0 and (realtime or not short)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,9 +98,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('bag', type=Path, help='bag directory (or .mcap file)')
     parser.add_argument('--wall-seconds', type=float, default=None,
                         help='wall time the run took, for the real-time factor')
+    parser.add_argument('--realtime', action='store_true',
+                        help='a real-time run: list the spans a stream lacks, do not fail on them')
     args = parser.parse_args(argv)
     try:
-        whole = summarize(args.bag, args.wall_seconds)
+        whole = summarize(args.bag, args.wall_seconds, args.realtime)
     except (OSError, ValueError) as err:
         print(f'bag_summary: error: {err}', file=sys.stderr)
         return 2
