@@ -12,7 +12,8 @@ from pathlib import Path
 from quad_common.params import (
     ConfigError, load_params_file, node_values, require_multiple, seconds_to_ns)
 from quad_sim.plant_params import PlantConfig
-from smc_guidance.attitude_pd import AttitudeConfig
+from quad_sim.sim_run_params import SimRunConfig
+from smc_guidance.attitude_pd import AttitudeConfig, AttitudeNodeConfig
 from smc_guidance.guidance_factory import GuidanceSetup
 from smc_guidance.guidance_params import GuidanceConfig
 from waypoint_manager.waypoint_sequence import WaypointConfig
@@ -33,6 +34,8 @@ class MissionConfig:
     attitude: AttitudeConfig
     sampling_period_ns: int
     guidance_setup: GuidanceSetup | None = None  # the controller choice (smc/pid) and both configs
+    run: SimRunConfig | None = None              # how quad_sim_node runs the flight
+    attitude_node: AttitudeNodeConfig | None = None  # the PD's node settings (failsafe, lockstep)
 
     @classmethod
     def from_file(cls, path: str | Path, seed: int | None = None) -> 'MissionConfig':
@@ -45,7 +48,10 @@ class MissionConfig:
         waypoints = WaypointConfig.from_params(node_values(nodes, WAYPOINT_NODE), WAYPOINT_NODE)
         setup = GuidanceSetup.from_params(node_values(nodes, GUIDANCE_NODE), GUIDANCE_NODE)
         guidance = setup.smc
-        attitude = AttitudeConfig.from_params(node_values(nodes, ATTITUDE_NODE), ATTITUDE_NODE)
+        attitude_node = AttitudeNodeConfig.from_params(node_values(nodes, ATTITUDE_NODE),
+                                                       ATTITUDE_NODE)
+        attitude = attitude_node.pd
+        run = SimRunConfig.from_params(plant_values, PLANT_NODE)
         period_ns = seconds_to_ns(guidance.sampling_time)
         if seconds_to_ns(waypoints.sampling_time) != period_ns:
             raise ConfigError(f'{WAYPOINT_NODE}.sampling_time: expected the guidance sampling '
@@ -57,4 +63,4 @@ class MissionConfig:
                               f'got {attitude.attitude_rate:g} Hz')
         require_multiple(f'{GUIDANCE_NODE}.sampling_time', period_ns,
                          'the attitude step', plant.attitude_step_ns)
-        return cls(plant, waypoints, guidance, attitude, period_ns, setup)
+        return cls(plant, waypoints, guidance, attitude, period_ns, setup, run, attitude_node)

@@ -22,7 +22,7 @@ SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
               'ours', minimum=0.0, exclusive_minimum=True, maximum=1000.0),
     ParamSpec('max_duration', 120.0, 's',
               'sim time after which an unfinished mission stops and the node exits 1', 'ours',
-              minimum=0.0, exclusive_minimum=True),
+              minimum=0.0, exclusive_minimum=True, maximum=1.0e6),
     ParamSpec('stop_on_mission_complete', True, '',
               'stop and exit 0 when /mission/status says complete (lockstep: waits for the '
               'status of every tick)', 'ours', kind=bool),

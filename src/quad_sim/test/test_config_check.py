@@ -14,9 +14,6 @@ from quad_sim import offline_runner
 from quad_sim.sim_run_params import SimRunConfig
 
 PAPER_WAYPOINTS = [0.0, 0.0, 3.0, 3.0, 0.0, 3.0, 3.0, 3.0, 3.0, 6.0, 3.0, 3.0, 6.0, 3.0, 0.0]
-CHECK_SKIPS_NODE_PARAMS = pytest.mark.xfail(
-    strict=True, reason='MissionConfig.from_file (so --check) builds neither SimRunConfig nor '
-                        "AttitudeNodeConfig: the node refuses this only once it starts")
 
 # (node section, parameter, bad value, start of the message after 'offline_runner: error: ')
 BAD_VALUES = [
@@ -60,10 +57,12 @@ BAD_VALUES = [
     ('attitude_pd_node', 'torque_limit', [1.0, 1.0],
      'attitude_pd_node.torque_limit: expected a list of 3'),
     ('smc_guidance_node', 'controller', 'lqr', 'smc_guidance_node.controller: expected'),
-    pytest.param('quad_sim_node', 'max_duration', 0.0,
-                 'quad_sim_node.max_duration: expected', marks=CHECK_SKIPS_NODE_PARAMS),
-    pytest.param('attitude_pd_node', 'lockstep', 'yes',
-                 'attitude_pd_node.lockstep: expected', marks=CHECK_SKIPS_NODE_PARAMS),
+    ('quad_sim_node', 'max_duration', 0.0, 'quad_sim_node.max_duration: expected'),
+    ('quad_sim_node', 'peer_grace_period', 1.0, 'quad_sim_node.peer_grace_period: expected >= '
+     'peer_timeout'),
+    ('attitude_pd_node', 'lockstep', 'yes', 'attitude_pd_node.lockstep: expected'),
+    ('attitude_pd_node', 'setpoint_timeout', 0.05,
+     'attitude_pd_node.setpoint_timeout: expected > sampling_time'),
 ]
 
 
@@ -117,9 +116,7 @@ def test_check_refuses_a_malformed_file_in_one_line(tmp_path, capsys, data, mess
     ('lockstep', 1), ('stop_on_mission_complete', 'true'), ('peer_timeout', 0.0),
     ('wait_for_nodes', []), ('wait_for_nodes', ['smc_guidance_node', 3]),
     ('wait_for_nodes', 'smc_guidance_node'), ('wait_for_recorder', None),
-    pytest.param('max_duration', 1.0e300, marks=pytest.mark.xfail(
-        strict=True, raises=OverflowError,
-        reason='sim_run_params.py: max_duration has no maximum, so seconds_to_ns overflows')),
+    ('max_duration', 1.0e300),
 ])
 def test_invalid_run_parameter_names_it_on_one_line(name, value):
     with pytest.raises(ConfigError) as err:
