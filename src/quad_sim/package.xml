@@ -30,6 +30,8 @@
   <exec_depend>python3-numpy</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- test_bag_fuzz.py; requirements.txt pins it. -->
+  <test_depend>python3-hypothesis</test_depend>
   <!-- test_bag_format.py checks message definitions of types outside the contract too. -->
   <test_depend>sensor_msgs</test_depend>
   <test_depend>shape_msgs</test_depend>

@@ -388,6 +388,8 @@ def read_metadata(bag_dir: str | Path) -> dict[str, Any]:
         data = yaml.safe_load(path.read_text(encoding='utf-8'))
     except OSError as err:
         raise BagFormatError(f'{path}: cannot read ({err.strerror or err})') from None
+    except UnicodeDecodeError:
+        raise BagFormatError(f'{path}: not UTF-8 text') from None
     except yaml.YAMLError:
         raise BagFormatError(f'{path}: malformed YAML') from None
     info = data.get('rosbag2_bagfile_information') if isinstance(data, dict) else None

@@ -1,26 +1,38 @@
-"""Read the messages of a bag directory (or one .mcap file) in log-time order (no rclpy).
+"""Read the messages of a bag directory (or one .mcap file), chunk by chunk (no rclpy).
 
 The replay uses this core. :func:`open_bag` checks that the path is a bag and lists its
 topics; :meth:`Bag.messages` yields each message's topic, type, log time and CDR bytes. A
 truncated or damaged MCAP file (a recorder killed before it wrote the summary, a cut copy, a
 corrupt chunk) is read as far as it is readable; :attr:`Bag.problems` then says, one line per
 file, what could not be read.
+
+The chunks are the unit of reading, each checked against its CRC. A file whose summary holds
+(its CRC matches) is read through the summary's chunk index: a damaged chunk costs its own
+messages only, and the summary's counts say how many were lost. A file without a summary
+(the writer did not finish) or with a damaged one is read record by record from the start, up
+to the first incomplete or damaged record.
 """
 
 from __future__ import annotations
 
+import io
+import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
-from mcap.records import Channel, Chunk, Message, Schema
+from mcap.records import Channel, Chunk, DataEnd, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.summary import Summary
 
 from quad_sim import bag_format as fmt
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
+_FOOTER = struct.Struct('<BQQQI')   # opcode, length, summary start, offset start, summary CRC
+_FOOTER_OPCODE, _FOOTER_LENGTH = 0x02, 20
 
 
 @dataclass(frozen=True)
@@ -34,7 +46,8 @@ class BagMessage:
 @dataclass
 class _File:
     path: Path
-    has_summary: bool = False
+    summary: Summary | None = None       # a summary whose CRC holds, with a chunk index
+    summary_damaged: bool = False        # there was one, but its CRC does not match
     topics: dict[str, str] = field(default_factory=dict)    # topic -> type
     counts: dict[str, int] | None = None                    # from the summary's statistics
 
@@ -50,14 +63,20 @@ class Bag:
     problems: list[str] = field(default_factory=list)
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
-        """The messages of ``topics`` (all when None), file by file, in log-time order.
+        """The messages of ``topics`` (all when None): file by file, chunk by chunk in file
+        order, each chunk's messages in log-time order (a recorder's chunks follow each other
+        in time, so this is log-time order up to the messages that arrived late at a chunk
+        boundary; each topic's messages are in the order they were recorded).
 
-        Stops reading a file at its first unreadable part and appends a line to
-        :attr:`problems` saying what was lost.
+        What a file does not yield (a damaged chunk, the cut end of a truncated file) is
+        said in one line appended to :attr:`problems`.
         """
         wanted = set(self.topics if topics is None else topics)
         for bag_file in self.files:
-            yield from _read_file(bag_file, wanted, self.problems)
+            if bag_file.summary is not None:
+                yield from _read_indexed(bag_file, wanted, self.problems)
+            else:
+                yield from _read_records(bag_file, wanted, self.problems)
 
 
 class _Tracker:
@@ -79,57 +98,93 @@ class _Tracker:
                 f'{self.last_ns / 1e9:.9f} s; what was recorded after that is lost')
 
 
-def _read_file(bag_file: _File, wanted: set[str], problems: list[str]) -> Iterator[BagMessage]:
-    tracker = _Tracker()
-    if bag_file.has_summary:
-        try:
-            with bag_file.path.open('rb') as stream:
-                reader = make_reader(stream, validate_crcs=True)
-                for schema, channel, message in reader.iter_messages(topics=sorted(wanted)):
-                    yield tracker.note(BagMessage(channel.topic, _type_name(schema, channel),
-                                                  message.log_time, bytes(message.data)))
-            return
-        except Exception as err:   # any damage: keep what was read, say it
-            expected = sum(n for t, n in (bag_file.counts or {}).items() if t in wanted)
-            lost = f' ({expected - tracker.count} of {expected} messages lost)' if expected else ''
-            problems.append(f'{bag_file.path}: damaged ({_reason(err)}): '
-                            f'{tracker.describe()}{lost}')
-            return
-    # No summary: a file whose writer did not finish. Read its records in file order, each
-    # chunk's messages in log-time order, until the first incomplete or damaged record.
-    good_until = 0
+def _decode(records: Iterable[object], schemas: dict[int, Schema],
+            channels: dict[int, Channel], wanted: set[str]) -> list[BagMessage]:
+    """The wanted messages among ``records`` (a chunk's content, or one record), in log-time
+    order; schema and channel records among them are noted. McapError for a message whose
+    channel or schema is unknown."""
+    messages = []
+    for record in records:
+        if isinstance(record, Message):
+            messages.append(record)
+        else:
+            _note_definition(record, schemas, channels)
+    messages.sort(key=lambda m: m.log_time)
+    batch = []
+    for message in messages:
+        channel = channels.get(message.channel_id)
+        if channel is None:
+            raise McapError(f'message on unknown channel {message.channel_id}')
+        if channel.topic in wanted:
+            batch.append(BagMessage(channel.topic,
+                                    _type_name(schemas.get(channel.schema_id), channel),
+                                    message.log_time, bytes(message.data)))
+    return batch
+
+
+def _read_indexed(bag_file: _File, wanted: set[str],
+                  problems: list[str]) -> Iterator[BagMessage]:
+    """Every chunk the summary indexes, in file order; a damaged one is skipped and said."""
+    summary, tracker = bag_file.summary, _Tracker()
+    schemas, channels = dict(summary.schemas), dict(summary.channels)
+    chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    damaged = []                   # (chunk index, why)
+    limit = max(bag_file.path.stat().st_size, 1)
+    with bag_file.path.open('rb') as stream:
+        for index in chunks:
+            try:
+                stream.seek(index.chunk_start_offset)
+                record = next(StreamReader(stream, skip_magic=True, emit_chunks=True,
+                                           record_size_limit=limit).records)
+                if not isinstance(record, Chunk):
+                    raise McapError(f'no chunk at byte {index.chunk_start_offset}')
+                batch = _decode(breakup_chunk(record, validate_crc=True), schemas, channels,
+                                wanted)
+            except Exception as err:   # any damage: this chunk is lost, the next may not be
+                damaged.append((index, err))
+                continue
+            for message in batch:
+                yield tracker.note(message)
+    expected = sum(n for t, n in (bag_file.counts or {}).items() if t in wanted)
+    if not damaged and tracker.count >= expected:
+        return
+    where = ''
+    if damaged:
+        first, last = damaged[0][0], damaged[-1][0]
+        where = (f' {len(damaged)} of {len(chunks)} chunks unreadable '
+                 f'({_reason(damaged[0][1])}), log time {first.message_start_time / 1e9:.3f} '
+                 f'to {last.message_end_time / 1e9:.3f} s;')
+    problems.append(f'{bag_file.path}: damaged:{where} read {tracker.count} messages, '
+                    f'{max(expected - tracker.count, 0)} of {expected} messages lost')
+
+
+def _read_records(bag_file: _File, wanted: set[str],
+                  problems: list[str]) -> Iterator[BagMessage]:
+    """A file whose writer did not finish (no summary) or whose summary is damaged: its
+    records in file order, up to the first incomplete or damaged one or the data's end."""
+    tracker, good_until = _Tracker(), 0
     size = bag_file.path.stat().st_size
+    schemas: dict[int, Schema] = {}
+    channels: dict[int, Channel] = {}
+    summary = 'summary damaged' if bag_file.summary_damaged else 'no summary'
     try:
         with bag_file.path.open('rb') as stream:
-            schemas: dict[int, Schema] = {}
-            channels: dict[int, Channel] = {}
-            records = StreamReader(stream, emit_chunks=True, validate_crcs=True,
-                                   record_size_limit=max(size, 1)).records
-            for record in records:
-                if isinstance(record, Chunk):
-                    inner = breakup_chunk(record, validate_crc=True)
-                    pending = []
-                    for item in inner:
-                        if isinstance(item, Message):
-                            pending.append(item)
-                        else:
-                            _note_definition(item, schemas, channels)
-                    pending.sort(key=lambda m: m.log_time)
-                else:
-                    pending = [record] if isinstance(record, Message) else []
-                    _note_definition(record, schemas, channels)
-                for message in pending:
-                    channel = channels.get(message.channel_id)
-                    if channel is None:
-                        raise McapError(f'message on unknown channel {message.channel_id}')
-                    if channel.topic in wanted:
-                        yield tracker.note(BagMessage(
-                            channel.topic, _type_name(schemas.get(channel.schema_id), channel),
-                            message.log_time, bytes(message.data)))
+            for record in StreamReader(stream, emit_chunks=True, validate_crcs=True,
+                                       record_size_limit=max(size, 1)).records:
+                if isinstance(record, DataEnd):   # the rest is the summary: no messages
+                    break
+                inner = (breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk)
+                         else [record])
+                for message in _decode(inner, schemas, channels, wanted):
+                    yield tracker.note(message)
                 good_until = stream.tell()
     except Exception as err:       # the end of what is readable
         problems.append(f'{bag_file.path}: truncated or damaged after byte {good_until} of '
-                        f'{size} ({_reason(err)}; no summary): {tracker.describe()}')
+                        f'{size} ({_reason(err)}; {summary}): {tracker.describe()}')
+        return
+    if bag_file.summary_damaged:
+        problems.append(f'{bag_file.path}: {summary} (CRC mismatch): read {tracker.count} '
+                        f'messages from the data section; how many were recorded is unknown')
 
 
 def _note_definition(record: object, schemas: dict, channels: dict) -> None:
@@ -160,17 +215,37 @@ def _check_mcap(path: Path) -> None:
         raise fmt.BagFormatError(f'{path}: not an MCAP file (bad magic bytes)')
 
 
+def _checked_summary(path: Path) -> tuple[Summary | None, bool]:
+    """The file's summary with a chunk index, if its CRC (in the footer) matches; and
+    whether the file had a summary that failed that check."""
+    try:
+        with path.open('rb') as stream:
+            summary = make_reader(stream).get_summary()
+            if summary is None or not summary.chunk_indexes:
+                return None, False
+            footer_at = stream.seek(-(_FOOTER.size + len(MCAP_MAGIC)), io.SEEK_END)
+            opcode, length, start, offset_start, crc = _FOOTER.unpack(
+                stream.read(_FOOTER.size))
+            if (opcode, length) != (_FOOTER_OPCODE, _FOOTER_LENGTH) or not 0 < start < footer_at:
+                return None, True
+            if crc == 0:               # the writer left the CRC out: nothing to check
+                return summary, False
+            stream.seek(start)
+            computed = zlib.crc32(stream.read(footer_at - start))
+            computed = zlib.crc32(_FOOTER.pack(opcode, length, start, offset_start, 0)[:-4],
+                                  computed)
+    except Exception:              # cut or unreadable at the end: no summary
+        return None, False
+    return (summary, False) if computed == crc else (None, True)
+
+
 def _inspect(path: Path) -> _File:
     """Topics and counts of one MCAP file, from its summary or, without one, a scan."""
     _check_mcap(path)
     bag_file = _File(path)
-    try:
-        with path.open('rb') as stream:
-            summary = make_reader(stream).get_summary()
-    except Exception:              # no readable summary: scan below
-        summary = None
-    if summary is not None and summary.chunk_indexes:
-        bag_file.has_summary = True
+    summary, bag_file.summary_damaged = _checked_summary(path)
+    if summary is not None:
+        bag_file.summary = summary
         for channel in sorted(summary.channels.values(), key=lambda c: c.id):
             schema = summary.schemas.get(channel.schema_id)
             if schema is not None and schema.name:
@@ -185,11 +260,13 @@ def _inspect(path: Path) -> _File:
     try:
         with path.open('rb') as stream:
             for record in StreamReader(stream, record_size_limit=max(path.stat().st_size, 1),
-                                       validate_crcs=False).records:
+                                       validate_crcs=True).records:
                 if isinstance(record, Schema):
                     schemas[record.id] = record.name
                 elif isinstance(record, Channel):
                     channel_schemas.setdefault(record.topic, record.schema_id)
+                elif isinstance(record, DataEnd):
+                    break
     except Exception:              # stop at the end of what is readable
         pass
     bag_file.topics = {topic: fmt.full_type_name(schemas[sid])
@@ -206,21 +283,18 @@ def open_bag(path: str | Path) -> Bag:
     path = Path(path)
     if not path.exists():
         raise fmt.BagFormatError(f'{path}: no such file or directory')
-    if path.is_dir():
-        files = _storage_files(path)
-    else:
-        files = [path]
-    opened = [_inspect(f) for f in files]
+    info = None
+    if path.is_dir() and (path / fmt.METADATA_FILE).exists():
+        info = fmt.read_metadata(path)
+    opened = [_inspect(f) for f in (_storage_files(path, info) if path.is_dir() else [path])]
     topics: dict[str, str] = {}
     for bag_file in opened:
         for topic, type_name in bag_file.topics.items():
             topics.setdefault(topic, type_name)
-    if path.is_dir() and (path / fmt.METADATA_FILE).exists():
-        # metadata.yaml lists topics whose channel a crash kept out of the readable part.
-        for entry in fmt.read_metadata(path).get('topics_with_message_count') or []:
-            meta = entry.get('topic_metadata', {}) if isinstance(entry, dict) else {}
-            if meta.get('name') and meta.get('type'):
-                topics.setdefault(meta['name'], fmt.full_type_name(meta['type']))
+    # metadata.yaml lists topics whose channel a crash kept out of the readable part; an
+    # entry it does not spell as rosbag2 does is left out (the files are the authority).
+    for topic, type_name in _metadata_topics(info):
+        topics.setdefault(topic, type_name)
     expected = None
     if all(f.counts is not None for f in opened):
         expected = {}
@@ -230,16 +304,34 @@ def open_bag(path: str | Path) -> Bag:
     return Bag(path, opened, topics, expected)
 
 
-def _storage_files(bag_dir: Path) -> list[Path]:
+def _metadata_topics(info: dict | None) -> Iterator[tuple[str, str]]:
+    """(name, pkg/msg/Type) of each well-formed topic entry of a metadata.yaml mapping."""
+    entries = (info or {}).get('topics_with_message_count')
+    for entry in entries if isinstance(entries, list) else []:
+        meta = entry.get('topic_metadata') if isinstance(entry, dict) else None
+        if not isinstance(meta, dict):
+            continue
+        name, type_name = meta.get('name'), meta.get('type')
+        if isinstance(name, str) and name and isinstance(type_name, str):
+            try:
+                yield name, fmt.full_type_name(type_name)
+            except fmt.BagFormatError:
+                pass
+
+
+def _storage_files(bag_dir: Path, info: dict | None) -> list[Path]:
+    """The storage files metadata.yaml (``info``) lists, or without it the .mcap files."""
     metadata = bag_dir / fmt.METADATA_FILE
-    if metadata.exists():
-        info = fmt.read_metadata(bag_dir)
+    if info is not None:
         storage = info.get('storage_identifier')
         if storage != fmt.STORAGE_IDENTIFIER:
             raise fmt.BagFormatError(f'{metadata}: storage {storage!r} is not supported '
                                      f'(only {fmt.STORAGE_IDENTIFIER})')
         names = info.get('relative_file_paths') or []
-        files = [bag_dir / Path(str(name)).name for name in names]
+        if not isinstance(names, list) or not all(isinstance(n, str) and n for n in names):
+            raise fmt.BagFormatError(f'{metadata}: relative_file_paths is not a list of file '
+                                     f'names')
+        files = [bag_dir / Path(name).name for name in names]
         missing = [str(f) for f in files if not f.is_file()]
         if missing:
             raise fmt.BagFormatError(f'{metadata}: storage file(s) missing: {", ".join(missing)}')
