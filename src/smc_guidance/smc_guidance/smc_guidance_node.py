@@ -99,9 +99,11 @@ class SmcGuidanceNode(GraphNode):
         self.store('waypoint', t, msg.header.frame_id, xyz(msg.point))
 
     def store(self, name: str, t: int, frame_id: str, value: np.ndarray) -> None:
-        """Keep a tick's valid input; compute the tick once pose, twist and waypoint are in."""
-        if t <= self.last_tick_ns:
-            return  # a tick already served
+        """Keep a tick's valid input; compute the tick once pose, twist and waypoint are in.
+
+        A tick already served is older than, or a repeat of, what each gate admitted last:
+        the gate drops it (a repeat silently, an older stamp with a warning).
+        """
         value = self.admit(self.gates[name], t, frame_id, value)
         if value is None:
             return

@@ -1,0 +1,295 @@
+"""Bad and stale inputs (issue 5, points 2 and 3): one node under test, fed by the test.
+
+Each test starts one installed node executable with the paper mission's parameter file and
+drives it through its topics from a :class:`TopicDriver` in the test process: a message with
+NaN/inf or a wrong ``frame_id`` is rejected with a warning and the last valid input stands in
+for it (the tick is still served), a stamp going backwards is dropped with a warning; the
+attitude PD in real-time mode holds a level attitude at hover thrust once setpoints stop for
+``setpoint_timeout``; the guidance says it is not publishing once the state stops. Expected
+numbers are derived by hand in the comments: the PD torque is sat(K_p e - K_d omega) with
+K_p = 40 N m/rad, K_d = 2 N m s/rad, limits [1, 1, 0.1] N m (config/paper_mission.yaml);
+a rotation by a about the body x axis from the measured attitude gives e = [2 sin(a/2), 0, 0].
+The guidance's sliding surface is s = (r - w) + v (eq. 12, sigma = [I3 I3]^T).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import (
+    PointStamped, PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped)
+import numpy as np
+import pytest
+from std_msgs.msg import Header
+
+from quad_common import topics
+from quad_common.ros_conversions import point, quaternion, ros_time, vector3, xyz
+from support.processes import LoggedProcess, logs
+from support.topic_driver import TopicDriver
+
+TICK_NS = 100_000_000    # guidance period T = 0.1 s (Table 2)
+STEP_NS = 10_000_000     # state stream and PD at 100 Hz
+START_TIMEOUT_S = 20.0   # process start + discovery
+REPLY_TIMEOUT_S = 10.0   # one message through the node under test
+KP, KD = 40.0, 2.0       # PD gains (Section 4.1)
+HOVER_THRUST = 9.81      # N, the PD's hover_thrust parameter (m g of Table 1)
+NAN, INF = float('nan'), float('inf')
+LEVEL = (0.0, 0.0, 0.0, 1.0)
+
+PD_FEEDS = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped,
+            topics.ATTITUDE_SETPOINT: QuaternionStamped, topics.THRUST_SETPOINT: Vector3Stamped}
+PD_OUT = {topics.WRENCH_COMMAND: WrenchStamped}
+GUIDANCE_FEEDS = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped,
+                  topics.ACTIVE_WAYPOINT: PointStamped}
+GUIDANCE_OUT = {topics.SLIDING_SURFACE: Vector3Stamped, topics.THRUST_SETPOINT: Vector3Stamped,
+                topics.ATTITUDE_SETPOINT: QuaternionStamped}
+
+
+def roll(angle: float, yaw: float = 0.0) -> tuple[float, float, float, float]:
+    """[x, y, z, w] of yaw(yaw) * roll(angle): a roll by ``angle`` about the yawed body x."""
+    sx, cx = math.sin(angle / 2), math.cos(angle / 2)
+    sz, cz = math.sin(yaw / 2), math.cos(yaw / 2)
+    return (cz * sx, sz * sx, cx * sz, cz * cx)
+
+
+def header(t: int, frame: str = topics.WORLD_FRAME) -> Header:
+    return Header(stamp=ros_time(t), frame_id=frame)
+
+
+def pose(t: int, position=(0.0, 0.0, 3.0), orientation=LEVEL,
+         frame: str = topics.WORLD_FRAME) -> PoseStamped:
+    msg = PoseStamped(header=header(t, frame))
+    msg.pose.position = point(position)
+    msg.pose.orientation = quaternion(orientation)
+    return msg
+
+
+def twist(t: int, linear=(0.0, 0.0, 0.0), angular=(0.0, 0.0, 0.0)) -> TwistStamped:
+    msg = TwistStamped(header=header(t))
+    msg.twist.linear = vector3(linear)
+    msg.twist.angular = vector3(angular)
+    return msg
+
+
+def attitude_setpoint(t: int, q, frame: str = topics.WORLD_FRAME) -> QuaternionStamped:
+    return QuaternionStamped(header=header(t, frame), quaternion=quaternion(q))
+
+
+def thrust_setpoint(t: int, thrust: float) -> Vector3Stamped:
+    return Vector3Stamped(header=header(t, topics.BODY_FRAME),
+                          vector=vector3([0.0, 0.0, thrust]))
+
+
+def waypoint(t: int, w, frame: str = topics.WORLD_FRAME) -> PointStamped:
+    return PointStamped(header=header(t, frame), point=point(w))
+
+
+@pytest.fixture
+def start_node(ros_env, ros_executable, repo_root):
+    """``start_node(package, node, params, feeds, collects)``: the node under test started
+    with the paper mission's parameters plus ``params`` (``name:=value``), and a driver whose
+    publishers and subscriptions have all matched it."""
+    started: list[tuple[LoggedProcess, TopicDriver]] = []
+
+    def start(package: str, node: str, params: tuple[str, ...], feeds: dict, collects: dict
+              ) -> tuple[LoggedProcess, TopicDriver]:
+        process = LoggedProcess(node, [
+            ros_executable(package, node), '--ros-args', '--params-file',
+            repo_root / 'config/paper_mission.yaml', *[a for p in params for a in ('-p', p)]],
+            ros_env)
+        driver = TopicDriver(ros_env, feeds, collects)
+        started.append((process, driver))
+        unmatched = driver.wait_matched(START_TIMEOUT_S)
+        assert not unmatched, f'not matched with {node}: {unmatched}\n{logs(process)}'
+        return process, driver
+
+    yield start
+    for process, driver in started:
+        driver.close()
+        if process.interrupt(10) is None:
+            process.kill()
+
+
+def reply(process: LoggedProcess, driver: TopicDriver, topic: str, t: int):
+    """What the node under test published on ``topic`` stamped ``t`` (fails after a timeout)."""
+    msg = driver.wait_for(topic, t, REPLY_TIMEOUT_S)
+    assert msg is not None, (f'nothing on {topic} stamped {t / 1e9:.2f} s; got '
+                             f'{driver.stamps(topic)}\n{logs(process)}')
+    return msg
+
+
+def assert_logged(process: LoggedProcess, text: str) -> None:
+    assert process.wait_for_line(text, REPLY_TIMEOUT_S), f'no {text!r}\n{logs(process)}'
+
+
+def assert_wrench(wrench: WrenchStamped, thrust: float, torque) -> None:
+    assert wrench.header.frame_id == topics.BODY_FRAME
+    np.testing.assert_allclose(xyz(wrench.wrench.force), [0.0, 0.0, thrust], rtol=1e-12)
+    np.testing.assert_allclose(xyz(wrench.wrench.torque), torque, rtol=1e-9, atol=1e-12)
+
+
+def feed_pd_state(driver: TopicDriver, t: int, orientation=LEVEL, rates=(0.0, 0.0, 0.0)) -> None:
+    driver.publish(topics.POSE, pose(t, orientation=orientation))
+    driver.publish(topics.TWIST, twist(t, angular=rates))
+
+
+def feed_pd_setpoints(driver: TopicDriver, t: int, attitude, thrust: float,
+                      attitude_frame: str = topics.WORLD_FRAME) -> None:
+    driver.publish(topics.ATTITUDE_SETPOINT, attitude_setpoint(t, attitude, attitude_frame))
+    driver.publish(topics.THRUST_SETPOINT, thrust_setpoint(t, thrust))
+
+
+def test_pd_keeps_the_last_valid_setpoints_and_rates_and_drops_a_backwards_state(start_node):
+    pd, driver = start_node('smc_guidance', 'attitude_pd_node', (), PD_FEEDS, PD_OUT)
+    rates = (0.1, -0.2, 0.02)   # rad/s: -K_d omega = [-0.2, 0.4, -0.04] N m
+    # Tick 0: level vehicle, setpoint rolled by 0.02 rad: e = [2 sin 0.01, 0, 0].
+    feed_pd_state(driver, 0, LEVEL, rates)
+    feed_pd_setpoints(driver, 0, roll(0.02), 7.5)
+    assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, 0), 7.5,
+                  [KP * 2 * math.sin(0.01) - 0.2, 0.4, -0.04])
+
+    # Tick 0.1 s: rates with an inf, an attitude setpoint in the body frame (pitched 0.3 rad),
+    # a NaN thrust: the last valid rates, attitude and thrust stand in. The vehicle rolled
+    # by 0.01 rad, so e = [2 sin 0.005, 0, 0] towards the held 0.02 rad setpoint.
+    feed_pd_state(driver, TICK_NS, roll(0.01), (INF, 0.0, 0.0))
+    feed_pd_setpoints(driver, TICK_NS, (0.0, math.sin(0.15), 0.0, math.cos(0.15)), NAN,
+                      attitude_frame=topics.BODY_FRAME)
+    assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, TICK_NS), 7.5,
+                  [KP * 2 * math.sin(0.005) - 0.2, 0.4, -0.04])
+    assert_logged(pd, 'rejected /guidance/thrust_setpoint: non-finite values nan stamped '
+                      '0.100 s: keeping the last valid input')
+    assert_logged(pd, "rejected /guidance/attitude_setpoint: frame_id 'base_link' (expected "
+                      "'world') stamped 0.100 s: keeping the last valid input")
+    assert_logged(pd, 'rejected /quad/twist: non-finite values [inf, 0.0, 0.0] stamped 0.100 s')
+
+    # A state stamped 0.05 s after 0.1 s: dropped, no wrench for it. The next state (0.11 s,
+    # between ticks) is served with the setpoints held from 0.1 s: e = [2 sin 0.01, 0, 0].
+    feed_pd_state(driver, TICK_NS // 2)
+    feed_pd_state(driver, TICK_NS + STEP_NS)
+    assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, TICK_NS + STEP_NS), 7.5,
+                  [KP * 2 * math.sin(0.01), 0.0, 0.0])
+    assert driver.stamps(topics.WRENCH_COMMAND) == [0, TICK_NS, TICK_NS + STEP_NS], logs(pd)
+    assert_logged(pd, 'rejected /quad/pose: stamp 0.050 s goes backwards (last 0.100 s): '
+                      'dropped')
+
+
+def test_pd_in_real_time_holds_level_at_hover_thrust_once_setpoints_stop(start_node):
+    pd, driver = start_node('smc_guidance', 'attitude_pd_node', (
+        'attitude_pd_node:lockstep:=false',), PD_FEEDS, PD_OUT)
+    heading = 0.5                   # rad: the vehicle is level, yawed, at rest
+    vehicle = roll(0.0, heading)
+    tilted = roll(0.02, heading)    # 0.02 rad about the yawed body x: e = [2 sin 0.01, 0, 0]
+    held_torque = [KP * 2 * math.sin(0.01), 0.0, 0.0]
+    feed_pd_setpoints(driver, 0, tilted, 5.0)
+    wrenches = {}
+    for k in range(121):            # states every 10 ms up to 1.2 s, no further setpoints
+        feed_pd_state(driver, k * STEP_NS, vehicle)
+        wrenches[k] = reply(pd, driver, topics.WRENCH_COMMAND, k * STEP_NS)
+    # setpoint_timeout 0.5 s: the setpoints of t = 0 hold while t - 0 <= 0.5 s.
+    for k, wrench in wrenches.items():
+        if k <= 50:
+            assert_wrench(wrench, 5.0, held_torque)
+        else:   # level at the vehicle's heading: zero error, zero rates, zero torque
+            assert_wrench(wrench, HOVER_THRUST, [0.0, 0.0, 0.0])
+    assert_logged(pd, 'no setpoints since t = 0.00 s (timeout 0.5 s): holding a level attitude '
+                      'at hover thrust 9.81 N from t = 0.51 s')
+
+    # Fresh setpoints at 1.3 s, in the PD's queue before the state of 1.3 s: the PD follows
+    # them again; the hold lasted 1.3 - 0.51 s.
+    feed_pd_setpoints(driver, 13 * TICK_NS, tilted, 6.0)
+    driver.wait_acknowledged()
+    feed_pd_state(driver, 13 * TICK_NS, vehicle)
+    assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, 13 * TICK_NS), 6.0, held_torque)
+    assert_logged(pd, 'setpoints back at t = 1.30 s: failsafe hold of 0.79 s ended')
+
+
+def feed_tick(driver: TopicDriver, k: int, position, velocity, w,
+              waypoint_frame: str = topics.WORLD_FRAME) -> None:
+    t = k * TICK_NS
+    driver.publish(topics.POSE, pose(t, position))
+    driver.publish(topics.TWIST, twist(t, linear=velocity))
+    driver.publish(topics.ACTIVE_WAYPOINT, waypoint(t, w, waypoint_frame))
+
+
+def assert_setpoints(process: LoggedProcess, driver: TopicDriver, k: int, surface) -> None:
+    """The tick's setpoints are published, finite, and s_k is the hand-derived one."""
+    t = k * TICK_NS
+    np.testing.assert_allclose(
+        xyz(reply(process, driver, topics.SLIDING_SURFACE, t).vector), surface, atol=1e-12)
+    thrust = reply(process, driver, topics.THRUST_SETPOINT, t).vector
+    attitude = reply(process, driver, topics.ATTITUDE_SETPOINT, t).quaternion
+    values = [*xyz(thrust), attitude.x, attitude.y, attitude.z, attitude.w]
+    assert np.all(np.isfinite(values)), f'tick {k}: {values}\n{logs(process)}'
+
+
+def test_guidance_keeps_the_last_valid_input_and_says_when_the_state_stops(start_node):
+    guidance, driver = start_node('smc_guidance', 'smc_guidance_node', (
+        'smc_guidance_node:peer_timeout:=1.0',), GUIDANCE_FEEDS, GUIDANCE_OUT)
+    w1 = (0.0, 0.0, 3.0)
+    feed_tick(driver, 0, (1.0, 2.0, 3.0), (0.1, 0.2, 0.3), w1)
+    assert_setpoints(guidance, driver, 0, [1.1, 2.2, 0.3])
+    # Tick 1: NaN in the pose: the pose of tick 0 stands in, s = (1, 2, 0) + (0.2, 0, 0).
+    feed_tick(driver, 1, (NAN, 2.0, 3.0), (0.2, 0.0, 0.0), w1)
+    assert_setpoints(guidance, driver, 1, [1.2, 2.0, 0.0])
+    assert_logged(guidance, 'rejected /quad/pose: non-finite values [nan, 2.0, 3.0] stamped '
+                            '0.100 s: keeping the last valid input')
+    # Tick 2: a waypoint in another frame: w1 stands in, s = (0.5, 0, 3) - w1.
+    feed_tick(driver, 2, (0.5, 0.0, 3.0), (0.0, 0.0, 0.0), (9.0, 9.0, 9.0), 'map')
+    assert_setpoints(guidance, driver, 2, [0.5, 0.0, 0.0])
+    assert_logged(guidance, "rejected /waypoints/active: frame_id 'map' (expected 'world') "
+                            "stamped 0.200 s: keeping the last valid input")
+    # Tick 1 again, after tick 2: dropped (the pose and waypoint warnings are throttled).
+    feed_tick(driver, 1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), w1)
+    feed_tick(driver, 3, (0.0, 0.0, 2.0), (0.0, 0.0, 0.5), w1)
+    assert_setpoints(guidance, driver, 3, [0.0, 0.0, -0.5])
+    served = driver.stamps(topics.SLIDING_SURFACE)
+    assert served == [0, TICK_NS, 2 * TICK_NS, 3 * TICK_NS], logs(guidance)
+    assert_logged(guidance, 'rejected /quad/twist: stamp 0.100 s goes backwards (last 0.200 s):'
+                            ' dropped')
+
+    # No tick 4: within peer_timeout (1 s) + the 0.25 s check period, the guidance says so.
+    last_setpoints = time.monotonic()
+    assert_logged(guidance, 'not publishing setpoints: no /quad/pose, /quad/twist, '
+                            '/waypoints/active stamped 0.40 s')
+    silent_s = time.monotonic() - last_setpoints
+    assert 0.5 < silent_s < 3.0, f'reported after {silent_s:.2f} s\n{logs(guidance)}'
+    assert driver.stamps(topics.SLIDING_SURFACE) == served
+    assert 'started mid-mission' not in guidance.log
+
+
+def test_guidance_started_mid_mission_says_so_and_starts_a_reaching_phase(start_node):
+    guidance, driver = start_node('smc_guidance', 'smc_guidance_node', (), GUIDANCE_FEEDS,
+                                  GUIDANCE_OUT)
+    feed_tick(driver, 50, (1.0, 0.0, 2.0), (0.0, 0.5, 0.0), (3.0, 0.0, 3.0))
+    assert_setpoints(guidance, driver, 50, [-2.0, 0.5, -1.0])
+    assert_logged(guidance, 'started mid-mission at t = 5.00 s: a fresh reaching phase from '
+                            'where the vehicle is')
+    assert_logged(guidance, 'reaching phase towards [3.0, 0.0, 3.0] from k = 50, '
+                            's_0 = [-2.0, 0.5, -1.0] m')
+
+
+def status_message(status: DiagnosticArray) -> str:
+    return status.status[0].message
+
+
+def test_waypoint_manager_judges_a_nan_pose_with_the_last_valid_one(start_node):
+    # w1 and w2 0.4 m apart: a position 0.2 m from both lies in both detection spheres
+    # (radius 0.5 m), so w2 is detected at the next tick if that tick's position is it again.
+    manager, driver = start_node('waypoint_manager', 'waypoint_manager_node', (
+        'waypoint_manager_node:waypoints:=[0.0, 0.0, 3.0, 0.4, 0.0, 3.0, 5.0, 0.0, 3.0]',),
+        {topics.POSE: PoseStamped, topics.TWIST: TwistStamped},
+        {topics.ACTIVE_WAYPOINT: PointStamped, topics.MISSION_STATUS: DiagnosticArray})
+    for k, position in ((0, (0.2, 0.0, 3.0)), (1, (NAN, NAN, NAN))):
+        driver.publish(topics.POSE, pose(k * TICK_NS, position))
+        driver.publish(topics.TWIST, twist(k * TICK_NS))
+    active = [xyz(reply(manager, driver, topics.ACTIVE_WAYPOINT, k * TICK_NS).point).tolist()
+              for k in (0, 1)]
+    status = [status_message(reply(manager, driver, topics.MISSION_STATUS, k * TICK_NS))
+              for k in (0, 1)]
+    assert active == [[0.4, 0.0, 3.0], [5.0, 0.0, 3.0]], logs(manager)
+    assert status == ['pursuing w2 of 3', 'pursuing w3 of 3'], logs(manager)
+    assert_logged(manager, 'w2 detected at t = 0.10 s (k = 1)')
+    assert_logged(manager, 'rejected /quad/pose: non-finite values [nan, nan, nan] stamped '
+                           '0.100 s: keeping the last valid input')
