@@ -26,9 +26,30 @@ RUN_TIMEOUT_S = 400.0  # a lockstep mission takes ~10-20 s on 2 cores; generous 
 PAPER_DETECTIONS_S = [6.1, 12.1, 18.1, 24.2, 30.2]   # seed 0, undisturbed (README figures)
 
 
-def start_mission(repo_root: Path, env: dict, out: Path, *args: str) -> LoggedProcess:
-    return LoggedProcess('run_mission.sh', [repo_root / 'scripts/run_mission.sh', '--seed', '0',
-                                            '--out', out, *args], env)
+@pytest.fixture
+def launch():
+    """``launch(name, args, env)``: a LoggedProcess stopped (SIGINT, then SIGKILL) at teardown,
+    the last launched first (a restarted node before the mission script)."""
+    started: list[LoggedProcess] = []
+
+    def start(name: str, args: list, env: dict) -> LoggedProcess:
+        started.append(LoggedProcess(name, args, env))
+        return started[-1]
+    yield start
+    for process in reversed(started):
+        if process.interrupt(60) is None:
+            process.kill()
+
+
+def start_mission(launch, repo_root: Path, env: dict, out: Path, *args) -> LoggedProcess:
+    return launch('run_mission.sh', [repo_root / 'scripts/run_mission.sh', '--seed', '0',
+                                     '--out', out, *args], env)
+
+
+def start_again(launch, mission: LoggedProcess, node: str) -> LoggedProcess:
+    """Start ``node`` with the command the script printed for it, as a user would."""
+    return launch(node, ['bash', '-c', f'exec env {restart_command(mission, node)}'],
+                  os.environ)
 
 
 def wait_for_log(path: Path, text: str, timeout: float) -> bool:
@@ -63,119 +84,89 @@ def detections(out: Path) -> list[float]:
     return [w['detected_time_s'] for w in metrics['waypoints']]
 
 
-@pytest.mark.parametrize('node, after', [('smc_guidance_node', 'w2 detected'),
-                                         ('waypoint_manager_node', 'w2 detected')])
-def test_killed_node_started_again_resumes_the_mission(repo_root, ros_env, tmp_path, node,
-                                                       after):
+@pytest.mark.parametrize('node', ['smc_guidance_node', 'waypoint_manager_node'])
+def test_killed_node_started_again_resumes_the_mission(launch, repo_root, ros_env, tmp_path,
+                                                       node):
     out = tmp_path / 'run'
-    mission = start_mission(repo_root, ros_env, out)
-    restarted = None
-    try:
-        assert wait_for_log(out / 'logs/waypoint_manager_node.log', after, RUN_TIMEOUT_S), \
-            logs(mission)
-        kill_node(mission, node)
-        command = restart_command(mission, node)
-        restarted = LoggedProcess(node, ['bash', '-c', f'exec env {command}'], os.environ)
-        status = mission.wait(RUN_TIMEOUT_S)
-        assert status == 0, logs(mission, restarted)
-        assert 'mission COMPLETED' in mission.log
-        assert f'{node} exited during the run and came back' in mission.log
-        found = detections(out)
-        assert len(found) == 5 and None not in found, found
-        if node == 'waypoint_manager_node':
-            # The trajectory is untouched (the guidance never noticed; lockstep waited), so
-            # the detections are those of the undisturbed flight, tick for tick.
-            assert found == pytest.approx(PAPER_DETECTIONS_S, abs=1e-9)
-            assert re.search(r'resuming the mission kept in .*: detected w1 at 6\.10 s, '
-                             r'w2 at 12\.10 s; active w3', restarted.log), logs(restarted)
-        else:
-            assert 'started mid-mission at t = ' in restarted.log, logs(restarted)
-            assert 'a fresh reaching phase from where the vehicle is' in restarted.log
-            assert found[:2] == pytest.approx(PAPER_DETECTIONS_S[:2], abs=1e-9)
-    finally:
-        if restarted is not None and restarted.interrupt(10) is None:
-            restarted.kill()
-        if mission.interrupt(60) is None:
-            mission.kill()
+    mission = start_mission(launch, repo_root, ros_env, out)
+    assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w2 detected', RUN_TIMEOUT_S), \
+        logs(mission)
+    kill_node(mission, node)
+    restarted = start_again(launch, mission, node)
+    assert mission.wait(RUN_TIMEOUT_S) == 0, logs(mission, restarted)
+    assert 'mission COMPLETED' in mission.log
+    assert f'{node} exited during the run and came back' in mission.log
+    found = detections(out)
+    assert len(found) == 5 and None not in found, found
+    if node == 'waypoint_manager_node':
+        # The trajectory is untouched (the guidance never noticed; lockstep waited), so the
+        # detections are those of the undisturbed flight, tick for tick.
+        assert found == pytest.approx(PAPER_DETECTIONS_S, abs=1e-9)
+        assert re.search(r'resuming the mission kept in .*: detected w1 at 6\.10 s, '
+                         r'w2 at 12\.10 s; active w3', restarted.log), logs(restarted)
+    else:
+        assert 'started mid-mission at t = ' in restarted.log, logs(restarted)
+        assert 'a fresh reaching phase from where the vehicle is' in restarted.log
+        assert found[:2] == pytest.approx(PAPER_DETECTIONS_S[:2], abs=1e-9)
 
 
-def test_node_that_stays_away_ends_the_run_after_the_grace_period(repo_root, ros_env, tmp_path):
+def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_root, ros_env,
+                                                                  tmp_path):
     config = tmp_path / 'short_grace.yaml'
     text = (repo_root / 'config/paper_mission.yaml').read_text()
     config.write_text(text.replace('peer_grace_period: 30.0', 'peer_grace_period: 4.0')
                       .replace('peer_timeout: 3.0', 'peer_timeout: 1.0'))
     out = tmp_path / 'run'
-    mission = start_mission(repo_root, ros_env, out, '--config', config)
-    try:
-        assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected',
-                            RUN_TIMEOUT_S), logs(mission)
-        kill_node(mission, 'smc_guidance_node')
-        killed_at = time.monotonic()
-        status = mission.wait(RUN_TIMEOUT_S)
-        assert status == 3, logs(mission)
-        assert ('run_mission.sh: error: smc_guidance_node did not come back within 4 s: '
-                'the run was stopped') in mission.log
-        waited = time.monotonic() - killed_at
-        assert waited > 4.0, waited   # it did wait the grace period
-        sim_log = (out / 'logs/quad_sim_node.log').read_text()
-        assert 'giving up after 4 s of wall time' in sim_log, sim_log
-        assert (out / 'bag/metadata.yaml').exists()   # the bag was closed all the same
-    finally:
-        if mission.interrupt(60) is None:
-            mission.kill()
+    mission = start_mission(launch, repo_root, ros_env, out, '--config', config)
+    assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected', RUN_TIMEOUT_S), \
+        logs(mission)
+    kill_node(mission, 'smc_guidance_node')
+    killed_at = time.monotonic()
+    assert mission.wait(RUN_TIMEOUT_S) == 3, logs(mission)
+    assert ('run_mission.sh: error: smc_guidance_node did not come back within 4 s: '
+            'the run was stopped') in mission.log
+    assert time.monotonic() - killed_at > 4.0   # it did wait the grace period
+    sim_log = (out / 'logs/quad_sim_node.log').read_text()
+    assert 'giving up after 4 s of wall time' in sim_log, sim_log
+    assert (out / 'bag/metadata.yaml').exists()   # the bag was closed all the same
 
 
 def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
-        repo_root, ros_env, tmp_path):
+        launch, repo_root, ros_env, tmp_path):
     out = tmp_path / 'run'
-    mission = start_mission(repo_root, ros_env, out, '--realtime', '2')
-    restarted = None
-    try:
-        assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected',
-                            RUN_TIMEOUT_S), logs(mission)
-        kill_node(mission, 'smc_guidance_node')
-        command = restart_command(mission, 'smc_guidance_node')
-        pd_log = out / 'logs/attitude_pd_node.log'
-        assert wait_for_log(pd_log, 'holding a level attitude at hover thrust 9.81 N', 30), \
-            logs(mission)
-        time.sleep(2.0)   # wall time away: ~4 s of sim time at x2 (the gap the bag must show)
-        restarted = LoggedProcess('smc_guidance_node', ['bash', '-c', f'exec env {command}'],
-                                  os.environ)
-        status = mission.wait(RUN_TIMEOUT_S)
-        assert status == 0, logs(mission, restarted)
-        assert wait_for_log(pd_log, 'failsafe hold of', 5)
-        bag = read_topics(out / 'bag', (topics.THRUST_SETPOINT, topics.WRENCH_COMMAND))
-        ticks = [r.log_time_ns for r in bag[topics.THRUST_SETPOINT]]
-        gap_ns = max(b - a for a, b in zip(ticks, ticks[1:]))
-        gap_at = next(a for a, b in zip(ticks, ticks[1:]) if b - a == gap_ns)
-        assert gap_ns > 2_000_000_000, gap_ns   # no setpoints for > 2 s of sim time
-        held = [r.message.wrench.force.z for r in bag[topics.WRENCH_COMMAND]
-                if gap_at + 600_000_000 <= r.log_time_ns < gap_at + gap_ns]
-        assert held and all(f == 9.81 for f in held), held  # hover_thrust, past the 0.5 s
-        assert re.search(r'/guidance/thrust_setpoint: none from \d+\.\d+ to \d+\.\d+ s '
-                         r'\(real time: a node was away\)', mission.log), mission.log
-    finally:
-        if restarted is not None and restarted.interrupt(10) is None:
-            restarted.kill()
-        if mission.interrupt(60) is None:
-            mission.kill()
+    mission = start_mission(launch, repo_root, ros_env, out, '--realtime', '2')
+    assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected', RUN_TIMEOUT_S), \
+        logs(mission)
+    kill_node(mission, 'smc_guidance_node')
+    pd_log = out / 'logs/attitude_pd_node.log'
+    assert wait_for_log(pd_log, 'holding a level attitude at hover thrust 9.81 N', 30), \
+        logs(mission)
+    time.sleep(2.0)   # wall time away: ~4 s of sim time at x2 (the gap the bag must show)
+    restarted = start_again(launch, mission, 'smc_guidance_node')
+    assert mission.wait(RUN_TIMEOUT_S) == 0, logs(mission, restarted)
+    assert wait_for_log(pd_log, 'failsafe hold of', 5)
+    bag = read_topics(out / 'bag', (topics.THRUST_SETPOINT, topics.WRENCH_COMMAND))
+    ticks = [r.log_time_ns for r in bag[topics.THRUST_SETPOINT]]
+    gap_ns = max(b - a for a, b in zip(ticks, ticks[1:]))
+    gap_at = next(a for a, b in zip(ticks, ticks[1:]) if b - a == gap_ns)
+    assert gap_ns > 2_000_000_000, gap_ns   # no setpoints for > 2 s of sim time
+    held = [r.message.wrench.force.z for r in bag[topics.WRENCH_COMMAND]
+            if gap_at + 600_000_000 <= r.log_time_ns < gap_at + gap_ns]
+    assert held and all(f == 9.81 for f in held), held  # hover_thrust, past the 0.5 s timeout
+    assert re.search(r'/guidance/thrust_setpoint: none from \d+\.\d+ to \d+\.\d+ s '
+                     r'\(real time: a node was away\)', mission.log), mission.log
 
 
-def test_killed_recorder_stops_the_run_and_its_bag_is_analysed(repo_root, ros_env, tmp_path):
+def test_killed_recorder_stops_the_run_and_its_bag_is_analysed(launch, repo_root, ros_env,
+                                                               tmp_path):
     out = tmp_path / 'run'
-    mission = start_mission(repo_root, ros_env, out)
-    try:
-        assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w2 detected',
-                            RUN_TIMEOUT_S), logs(mission)
-        kill_node(mission, 'mcap_recorder')
-        status = mission.wait(RUN_TIMEOUT_S)
-        assert status == 1, logs(mission)
-        assert ('run_mission.sh: error: mcap_recorder exited (status 137): the bag is '
-                'incomplete; stopping the run') in mission.log
-        assert 'mission NOT completed' in mission.log
-        assert 'analyze: warning:' in mission.log and 'Traceback' not in mission.log
-        metrics = json.loads((out / 'metrics.json').read_text())
-        assert detections(out)[0] == pytest.approx(PAPER_DETECTIONS_S[0], abs=1e-9), metrics
-    finally:
-        if mission.interrupt(60) is None:
-            mission.kill()
+    mission = start_mission(launch, repo_root, ros_env, out)
+    assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w2 detected', RUN_TIMEOUT_S), \
+        logs(mission)
+    kill_node(mission, 'mcap_recorder')
+    assert mission.wait(RUN_TIMEOUT_S) == 1, logs(mission)
+    assert ('run_mission.sh: error: mcap_recorder exited (status 137): the bag is '
+            'incomplete; stopping the run') in mission.log
+    assert 'mission NOT completed' in mission.log
+    assert 'analyze: warning:' in mission.log and 'Traceback' not in mission.log
+    assert detections(out)[0] == pytest.approx(PAPER_DETECTIONS_S[0], abs=1e-9)
