@@ -10,7 +10,7 @@
 # fails) it stops every node cleanly, the recorder last, and prints a summary.
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
 # logs/<node>.log, config.yaml (the config flown, with its seed), and the analysis: figures,
-# metrics.json, report.md.
+# metrics.json, report.md; mission_progress.yaml (what a restarted waypoint manager resumes).
 # A node of the loop that dies (waypoint manager, guidance, PD) may be started again, by hand,
 # with the command printed: the run waits peer_grace_period s for it, then stops everything.
 # Exit status: 0 only when the mission completed; 1 when it did not (or the recorder died);
