@@ -184,24 +184,23 @@ def test_pd_in_real_time_holds_level_at_hover_thrust_once_setpoints_stop(start_n
     held_torque = [KP * 2 * math.sin(0.01), 0.0, 0.0]
     feed_pd_setpoints(driver, 0, tilted, 5.0)
     wrenches = {}
-    for k in range(121):            # states every 10 ms up to 1.2 s, no further setpoints
+    for k in range(131):            # states every 10 ms up to 1.3 s
+        if k == 121:                # fresh setpoints, stamped 1.3 s, sent at 1.2 s
+            feed_pd_setpoints(driver, 13 * TICK_NS, tilted, 6.0)
         feed_pd_state(driver, k * STEP_NS, vehicle)
         wrenches[k] = reply(pd, driver, topics.WRENCH_COMMAND, k * STEP_NS)
-    # setpoint_timeout 0.5 s: the setpoints of t = 0 hold while t - 0 <= 0.5 s.
+    # setpoint_timeout 0.5 s: the setpoints of t = 0 hold while t - 0 <= 0.5 s; those of
+    # 1.3 s take over at 1.3 s, not before.
     for k, wrench in wrenches.items():
         if k <= 50:
             assert_wrench(wrench, 5.0, held_torque)
-        else:   # level at the vehicle's heading: zero error, zero rates, zero torque
+        elif k < 130:   # level at the vehicle's heading: zero error, zero rates, zero torque
             assert_wrench(wrench, HOVER_THRUST, [0.0, 0.0, 0.0])
+        else:
+            assert_wrench(wrench, 6.0, held_torque)
     assert_logged(pd, 'no setpoints since t = 0.00 s (timeout 0.5 s): holding a level attitude '
                       'at hover thrust 9.81 N from t = 0.51 s')
-
-    # Fresh setpoints at 1.3 s, in the PD's queue before the state of 1.3 s: the PD follows
-    # them again; the hold lasted 1.3 - 0.51 s.
-    feed_pd_setpoints(driver, 13 * TICK_NS, tilted, 6.0)
-    driver.wait_acknowledged()
-    feed_pd_state(driver, 13 * TICK_NS, vehicle)
-    assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, 13 * TICK_NS), 6.0, held_torque)
+    # The hold lasted from 0.51 s to 1.3 s.
     assert_logged(pd, 'setpoints back at t = 1.30 s: failsafe hold of 0.79 s ended')
 
 
@@ -254,7 +253,7 @@ def test_guidance_keeps_the_last_valid_input_and_says_when_the_state_stops(start
     assert_logged(guidance, 'not publishing setpoints: no /quad/pose, /quad/twist, '
                             '/waypoints/active stamped 0.40 s')
     silent_s = time.monotonic() - last_setpoints
-    assert 0.5 < silent_s < 3.0, f'reported after {silent_s:.2f} s\n{logs(guidance)}'
+    assert 0.5 < silent_s < 2.5, f'reported after {silent_s:.2f} s\n{logs(guidance)}'
     assert driver.stamps(topics.SLIDING_SURFACE) == served
     assert 'started mid-mission' not in guidance.log
 

@@ -5,8 +5,9 @@
 the topics the test feeds (RELIABLE, TRANSIENT_LOCAL as the graph's own publishers) and
 subscriptions collecting, deserialized and in arrival order, what the node under test
 publishes. It spins in a thread of its own; the test waits on events (matched endpoints, a
-message stamped t received, what was published acknowledged) with timeouts, never on bare
-sleeps. Pace a node under test by its replies: an acknowledgement takes a heartbeat period.
+message stamped t received) with timeouts, never on bare sleeps. Pace a node under test by
+its replies rather than by ``wait_for_all_acked``: Fast DDS acknowledges only at its
+heartbeat period (about 3 s).
 """
 
 from __future__ import annotations
@@ -18,7 +19,6 @@ from typing import Any, Mapping
 
 import rclpy
 from rclpy.context import Context
-from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
 
 from quad_common.ros_conversions import stamp_ns
@@ -80,13 +80,6 @@ class TopicDriver:
 
     def publish(self, topic: str, msg: Any) -> None:
         self.publishers[topic].publish(msg)
-
-    def wait_acknowledged(self, timeout: float = 10.0) -> None:
-        """Wait until the subscribers hold everything published (Fast DDS acknowledges at its
-        heartbeat period, about 3 s: for the few places where arrival order matters)."""
-        for topic, publisher in self.publishers.items():
-            if not publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout * 1e9))):
-                raise TimeoutError(f'{topic}: not acknowledged within {timeout:g} s')
 
     def stamps(self, topic: str) -> list[int]:
         """The header stamps (ns) of what arrived on ``topic``, in arrival order."""
