@@ -8,6 +8,7 @@ plays it to a subscriber in this process, which must receive the same bytes in o
 
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 import threading
@@ -34,10 +35,12 @@ from quad_common.cdr import stamp_ns_from_cdr
 from quad_sim import bag_format
 from quad_sim.bag_reader import open_bag
 from support.contract_messages import make_message, stamp_ns
+from support.mission_graph import replay, start_recorder
 from support.processes import LoggedProcess, logs
 
 COUNT = 40               # messages per topic
 CHUNK_SIZE = 4096        # small chunks, so the bag has several (and can be cut between them)
+FILE_LIMIT = 16384       # bytes: the largest bag file the failing-write test allows
 PUBLISHER = Path(__file__).resolve().parent / 'support' / 'publish_contract.py'
 
 
@@ -45,16 +48,6 @@ def expected_messages(count: int = COUNT) -> dict[str, list[tuple[int, object]]]
     """(stamp, message) of every message the helper publishes, per topic, in order."""
     return {topic: [(stamp_ns(i), make_message(topic, i, stamp_ns(i))) for i in range(count)]
             for topic in topics.TOPIC_TYPES}
-
-
-def start_recorder(ros_executable, env, bag_dir: Path, *params: str) -> LoggedProcess:
-    args = [ros_executable('quad_sim', 'mcap_recorder'), '--ros-args',
-            '-p', f'bag_dir:={bag_dir}', *[arg for p in params for arg in ('-p', p)]]
-    recorder = LoggedProcess('mcap_recorder', args, env)
-    if not recorder.wait_for_line('recording ', timeout=20):
-        recorder.kill()
-        pytest.fail(f'the recorder did not start recording\n{logs(recorder)}')
-    return recorder
 
 
 def publish(env, *args: str, timeout: float = 30) -> LoggedProcess:
@@ -203,15 +196,67 @@ def test_mcap_ros2_decodes_every_message(recording):
     assert counts == {topic: COUNT for topic in topics.TOPIC_TYPES}
 
 
-def test_recorder_refuses_an_existing_bag_dir(ros_executable, ros_env, tmp_path):
+def unusable_bag_dir(case: str, tmp_path: Path) -> Path:
+    """A bag_dir the recorder must refuse. Root writes into a 0555 folder, so for root the
+    read-only case is under /sys, where not even root creates a directory."""
+    if case == 'exists':
+        return tmp_path
+    if case == 'under-a-file':
+        (tmp_path / 'file').write_text('')
+        return tmp_path / 'file' / 'bag'
+    if case == 'read-only':
+        if os.geteuid() == 0:
+            return Path('/sys/quad_sim_test_bag')
+        (tmp_path / 'ro').mkdir()
+        (tmp_path / 'ro').chmod(0o555)
+        return tmp_path / 'ro' / 'bag'
+    return Path('/proc/quad_sim_test/bag')              # 'proc': no such directory
+
+
+@pytest.mark.parametrize('case, reason', [
+    ('exists', 'exists already'),
+    ('under-a-file', 'cannot create the bag (Not a directory)'),
+    ('read-only', 'cannot create the bag ('),
+    ('proc', 'cannot create the bag (No such file or directory)'),
+], ids=['exists', 'under-a-file', 'read-only', 'proc'])
+def test_recorder_refuses_a_bag_dir_it_cannot_use(ros_executable, ros_env, tmp_path, case,
+                                                  reason):
+    bag_dir = unusable_bag_dir(case, tmp_path)
     args = [ros_executable('quad_sim', 'mcap_recorder'), '--ros-args', '-p',
-            f'bag_dir:={tmp_path}']
+            f'bag_dir:={bag_dir}']
     recorder = LoggedProcess('mcap_recorder', args, ros_env)
     status = recorder.wait(20)
     lines = [line for line in recorder.lines if line.strip()]
     assert status == 2, logs(recorder)
-    assert len(lines) == 1 and lines[0].startswith('mcap_recorder: error: bag_dir: '), lines
-    assert 'exists already' in lines[0]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith(f'mcap_recorder: error: bag_dir: {bag_dir}'), lines
+    assert reason in lines[0], lines
+
+
+def test_a_failing_write_stops_the_recorder_with_one_line(ros_executable, ros_env, tmp_path):
+    """The bag file may not grow past FILE_LIMIT bytes (RLIMIT_FSIZE: writes beyond fail as on
+    a full disk): one error line naming the file, exit 1, and the file holds its complete
+    chunks, read as a cut bag."""
+    if shutil.which('prlimit') is None:
+        pytest.skip('needs prlimit (util-linux)')
+    bag_dir = tmp_path / 'full'
+    recorder = start_recorder(ros_executable, ros_env, bag_dir, f'chunk_size:={CHUNK_SIZE}',
+                              wrapper=('prlimit', f'--fsize={FILE_LIMIT}', '--'))
+    publish(ros_env, '--count', str(5 * COUNT), '--rate', '200')
+    status = recorder.wait(20)
+    if status is None:
+        recorder.kill()
+    own = [line for line in recorder.lines if '[mcap_recorder]' in line]
+    errors = [line for line in own if '[ERROR]' in line]
+    assert status == 1, logs(recorder)
+    assert len(errors) == 1, logs(recorder)
+    assert f'cannot write the bag {bag_dir / "full_0.mcap"} (File too large): stopping' in \
+        errors[0]
+    assert 'Traceback' not in recorder.log
+    mcap = bag_dir / 'full_0.mcap'
+    assert mcap.stat().st_size <= FILE_LIMIT
+    bag = open_bag(bag_dir)
+    assert list(bag.messages()) and len(bag.problems) == 1, bag.problems
 
 
 def test_killed_recorder_leaves_a_recognisable_readable_bag(ros_executable, ros_env, tmp_path):
@@ -372,13 +417,6 @@ def collector_factory(ros_env, monkeypatch):
     yield make
     for collector in made:
         collector.close()
-
-
-def replay(ros_executable, env, *args, timeout: float = 30) -> LoggedProcess:
-    process = LoggedProcess('bag_replay', [ros_executable('quad_sim', 'bag_replay'), *args], env)
-    if process.wait(timeout) is None:
-        process.kill()
-    return process
 
 
 def test_replay_delivers_the_recorded_bytes_in_order(recording, ros_executable, ros_env,

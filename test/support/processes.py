@@ -68,6 +68,20 @@ class LoggedProcess:
             self.proc.kill()
             self.wait(5)
 
+    def wait_until_idle(self, quiet: float, timeout: float) -> bool:
+        """Wait until the process used no CPU for ``quiet`` s (it took all it was sent and is
+        waiting); False after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        last, since = self.cpu_seconds(), time.monotonic()
+        while time.monotonic() < deadline:
+            time.sleep(quiet / 10)
+            now = self.cpu_seconds()
+            if now != last:
+                last, since = now, time.monotonic()
+            elif time.monotonic() - since >= quiet:
+                return True
+        return False
+
     def cpu_seconds(self) -> float:
         """User + system CPU time the process has used so far (Linux /proc)."""
         with open(f'/proc/{self.proc.pid}/stat', encoding='ascii') as stat:

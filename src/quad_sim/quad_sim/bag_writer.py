@@ -6,10 +6,13 @@ and again whenever a topic is added, so a directory left by a crash is still rec
 with the right topic list; :meth:`BagWriter.close` writes the MCAP summary and index and the
 final ``metadata.yaml`` with the counts, times and durations.
 
-Loss window: messages are buffered in the open chunk (``chunk_size`` bytes of uncompressed
-records) until it is full; a crash (SIGKILL, power loss) loses that open chunk, at most
-``chunk_size`` bytes of messages. Completed chunks are written straight to the file (no further
-user-space buffering), so they survive a crash and can be read back by the replay.
+Loss window: messages are buffered in the open chunk until its uncompressed records (each
+message's data plus :data:`MESSAGE_RECORD_OVERHEAD` bytes) exceed ``chunk_size``; then it is
+compressed and written. A crash (SIGKILL, power loss) loses that open chunk: at most
+``chunk_size`` bytes of message records. Completed chunks are written straight to the file (no
+further user-space buffering), so they survive a crash and can be read back by the replay.
+After a failed write (disk full) :meth:`BagWriter.abandon` leaves the file as it is: a cut bag,
+read like a crashed one.
 """
 
 from __future__ import annotations
@@ -26,6 +29,9 @@ from quad_sim import bag_format as fmt
 DEFAULT_CHUNK_SIZE = 256 * 1024      # bytes of uncompressed records per chunk
 CHUNK_COMPRESSION = 'zstd'           # read by rosbag2 (mcap_vendor), Foxglove, rosbags, mcap
 LIBRARY = 'quad_sim mcap_recorder 0.1.0'
+MESSAGE_RECORD_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
+"""Bytes of an MCAP message record besides the data: opcode, record length, channel id,
+sequence, log time, publish time. ``chunk_size`` counts these records."""
 
 
 class BagWriteError(OSError):
@@ -176,6 +182,13 @@ class BagWriter:
         finally:
             self._file.close()
         self._write_metadata()
+
+    def abandon(self) -> None:
+        """Close the file as it is, without a summary (after a write failed: the completed
+        chunks stay readable, as after a crash); metadata.yaml keeps its topic list."""
+        self._writer = None
+        if self._file is not None:
+            self._file.close()
 
     def _write_metadata(self) -> None:
         try:

@@ -9,9 +9,21 @@ for a type without a leading stamp, the latest recorded /clock (or the node's cl
 
 Stop with SIGINT or SIGTERM: the node first drains (keeps taking messages until none arrived
 for 0.3 s of wall time, at most 5 s; a second signal ends the drain), then finishes the MCAP
-file and metadata.yaml, logs the per-topic counts and exits 0 (1 if the bag could not be
-written, 2 for a bad parameter or a bag_dir that exists or cannot be created). The file layout
-and the MCAP writing are in :mod:`quad_sim.bag_format` and :mod:`quad_sim.bag_writer`.
+file and metadata.yaml, logs the per-topic counts and exits 0. A bad parameter, or a bag_dir
+that exists or cannot be created (read-only, not a directory), is one line
+``mcap_recorder: error: bag_dir: ...`` and exit 2, before anything is recorded. A write that
+fails while recording (disk full) is one error line naming the file; the recorder stops, leaves
+the file as it is (readable up to its last complete chunk, like a crashed recorder's) and
+exits 1.
+
+Loss window (SIGKILL, power loss): the open chunk, at most ``chunk_size`` bytes of message
+records (the data plus 31 B each); every message received before those is in a completed
+chunk on disk and is read back by ``bag_replay`` and ``analyze``. The paper mission records
+470 messages, 44.7 kB of records, per second of sim time, so the default 256 KiB chunk is
+5.9 s of sim time (1.5 s of wall time in lockstep at about 4x real time; 5.9 s at
+``--realtime 1``). Messages still queued for the recorder when it dies are lost as well
+(normally none: it keeps up). Measured in ``test/test_bag_faults.py``. The file layout and
+the MCAP writing are in :mod:`quad_sim.bag_format` and :mod:`quad_sim.bag_writer`.
 """
 
 from __future__ import annotations
@@ -119,9 +131,10 @@ class McapRecorder(GraphNode):
             chunk_size = self.declare_parameter(
                 'chunk_size', DEFAULT_CHUNK_SIZE, ParameterDescriptor(
                     type=ParameterType.PARAMETER_INTEGER, read_only=True,
-                    description='bytes of uncompressed messages per zstd-compressed MCAP '
-                                'chunk; a crash loses at most the open chunk (256 KiB: about '
-                                '5 s of the graph at 500 messages/s of ~110 B)',
+                    description='bytes of uncompressed message records per zstd-'
+                                'compressed MCAP chunk; a crash loses at most the open chunk '
+                                '(256 KiB: 5.9 s of sim time of the paper mission, which '
+                                'records 44.7 kB per sim second)',
                     integer_range=[IntegerRange(from_value=MIN_CHUNK_SIZE,
                                                 to_value=MAX_CHUNK_SIZE, step=1)])).value
         except ParameterException as err:
@@ -176,8 +189,11 @@ class McapRecorder(GraphNode):
                     writer.add_topic(name, type_name, offered)
                 writer.write(name, data, stamp)
             except OSError as err:          # disk full, directory removed, ...
-                self.failure = f'cannot write the bag ({err.strerror or err})'
-                self.get_logger().error(f'{self.failure}: stopping')
+                self.failure = (f'cannot write the bag {writer.mcap_path} '
+                                f'({err.strerror or err})')
+                self.get_logger().error(
+                    f'{self.failure}: stopping; the file keeps what was written before, '
+                    f'readable up to its last complete chunk')
                 self.finish(1)
         return on_message
 
@@ -238,10 +254,14 @@ class McapRecorder(GraphNode):
         """Finish the bag and log what it holds."""
         if not self.writer.is_open:
             return
+        if self.failure is not None:       # the file cannot grow: leave it as it is
+            self.writer.abandon()
+            return
         try:
             self.writer.close()
         except OSError as err:
-            self.failure = f'cannot finish the bag ({err.strerror or err})'
+            self.failure = (f'cannot finish the bag {self.writer.mcap_path} '
+                            f'({err.strerror or err})')
             self.get_logger().error(self.failure)
             self.exit_code = 1
             return

@@ -1,0 +1,128 @@
+"""The recorder, the replay, and the paper mission's node graph with several recorders.
+
+:func:`start_recorder` starts the installed ``mcap_recorder``, :func:`replay` runs
+``bag_replay``. :class:`MissionGraph` starts what ``scripts/run_mission.sh`` starts (the same
+installed executables, the same parameter file, lockstep), but with any number of recorders
+(each a node of its own name) and with the processes in the test's hands, so a test can signal
+one recorder mid-mission. The simulator's readiness handshake (``wait_for_recorder``) is
+remapped to a topic of the test, which says "ready" only once every recorder has said so:
+every recorder holds the flight from step 0.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+from pathlib import Path
+from typing import Callable, Mapping
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from std_msgs.msg import Bool
+
+from quad_common import topics
+from quad_common.ros_qos import LATCHED_QOS
+from support.processes import LoggedProcess, logs
+
+RECORDER_READY_LINE = 'every topic has a matched publisher'
+RECORDERS_READY = '/test/recorders_ready'   # the simulator's ready topic, remapped
+GRAPH_NODES = (('waypoint_manager', 'waypoint_manager_node'),
+               ('smc_guidance', 'smc_guidance_node'),
+               ('smc_guidance', 'attitude_pd_node'))
+START_TIMEOUT_S = 30.0
+
+
+def start_recorder(ros_executable: Callable[[str, str], Path], env: Mapping[str, str],
+                   bag_dir: Path, *params: str, name: str = 'mcap_recorder',
+                   wrapper: tuple[str, ...] = ()) -> LoggedProcess:
+    """Start ``mcap_recorder`` on ``bag_dir`` (``params``: ``name:=value``); wait until it
+    records. ``name`` renames the node; ``wrapper`` is a command that runs it (prlimit ...)."""
+    args = [*wrapper, ros_executable('quad_sim', 'mcap_recorder'), '--ros-args',
+            '-r', f'__node:={name}', '-p', f'bag_dir:={bag_dir}',
+            *[arg for p in params for arg in ('-p', p)]]
+    recorder = LoggedProcess(name, args, env)
+    if not recorder.wait_for_line('recording ', timeout=20):
+        recorder.kill()
+        pytest.fail(f'the recorder did not start recording\n{logs(recorder)}')
+    return recorder
+
+
+def replay(ros_executable: Callable[[str, str], Path], env: Mapping[str, str], *args: object,
+           timeout: float = 30) -> LoggedProcess:
+    """Run ``bag_replay`` with ``args`` to its end (killed after ``timeout`` s)."""
+    process = LoggedProcess('bag_replay', [ros_executable('quad_sim', 'bag_replay'), *args], env)
+    if process.wait(timeout) is None:
+        process.kill()
+    return process
+
+
+class MissionGraph:
+    """The lockstep paper mission with the recorders ``{node name: bag_dir}``; step 0 once
+    every recorder is ready. ``stop()`` ends what still runs as run_mission.sh does."""
+
+    def __init__(self, ros_executable: Callable[[str, str], Path], env: Mapping[str, str],
+                 config: Path, recorders: Mapping[str, Path], seed: int) -> None:
+        self.recorders: dict[str, LoggedProcess] = {}
+        self.nodes: dict[str, LoggedProcess] = {}
+        common = ['--ros-args', '--params-file', str(config)]
+        try:
+            for name, bag_dir in recorders.items():
+                self.recorders[name] = start_recorder(ros_executable, env, bag_dir, name=name)
+            for package, node in GRAPH_NODES:
+                self.nodes[node] = LoggedProcess(node, [ros_executable(package, node), *common],
+                                                 env)
+            waited = ', '.join([node for _, node in GRAPH_NODES] + list(recorders))
+            self.sim = LoggedProcess('quad_sim_node', [
+                ros_executable('quad_sim', 'quad_sim_node'), *common,
+                '-p', f'quad_sim_node:seed:={seed}',
+                '-p', f'quad_sim_node:wait_for_nodes:=[{waited}]',
+                '-p', 'quad_sim_node:wait_for_recorder:=true',
+                '-r', f'{topics.RECORDER_READY}:={RECORDERS_READY}'], env)
+            self.nodes['quad_sim_node'] = self.sim
+            self._open_gate(int(env['ROS_DOMAIN_ID']), env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
+        except BaseException:
+            self.stop()
+            raise
+
+    def _open_gate(self, domain_id: int, range_: str) -> None:
+        """Say ready on the simulator's ready topic once every recorder said it."""
+        for recorder in self.recorders.values():
+            if not recorder.wait_for_line(RECORDER_READY_LINE, START_TIMEOUT_S):
+                pytest.fail(f'{recorder.name} never got ready\n{self.logs()}')
+        context = Context()
+        with pytest.MonkeyPatch.context() as patch:   # discovery as the processes' (localhost)
+            patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', range_)
+            rclpy.init(context=context, domain_id=domain_id)
+            try:
+                node = rclpy.create_node('recorders_ready', context=context)
+                node.create_publisher(Bool, RECORDERS_READY, LATCHED_QOS).publish(
+                    Bool(data=True))
+                if not self.sim.wait_for_line('graph ready: step 0', START_TIMEOUT_S):
+                    pytest.fail(f'the simulator did not start\n{self.logs()}')
+            finally:
+                rclpy.try_shutdown(context=context)
+
+    def pause(self) -> None:
+        """Freeze the simulator (SIGSTOP): in lockstep the whole graph stops within a step."""
+        os.kill(self.sim.proc.pid, signal.SIGSTOP)
+
+    def resume(self) -> None:
+        if self.sim.proc.poll() is None:
+            os.kill(self.sim.proc.pid, signal.SIGCONT)
+
+    def processes(self) -> list[LoggedProcess]:
+        """The simulator first, the other nodes, the recorders last (the order of stop())."""
+        nodes = sorted(self.nodes.values(), key=lambda p: p.name != 'quad_sim_node')
+        return [*nodes, *self.recorders.values()]
+
+    def logs(self) -> str:
+        return logs(*self.processes())
+
+    def stop(self, timeout: float = 20.0) -> None:
+        """SIGINT to what still runs: the simulator, the other nodes, the recorders last."""
+        if 'quad_sim_node' in self.nodes:
+            self.resume()                     # a paused process cannot act on SIGINT
+        for process in self.processes():
+            if process.interrupt(timeout) is None:
+                process.kill()
