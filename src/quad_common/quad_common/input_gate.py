@@ -65,15 +65,15 @@ class InputGate:
             return Admission(None, self._warn(
                 f'stamp {stamp_ns / NS_PER_S:.3f} s goes backwards (last {last}): dropped',
                 now_s))
-        self.last_stamp = stamp_ns
         problem = self.problem(stamp_ns, frame_id, np.asarray(values, dtype=float))
         if problem is None:
-            self.last_value = values
+            self.last_stamp, self.last_value = stamp_ns, values
             return Admission(values, None)
-        if self.last_value is None:
+        if self.last_value is None:  # a good resend of this stamp is still welcome
             return Admission(None, self._warn(
                 f'{problem} stamped {stamp_ns / NS_PER_S:.3f} s: dropped (no valid input yet)',
                 now_s))
+        self.last_stamp = stamp_ns
         return Admission(self.last_value, self._warn(
             f'{problem} stamped {stamp_ns / NS_PER_S:.3f} s: keeping the last valid input',
             now_s))

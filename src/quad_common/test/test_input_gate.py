@@ -38,6 +38,8 @@ def test_bad_content_before_any_valid_input_is_dropped(gate):
     admission = gate.admit(0, 'world', [math.nan] * 4, now_s=0.0)
     assert admission.value is None
     assert admission.warning.endswith('dropped (no valid input yet)')
+    # A good resend of that stamp is taken: a lockstep consumer is not stuck on it.
+    assert gate.admit(0, 'world', [0.0, 0.0, 0.0, 1.0], now_s=0.0).value == [0.0, 0.0, 0.0, 1.0]
 
 
 def test_a_stamp_going_backwards_is_dropped_with_a_warning(gate):
