@@ -2,12 +2,14 @@
 every completed chunk readable, and ``analyze`` and ``bag_replay`` use what is there.
 
 One lockstep paper mission (seed 3) is flown with four recorders (support.mission_graph):
-``reference`` records all of it and gets SIGINT at the end, as run_mission.sh does. When w2
-is detected (12.1 s of sim time) the graph is frozen (SIGSTOP of the simulator: in lockstep
-nothing more is published); ``sigterm`` gets SIGTERM and drains, ``sigkill`` is killed once it
-has taken everything sent to it (the sigterm bag is then exactly what it had received); the
-graph flies on, and when w3 is detected (18.1 s), while messages keep coming, ``sigint`` gets
-SIGINT. Then random files go through the ``analyze`` and ``bag_replay`` executables.
+``reference`` records all of it and gets SIGINT at the end, as run_mission.sh does. When w1 is
+detected (6.1 s of sim time) ``sigint`` gets Ctrl-C while messages keep coming: it drains
+(up to 5 s of wall time) and finishes its bag. When w3 is detected (18.1 s) the graph is
+frozen (SIGSTOP of the simulator: in lockstep nothing more is published; a drain still
+running ends here); ``sigterm`` gets SIGTERM and drains, ``sigkill`` is killed once it has
+taken everything sent to it (the sigterm bag is then exactly what it had received); the graph
+flies on to the end. Then random files go through the ``analyze`` and ``bag_replay``
+executables.
 """
 
 from __future__ import annotations
@@ -50,16 +52,17 @@ def mission(repo_root, ros_executable, new_ros_env, tmp_path_factory):
     recorders = {name: graph.recorders[f'recorder_{name}'] for name in RECORDERS}
     waypoints = graph.nodes['waypoint_manager_node']
     try:
-        if not waypoints.wait_for_line('w2 detected', 120):
-            pytest.fail(f'w2 was never detected\n{graph.logs()}')
+        if not waypoints.wait_for_line('w1 detected', 120):
+            pytest.fail(f'w1 was never detected\n{graph.logs()}')
+        recorders['sigint'].proc.send_signal(signal.SIGINT)
+        if not waypoints.wait_for_line('w3 detected', 120):
+            pytest.fail(f'w3 was never detected\n{graph.logs()}')
         graph.pause()
+        recorders['sigint'].wait(30)
         recorders['sigterm'].interrupt(30, signal.SIGTERM)
         idle = recorders['sigkill'].wait_until_idle(DRAIN_QUIET_S, 10)
         recorders['sigkill'].kill()
         graph.resume()
-        if not waypoints.wait_for_line('w3 detected', 120):
-            pytest.fail(f'w3 was never detected after the freeze\n{graph.logs()}')
-        recorders['sigint'].interrupt(30)
         sim_status = graph.sim.wait(120)
     finally:
         graph.stop()
@@ -122,7 +125,7 @@ def test_sigterm_drains_everything_sent_before_it(mission):
     for topic, rows in reference.items():
         sent = [row for row in rows if row[0] < last_state]
         assert recorded[topic][:len(sent)] == sent, topic
-    assert last_state >= 12_100_000_000                # w2 was detected at 12.10 s
+    assert last_state >= 18_100_000_000                # w3 was detected at 18.10 s
 
 
 def test_a_killed_recorder_loses_at_most_the_open_chunk(mission, capsys):

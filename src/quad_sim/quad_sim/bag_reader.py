@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable, Iterator
 
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, DataEnd, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
@@ -179,8 +179,12 @@ def _read_records(bag_file: _File, wanted: set[str],
                     yield tracker.note(message)
                 good_until = stream.tell()
     except Exception as err:       # the end of what is readable
-        problems.append(f'{bag_file.path}: truncated or damaged after byte {good_until} of '
-                        f'{size} ({_reason(err)}; {summary}): {tracker.describe()}')
+        if isinstance(err, EndOfFile) and good_until == size:   # ends between two records
+            where = (f'the file ends after {size} bytes (its writer did not finish: killed '
+                     f'or crashed)')
+        else:
+            where = f'truncated or damaged after byte {good_until} of {size} ({_reason(err)})'
+        problems.append(f'{bag_file.path}: {summary}, {where}: {tracker.describe()}')
         return
     if bag_file.summary_damaged:
         problems.append(f'{bag_file.path}: {summary} (CRC mismatch): read {tracker.count} '

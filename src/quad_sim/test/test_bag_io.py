@@ -104,7 +104,7 @@ def test_crashed_writer_leaves_a_readable_bag(tmp_path):
     poses = [m.data for m in messages if m.topic == topics.POSE]
     assert poses == written[topics.POSE][:len(poses)]
     (problem,) = bag.problems
-    assert 'truncated or damaged after byte' in problem and 'no summary' in problem
+    assert 'no summary, the file ends after' in problem and 'did not finish' in problem
     assert f'read {len(messages)} messages' in problem
 
 
