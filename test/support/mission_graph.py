@@ -17,13 +17,11 @@ from pathlib import Path
 from typing import Callable, Mapping
 
 import pytest
-import rclpy
-from rclpy.context import Context
 from std_msgs.msg import Bool
 
 from quad_common import topics
-from quad_common.ros_qos import LATCHED_QOS
 from support.processes import LoggedProcess, logs
+from support.topic_driver import TopicDriver
 
 RECORDER_READY_LINE = 'every topic has a matched publisher'
 RECORDERS_READY = '/test/recorders_ready'   # the simulator's ready topic, remapped
@@ -80,28 +78,24 @@ class MissionGraph:
                 '-p', 'quad_sim_node:wait_for_recorder:=true',
                 '-r', f'{topics.RECORDER_READY}:={RECORDERS_READY}'], env)
             self.nodes['quad_sim_node'] = self.sim
-            self._open_gate(int(env['ROS_DOMAIN_ID']), env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
+            self._open_gate(env)
         except BaseException:
             self.stop()
             raise
 
-    def _open_gate(self, domain_id: int, range_: str) -> None:
+    def _open_gate(self, env: Mapping[str, str]) -> None:
         """Say ready on the simulator's ready topic once every recorder said it."""
         for recorder in self.recorders.values():
             if not recorder.wait_for_line(RECORDER_READY_LINE, START_TIMEOUT_S):
                 pytest.fail(f'{recorder.name} never got ready\n{self.logs()}')
-        context = Context()
-        with pytest.MonkeyPatch.context() as patch:   # discovery as the processes' (localhost)
-            patch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', range_)
-            rclpy.init(context=context, domain_id=domain_id)
-            try:
-                node = rclpy.create_node('recorders_ready', context=context)
-                node.create_publisher(Bool, RECORDERS_READY, LATCHED_QOS).publish(
-                    Bool(data=True))
-                if not self.sim.wait_for_line('graph ready: step 0', START_TIMEOUT_S):
-                    pytest.fail(f'the simulator did not start\n{self.logs()}')
-            finally:
-                rclpy.try_shutdown(context=context)
+        gate = TopicDriver(env, feeds={RECORDERS_READY: Bool}, collects={},
+                           name='recorders_ready')
+        try:
+            gate.publish(RECORDERS_READY, Bool(data=True))   # kept for a late match
+            if not self.sim.wait_for_line('graph ready: step 0', START_TIMEOUT_S):
+                pytest.fail(f'the simulator did not start\n{self.logs()}')
+        finally:
+            gate.close()
 
     def pause(self) -> None:
         """Freeze the simulator (SIGSTOP): in lockstep the whole graph stops within a step."""
