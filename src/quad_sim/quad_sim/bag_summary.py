@@ -2,7 +2,8 @@
 
 Prints, from sim time only: the message count of every topic, whether ``/quad/pose`` has a
 gap or another stream lacks a message (one per state, or per tick as counted by
-``/mission/status``; exit 1 if so: a lost message is never silent), when each waypoint
+``/mission/status``), or the bag is cut (its recorder killed: counted as far as readable,
+with what was lost); exit 1 if so: a lost message is never silent. Also when each waypoint
 became active, when the mission completed and the final position. ``--wall-seconds`` adds
 the real-time factor of the run. ``--realtime`` (a real-time run, where a node that was away
 for a while honestly leaves its ticks empty): a short stream is listed with the sim-time
@@ -13,12 +14,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
 
 from quad_common import topics
-from quad_sim.bag_reading import message_counts, read_topics, stamp_s
+from quad_sim.bag_reader import open_bag
+from quad_sim.bag_reading import read_topics, stamp_s
 
 
 PER_STATE = (topics.CLOCK, topics.TWIST, topics.WRENCH_COMMAND)
@@ -37,11 +40,19 @@ def missing_spans(expected: np.ndarray, present: np.ndarray, step: int) -> list[
 
 def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> bool:
     """Print the summary; True when the bag is whole (``realtime``: when the pose stream is
-    present and has no gap; other streams' gaps are listed)."""
-    counts = message_counts(bag)
+    present and has no gap; other streams' gaps are listed). A cut bag (its recorder killed:
+    no summary) is counted as far as it is readable, with the reader's line saying what was
+    lost, and is never whole."""
+    opened = open_bag(bag)
+    counts = opened.expected_counts
+    if counts is None:
+        counts = dict(Counter(message.topic for message in opened.messages()))
     recorded = read_topics(bag, (topics.POSE, topics.ACTIVE_WAYPOINT, topics.MISSION_STATUS))
     poses = recorded.get(topics.POSE, [])
-    print(f'  {sum(counts.values())} messages on {len(counts)} topics:')
+    for problem in opened.problems:
+        print(f'  BAG NOT WHOLE: {problem}')
+    print(f'  {sum(counts.values())} messages on {len(counts)} topics'
+          f'{" (the readable part)" if opened.expected_counts is None else ""}:')
     for topic in sorted(counts):
         print(f'    {topic}: {counts[topic]}')
     if not poses:
@@ -90,7 +101,7 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     if wall_seconds:
         print(f'  {wall_seconds:.2f} s wall time for the run: '
               f'{span / wall_seconds:.1f}x real time')
-    return gaps == 0 and (realtime or not short)
+    return gaps == 0 and (realtime or not short) and not opened.problems
 
 
 def main(argv: list[str] | None = None) -> int:

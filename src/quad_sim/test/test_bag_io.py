@@ -16,6 +16,7 @@ from rosbags.typesys import get_typestore, Stores
 from quad_common import topics
 from quad_common.cdr import stamp_ns_from_cdr
 from quad_sim import bag_format as fmt
+from quad_sim import bag_summary
 from quad_sim.bag_reader import open_bag
 from quad_sim.bag_writer import BagWriteError, BagWriter
 
@@ -164,3 +165,18 @@ def test_open_bag_refuses_what_is_not_a_bag(tmp_path, case, message):
         target.write_bytes(b'not an mcap file')
     with pytest.raises(fmt.BagFormatError, match=message):
         open_bag(target)
+
+
+def test_bag_summary_counts_a_cut_bag_and_says_what_was_lost(tmp_path, capsys):
+    """A killed recorder's bag: the readable part counted, what was lost said, never whole."""
+    writer, _ = write_bag(tmp_path / 'cut', 300, chunk_size=4096, close=False)
+    writer._file.close()
+    assert bag_summary.main([str(tmp_path / 'cut')]) == 1
+    out = capsys.readouterr().out
+    read = len(list(open_bag(tmp_path / 'cut').messages()))
+    assert f'{read} messages on 2 topics (the readable part)' in out
+    (lost,) = [line for line in out.splitlines() if 'BAG NOT WHOLE' in line]
+    assert 'no summary' in lost and 'what was recorded after that is lost' in lost
+    write_bag(tmp_path / 'whole', 300, chunk_size=4096)
+    bag_summary.main([str(tmp_path / 'whole')])
+    assert 'NOT WHOLE' not in capsys.readouterr().out
