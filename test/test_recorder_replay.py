@@ -11,7 +11,6 @@ from __future__ import annotations
 import os
 import shutil
 import sys
-import threading
 import time
 from collections import defaultdict
 from pathlib import Path
@@ -23,7 +22,6 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
@@ -37,6 +35,7 @@ from quad_sim.bag_reader import open_bag
 from support.contract_messages import make_message, stamp_ns
 from support.mission_graph import replay, start_recorder
 from support.processes import LoggedProcess, logs
+from support.topic_driver import TopicDriver
 
 COUNT = 40               # messages per topic
 CHUNK_SIZE = 4096        # small chunks, so the bag has several (and can be cut between them)
@@ -361,58 +360,14 @@ def test_unstamped_message_gets_the_latest_recorded_clock(ros_executable, ros_en
 
 # --------------------------------------------------------------------------- replay
 
-class Collector:
-    """Subscriptions in this process (own context, the test's domain) collecting raw bytes."""
-
-    def __init__(self, domain_id: int, topic_types: dict[str, str]) -> None:
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.node = rclpy.create_node('replay_collector', context=self.context)
-        self.received: dict[str, list[bytes]] = defaultdict(list)
-        self.changed = threading.Condition()
-        for topic, type_name in topic_types.items():
-            self.node.create_subscription(
-                bag_format.message_class(type_name), topic,
-                lambda data, t=topic: self._add(t, data), RECORDER_QOS, raw=True)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = False
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop and self.context.ok():
-            self.executor.spin_once(timeout_sec=0.05)
-
-    def _add(self, topic: str, data: bytes) -> None:
-        with self.changed:
-            self.received[topic].append(bytes(data))
-            self.changed.notify_all()
-
-    def wait_for(self, counts: dict[str, int], timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        with self.changed:
-            while any(len(self.received[t]) < n for t, n in counts.items()):
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return False
-                self.changed.wait(left)
-            return True
-
-    def close(self) -> None:
-        self._stop = True
-        self._thread.join(timeout=5)
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-
-
 @pytest.fixture
-def collector_factory(ros_env, monkeypatch):
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', ros_env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
+def collector_factory(ros_env):
+    """``make({topic: type name})``: a TopicDriver collecting those topics' raw bytes."""
     made = []
 
-    def make(topic_types: dict[str, str]) -> Collector:
-        made.append(Collector(int(ros_env['ROS_DOMAIN_ID']), topic_types))
+    def make(topic_types: dict[str, str]) -> TopicDriver:
+        collects = {topic: bag_format.message_class(name) for topic, name in topic_types.items()}
+        made.append(TopicDriver(ros_env, {}, collects, name='replay_collector', raw=True))
         return made[-1]
     yield make
     for collector in made:
@@ -428,7 +383,7 @@ def test_replay_delivers_the_recorded_bytes_in_order(recording, ros_executable, 
                      '--wait-for-subscribers', '1')
     assert process.proc.returncode == 0, logs(process)
     wall = time.monotonic() - started
-    assert collector.wait_for({t: COUNT for t in topics.TOPIC_TYPES}, timeout=10), \
+    assert collector.wait_for_counts({t: COUNT for t in topics.TOPIC_TYPES}, timeout=10), \
         logs(process) + f'\nreceived {dict((t, len(v)) for t, v in collector.received.items())}'
     for topic in topics.TOPIC_TYPES:
         assert collector.received[topic] == [data for _, _, data in recorded[topic]], topic
@@ -446,8 +401,8 @@ def test_replay_synthesizes_clock_from_log_times(recording, ros_executable, ros_
                      '--topics', *chosen, '--rate', '4', '--wait-for-subscribers', '1',
                      '--start-delay', '0.2')
     assert process.proc.returncode == 0, logs(process)
-    assert collector.wait_for({topics.POSE: COUNT, topics.WRENCH_COMMAND: COUNT,
-                               topics.CLOCK: COUNT}, timeout=10), logs(process)
+    assert collector.wait_for_counts({topics.POSE: COUNT, topics.WRENCH_COMMAND: COUNT,
+                                      topics.CLOCK: COUNT}, timeout=10), logs(process)
     clock = [stamp_ns_from_cdr(d) for d in collector.received[topics.CLOCK]]
     assert clock == [stamp_ns(i) for i in range(COUNT)]     # one per distinct log time
     assert f'{topics.CLOCK} (synthesized from log times): {COUNT}' in process.log

@@ -28,10 +28,12 @@ DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 
 
 class TopicDriver:
-    """Publishes on ``feeds`` and collects ``collects`` (both ``{topic: message class}``)."""
+    """Publishes on ``feeds`` and collects ``collects`` (both ``{topic: message class}``);
+    ``raw``: collects the serialized bytes instead of messages."""
 
     def __init__(self, env: Mapping[str, str], feeds: Mapping[str, type],
-                 collects: Mapping[str, type], name: str = 'test_driver') -> None:
+                 collects: Mapping[str, type], name: str = 'test_driver',
+                 raw: bool = False) -> None:
         self.context = Context()
         saved = os.environ.get(DISCOVERY_RANGE)
         os.environ[DISCOVERY_RANGE] = env[DISCOVERY_RANGE]   # discovery as the node's
@@ -49,7 +51,7 @@ class TopicDriver:
         self.changed = threading.Condition()
         self.subscriptions = {
             topic: self.node.create_subscription(
-                cls, topic, lambda msg, t=topic: self._add(t, msg), RECORDER_QOS)
+                cls, topic, lambda msg, t=topic: self._add(t, msg), RECORDER_QOS, raw=raw)
             for topic, cls in collects.items()}
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -63,7 +65,7 @@ class TopicDriver:
 
     def _add(self, topic: str, msg: Any) -> None:
         with self.changed:
-            self.received[topic].append(msg)
+            self.received[topic].append(bytes(msg) if isinstance(msg, bytes) else msg)
             self.changed.notify_all()
 
     def wait_matched(self, timeout: float) -> list[str]:
@@ -98,6 +100,17 @@ class TopicDriver:
                 if left <= 0:
                     return None
                 self.changed.wait(left)
+
+    def wait_for_counts(self, counts: Mapping[str, int], timeout: float) -> bool:
+        """Wait until at least ``counts[topic]`` messages arrived on each topic."""
+        deadline = time.monotonic() + timeout
+        with self.changed:
+            while any(len(self.received[t]) < n for t, n in counts.items()):
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self.changed.wait(left)
+            return True
 
     def close(self) -> None:
         self._stop = True
