@@ -17,6 +17,9 @@ from typing import Any
 import numpy as np
 
 NS_PER_S = 1e9
+QUATERNION_NORM_TOLERANCE = 1e-3
+"""|q| - 1 accepted: four-digit quaternions typed by hand pass (|[0, 0, 0.7071, 0.7071]| - 1
+= -2e-5) and scale the attitude error by at most 0.1 %; anything else is no rotation."""
 
 
 @dataclass(frozen=True)
@@ -34,7 +37,7 @@ class InputGate:
                  throttle_s: float = 1.0) -> None:
         self.topic = topic
         self.frame_id = frame_id
-        self.quaternion = quaternion  # values are [x, y, z, w]: a norm near 1 is required
+        self.quaternion = quaternion  # values are [x, y, z, w]: a unit norm is required
         self.throttle_s = throttle_s
         self.last_stamp: int | None = None
         self.last_value: Any = None
@@ -48,8 +51,9 @@ class InputGate:
             return f"frame_id '{frame_id}' (expected '{self.frame_id}')"
         if not np.all(np.isfinite(values)):
             return f'non-finite values {np.asarray(values).tolist()}'
-        if self.quaternion and not 0.5 < float(np.linalg.norm(values)) < 1.5:
-            return f'a quaternion of norm {float(np.linalg.norm(values)):.3g} (expected 1)'
+        norm = float(np.linalg.norm(values))
+        if self.quaternion and abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
+            return f'a quaternion of norm {norm:.3g} (expected 1)'
         return None
 
     def admit(self, stamp_ns: int, frame_id: str, values: Any, now_s: float) -> Admission:

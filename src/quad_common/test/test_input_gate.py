@@ -24,6 +24,7 @@ def test_valid_input_passes_unchanged(gate):
     ('world', [0.0, 0.0, math.inf, 1.0], 'non-finite values'),
     ('map', [0.0, 0.0, 0.0, 1.0], "frame_id 'map' (expected 'world')"),
     ('world', [0.0, 0.0, 0.0, 0.0], 'a quaternion of norm 0 (expected 1)'),
+    ('world', [0.0, 0.0, 0.0, 1.01], 'a quaternion of norm 1.01 (expected 1)'),
 ])
 def test_bad_content_is_replaced_by_the_last_valid_input(gate, frame, values, problem):
     gate.admit(0, 'world', [0.0, 0.0, 0.0, 1.0], now_s=0.0)
@@ -72,3 +73,7 @@ def test_warnings_are_throttled_and_count_what_they_did_not_report(gate):
     assert [i for i, w in enumerate(warnings) if w is not None] == [0, 4, 8]
     assert '(3 more rejected since the last warning)' in reported[1]
     assert gate.rejected == 9
+
+
+def test_a_hand_typed_unit_quaternion_passes(gate):
+    assert gate.admit(0, 'world', [0.0, 0.0, 0.7071, 0.7071], now_s=0.0).warning is None

@@ -5,12 +5,16 @@ These are the node's parameters beyond the vehicle and wind of :mod:`quad_sim.pl
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Any, Mapping
 
 from quad_common.params import ConfigError, ParamSpec, resolve, seconds_to_ns
 from quad_common.shared_params import LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 from quad_sim.plant_params import PLANT_PARAMS
+
+NODE_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+"""A node's base name as rcl validates it (rmw node name rules)."""
 
 LOOP_NODES = ['waypoint_manager_node', 'smc_guidance_node', 'attitude_pd_node']
 
@@ -60,6 +64,10 @@ class SimRunConfig:
     def from_params(cls, values: Mapping[str, Any], owner: str = 'quad_sim_node'
                     ) -> 'SimRunConfig':
         v = resolve(SIM_RUN_PARAMS, values, owner)
+        bad = [name for name in v['wait_for_nodes'] if not NODE_NAME.fullmatch(name)]
+        if bad:
+            raise ConfigError(f'{owner}.wait_for_nodes: expected ROS node names (letters, '
+                              f'digits and _, not starting with a digit), got {bad!r}')
         if v['peer_grace_period'] < v['peer_timeout']:
             raise ConfigError(f"{owner}.peer_grace_period: expected >= peer_timeout "
                               f"({v['peer_timeout']:g} s: a missing node is named before the "

@@ -115,7 +115,9 @@ def test_check_refuses_a_malformed_file_in_one_line(tmp_path, capsys, data, mess
     ('max_duration', 0.0), ('max_duration', math.nan), ('max_duration', '120'),
     ('lockstep', 1), ('stop_on_mission_complete', 'true'), ('peer_timeout', 0.0),
     ('wait_for_nodes', []), ('wait_for_nodes', ['smc_guidance_node', 3]),
-    ('wait_for_nodes', 'smc_guidance_node'), ('wait_for_recorder', None),
+    ('wait_for_nodes', 'smc_guidance_node'), ('wait_for_nodes', ['']),
+    ('wait_for_nodes', ['smc guidance']), ('wait_for_nodes', ['2nd_node']),
+    ('wait_for_recorder', None),
     ('max_duration', 1.0e300),
 ])
 def test_invalid_run_parameter_names_it_on_one_line(name, value):

@@ -169,6 +169,9 @@ def valid_configs(draw) -> dict[str, dict[str, Any]]:
     }
     strategies = {**VALID, **{key: valid_values(narrowed(spec_of(*key), **fields))
                               for key, fields in narrower.items()}}
+    # the simulator waits for nodes by name: ROS node names (rcl's rules)
+    strategies[PLANT_NODE, 'wait_for_nodes'] = st.lists(
+        st.from_regex(r'[A-Za-z_][A-Za-z0-9_]{0,11}', fullmatch=True), min_size=1, max_size=4)
     derived = {(PLANT_NODE, 'physics_rate'), (PLANT_NODE, 'wind_period'), (PLANT_NODE, 'mass')}
     config = {WILDCARD: shared}
     for node, (specs, _) in NODES.items():
