@@ -236,8 +236,7 @@ def test_a_failing_write_stops_the_recorder_with_one_line(ros_executable, ros_en
     """The bag file may not grow past FILE_LIMIT bytes (RLIMIT_FSIZE: writes beyond fail as on
     a full disk): one error line naming the file, exit 1, and the file holds its complete
     chunks, read as a cut bag."""
-    if shutil.which('prlimit') is None:
-        pytest.skip('needs prlimit (util-linux)')
+    assert shutil.which('prlimit'), 'needs prlimit (util-linux, on every Debian and Ubuntu)'
     bag_dir = tmp_path / 'full'
     recorder = start_recorder(ros_executable, ros_env, bag_dir, f'chunk_size:={CHUNK_SIZE}',
                               wrapper=('prlimit', f'--fsize={FILE_LIMIT}', '--'))

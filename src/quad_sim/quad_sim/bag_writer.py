@@ -20,6 +20,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+import shutil
 from typing import Any, Iterable, Mapping
 
 from mcap.writer import CompressionType, Writer
@@ -109,11 +110,15 @@ class BagWriter:
         """Create the directory, the initial metadata.yaml and the MCAP file's header."""
         if self.bag_dir.exists():
             raise BagWriteError(f'{self.bag_dir} exists already (a bag is never overwritten)')
+        created = False
         try:
             self.bag_dir.mkdir(parents=True)
+            created = True
             fmt.write_metadata(self.bag_dir, self.summary)
             self._file = _DirectFile(self.mcap_path)
         except OSError as err:
+            if created:  # nothing recorded yet: leave no half-made bag that blocks a rerun
+                shutil.rmtree(self.bag_dir, ignore_errors=True)
             raise BagWriteError(f'{self.bag_dir}: cannot create the bag '
                                 f'({err.strerror or err})') from None
         self._writer = Writer(self._file, chunk_size=self.chunk_size,

@@ -144,6 +144,16 @@ def test_writer_reports_a_directory_it_cannot_create(tmp_path):
         BagWriter(tmp_path / 'file' / 'bag').open()
 
 
+def test_writer_that_fails_after_creating_the_directory_leaves_none(tmp_path, monkeypatch):
+    """A failed open (here: metadata.yaml cannot be written) must not block a rerun."""
+    def refuse(*args):
+        raise OSError(28, 'No space left on device')
+    monkeypatch.setattr(fmt, 'write_metadata', refuse)
+    with pytest.raises(BagWriteError, match=r'cannot create the bag \(No space left on device\)'):
+        BagWriter(tmp_path / 'bag').open()
+    assert not (tmp_path / 'bag').exists()
+
+
 def test_empty_bag_is_a_valid_bag(tmp_path):
     writer = BagWriter(tmp_path / 'empty')
     writer.open()
