@@ -153,8 +153,15 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     held = [r.message.wrench.force.z for r in bag[topics.WRENCH_COMMAND]
             if gap_at + 600_000_000 <= r.log_time_ns < gap_at + gap_ns]
     assert held and all(f == 9.81 for f in held), held  # hover_thrust, past the 0.5 s timeout
-    assert re.search(r'/guidance/thrust_setpoint: none from \d+\.\d+ to \d+\.\d+ s '
-                     r'\(real time: a node was away\)', mission.log), mission.log
+    # The summary lists the spans without setpoints; the first is the time the guidance was
+    # away (the restarted node may miss a few more ticks while its subscriptions match).
+    listed = re.search(r'/guidance/thrust_setpoint: none from (.+?) s '
+                       r'\(real time: a node was away\)', mission.log)
+    assert listed, mission.log
+    spans = re.findall(r'(\d+\.\d+) to (\d+\.\d+)', listed.group(1))
+    first, last = (float(v) for v in spans[0])
+    assert first == pytest.approx((gap_at + 100_000_000) / 1e9, abs=1e-6)   # the tick after
+    assert last == pytest.approx((gap_at + gap_ns - 100_000_000) / 1e9, abs=1e-6)
 
 
 def test_killed_recorder_stops_the_run_and_its_bag_is_analysed(launch, repo_root, ros_env,
