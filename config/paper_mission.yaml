@@ -73,6 +73,7 @@ smc_guidance_node:
     pid_z_vel_max_dn: 0.42                      # m/s, descent-rate bound (ours; PX4 MPC_Z_VEL_MAX_DN 1.5)
     pid_xy_int_limit: 2.0                       # m/s^2, clamp of each horizontal integrator (ours)
     pid_z_int_limit: 9.81                       # m/s^2, clamp of the vertical integrator (PX4 PositionControl: g)
+    setpoint_consumers: [attitude_pd_node]      # -, nodes that must hear the setpoints before the first tick is computed (ours: a restart waits for them)
 
 attitude_pd_node:
   ros__parameters:

@@ -43,6 +43,7 @@ PD_FEEDS = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped,
 PD_OUT = {topics.WRENCH_COMMAND: WrenchStamped}
 GUIDANCE_FEEDS = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped,
                   topics.ACTIVE_WAYPOINT: PointStamped}
+AS_CONSUMER = 'smc_guidance_node:setpoint_consumers:=[test_driver]'  # the driver hears them
 GUIDANCE_OUT = {topics.SLIDING_SURFACE: Vector3Stamped, topics.THRUST_SETPOINT: Vector3Stamped,
                 topics.ATTITUDE_SETPOINT: QuaternionStamped}
 
@@ -225,7 +226,7 @@ def assert_setpoints(process: LoggedProcess, driver: TopicDriver, k: int, surfac
 
 def test_guidance_keeps_the_last_valid_input_and_says_when_the_state_stops(start_node):
     guidance, driver = start_node('smc_guidance', 'smc_guidance_node', (
-        'smc_guidance_node:peer_timeout:=1.0',), GUIDANCE_FEEDS, GUIDANCE_OUT)
+        'smc_guidance_node:peer_timeout:=1.0', AS_CONSUMER), GUIDANCE_FEEDS, GUIDANCE_OUT)
     w1 = (0.0, 0.0, 3.0)
     feed_tick(driver, 0, (1.0, 2.0, 3.0), (0.1, 0.2, 0.3), w1)
     assert_setpoints(guidance, driver, 0, [1.1, 2.2, 0.3])
@@ -259,8 +260,8 @@ def test_guidance_keeps_the_last_valid_input_and_says_when_the_state_stops(start
 
 
 def test_guidance_started_mid_mission_says_so_and_starts_a_reaching_phase(start_node):
-    guidance, driver = start_node('smc_guidance', 'smc_guidance_node', (), GUIDANCE_FEEDS,
-                                  GUIDANCE_OUT)
+    guidance, driver = start_node('smc_guidance', 'smc_guidance_node', (AS_CONSUMER,),
+                                  GUIDANCE_FEEDS, GUIDANCE_OUT)
     feed_tick(driver, 50, (1.0, 0.0, 2.0), (0.0, 0.5, 0.0), (3.0, 0.0, 3.0))
     assert_setpoints(guidance, driver, 50, [-2.0, 0.5, -1.0])
     assert_logged(guidance, 'started mid-mission at t = 5.00 s: a fresh reaching phase from '

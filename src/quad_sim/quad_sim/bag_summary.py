@@ -70,6 +70,13 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     expected.update({topic: ticks for topic in PER_TICK})
     short = {topic: (counts.get(topic, 0), n) for topic, n in expected.items()
              if counts.get(topic, 0) != n}
+    over = [topic for topic, (got, n) in short.items() if got > n]
+    for topic, records in read_topics(bag, tuple(over)).items() if over else ():
+        distinct = len({r.log_time_ns for r in records})
+        if distinct == expected[topic]:   # every stamp once, some twice: not a loss
+            print(f'  {topic}: {len(records) - distinct} stamps recorded twice (a restarted '
+                  f'publisher served them again)')
+            del short[topic]
     for topic, (got, n) in sorted(short.items()):
         print(f'  {topic}: {got} messages, expected {n} (one per '
               f"{'state' if topic in PER_STATE else 'tick'}): MISSING MESSAGES")

@@ -190,3 +190,40 @@ def test_bag_summary_counts_a_cut_bag_and_says_what_was_lost(tmp_path, capsys):
     write_bag(tmp_path / 'whole', 300, chunk_size=4096)
     bag_summary.main([str(tmp_path / 'whole')])
     assert 'NOT WHOLE' not in capsys.readouterr().out
+
+
+def state_stream_bag(bag_dir, count: int, repeat: int | None = None, drop: int | None = None):
+    """``count`` states (clock, pose, twist, wrench each); the wrench of state ``repeat``
+    written twice (a restarted publisher), or that of state ``drop`` left out."""
+    stamped = {'geometry_msgs/msg/TwistStamped': topics.TWIST,
+               'geometry_msgs/msg/WrenchStamped': topics.WRENCH_COMMAND}
+    writer = BagWriter(bag_dir, chunk_size=4096)
+    writer.open()
+    writer.add_topic(topics.CLOCK, 'rosgraph_msgs/msg/Clock', [QOS])
+    writer.add_topic(topics.POSE, 'geometry_msgs/msg/PoseStamped', [QOS])
+    for type_name, topic in stamped.items():
+        writer.add_topic(topic, type_name, [QOS])
+    for i in range(count):
+        writer.write(topics.CLOCK, clock_bytes(i), stamp_ns_from_cdr(clock_bytes(i)))
+        writer.write(topics.POSE, pose_bytes(i), stamp_ns_from_cdr(pose_bytes(i)))
+        for type_name, topic in stamped.items():
+            msg = fmt.message_class(type_name)()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
+                100 * 10**9 + i * STEP_NS, 10**9)
+            data = serialize_message(msg)
+            copies = (2 if i == repeat else 0 if i == drop else 1)
+            for _ in range(copies if topic == topics.WRENCH_COMMAND else 1):
+                writer.write(topic, data, stamp_ns_from_cdr(data))
+    writer.close()
+
+
+def test_bag_summary_tells_a_repeated_stamp_from_a_lost_message(tmp_path, capsys):
+    state_stream_bag(tmp_path / 'repeat', 50, repeat=20)
+    assert bag_summary.main([str(tmp_path / 'repeat')]) == 0
+    out = capsys.readouterr().out
+    assert ('/attitude/wrench_command: 1 stamps recorded twice (a restarted publisher served '
+            'them again)') in out and 'MISSING' not in out
+    state_stream_bag(tmp_path / 'drop', 50, drop=20)
+    assert bag_summary.main([str(tmp_path / 'drop')]) == 1
+    assert ('/attitude/wrench_command: 49 messages, expected 50 (one per state): MISSING '
+            'MESSAGES') in capsys.readouterr().out

@@ -34,10 +34,17 @@ CONTROLLER = ParamSpec(
     '(the cascaded PX4-style baseline, pid_* parameters)', 'ours', kind=str,
     choices=CONTROLLERS)
 
+SETPOINT_CONSUMERS = ParamSpec(
+    'setpoint_consumers', ['attitude_pd_node'], '',
+    'nodes whose setpoint subscriptions must be matched before a reaching phase starts (a '
+    'restarted guidance whose setpoints nobody applies would run its schedule out)', 'ours',
+    kind=str, length=-1)
+
 GUIDANCE_NODE_PARAMS: tuple[ParamSpec, ...] = (GUIDANCE_PARAMS + (CONTROLLER,) + PID_PARAMS
-                                               + (PEER_TIMEOUT,))
+                                               + (PEER_TIMEOUT, SETPOINT_CONSUMERS))
 """Every parameter of ``smc_guidance_node``, in the order the README table lists them
-(``peer_timeout``: how long the state may stop before the node says it stopped publishing)."""
+(``peer_timeout``: how long the state may stop before the node says it stopped publishing;
+``setpoint_consumers``: who must hear the setpoints before the first tick is computed)."""
 
 
 @dataclass(frozen=True)
@@ -48,6 +55,7 @@ class GuidanceSetup:
     smc: GuidanceConfig
     pid: PidConfig
     peer_timeout: float   # wall s
+    setpoint_consumers: tuple[str, ...]
 
     @property
     def sampling_time(self) -> float:
@@ -59,9 +67,10 @@ class GuidanceSetup:
                     ) -> 'GuidanceSetup':
         """Validate all of ``values`` (defaults filled in); one-line :class:`ConfigError`."""
         choice = resolve((CONTROLLER,), values, owner)['controller']
+        node = resolve((PEER_TIMEOUT, SETPOINT_CONSUMERS), values, owner)
         return cls(choice, GuidanceConfig.from_params(values, owner),
-                   PidConfig.from_params(values, owner),
-                   resolve((PEER_TIMEOUT,), values, owner)['peer_timeout'])
+                   PidConfig.from_params(values, owner), node['peer_timeout'],
+                   tuple(node['setpoint_consumers']))
 
 
 def _setup(config_values: Mapping[str, Any] | GuidanceSetup, owner: str) -> GuidanceSetup:

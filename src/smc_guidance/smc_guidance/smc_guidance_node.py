@@ -27,7 +27,7 @@ from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import seconds_to_ns
 from quad_common.ros_conversions import quaternion, ros_time, vector3, xyz
-from quad_common.ros_main import GraphNode, run_node
+from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import STREAM_QOS
@@ -53,6 +53,8 @@ class SmcGuidanceNode(GraphNode):
             ('pose', topics.POSE), ('twist', topics.TWIST), ('waypoint', topics.ACTIVE_WAYPOINT))}
         self.last_tick_ns = -1
         self.last_tick_wall = 0.0
+        self.consumers_heard = False     # setpoint_consumers matched (then never re-checked)
+        self.consumers_reported = False
         self.attitude_pub = self.create_publisher(QuaternionStamped, topics.ATTITUDE_SETPOINT,
                                                   STREAM_QOS)
         self.thrust_pub = self.create_publisher(Vector3Stamped, topics.THRUST_SETPOINT,
@@ -64,6 +66,7 @@ class SmcGuidanceNode(GraphNode):
         self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
         self.subscribe_at_ticks(PointStamped, topics.ACTIVE_WAYPOINT, self.on_waypoint)
         self.report_silent_peers(lambda: self.params.config.peer_timeout, self.awaited)
+        self.retry_timer = self.create_timer(0.05, self.retry, clock=STEADY_CLOCK)
         self.log_controller()
 
     def log_controller(self) -> None:
@@ -108,18 +111,53 @@ class SmcGuidanceNode(GraphNode):
         if value is None:
             return
         self.inputs.put(name, t, value)
-        if self.inputs.complete(t):
-            if self.last_tick_ns < 0 and t > 0:
-                self.get_logger().warn(
-                    f'started mid-mission at t = {t / 1e9:.2f} s: a fresh reaching phase from '
-                    f'where the vehicle is')
-            self.last_tick_ns = t
-            self.last_tick_wall = time.monotonic()
-            command = self.guidance.update(t // self.period_ns, self.inputs.get('pose', t),
-                                           self.inputs.get('twist', t),
-                                           self.inputs.get('waypoint', t))
-            self.inputs.drop_through(t)
-            self.publish(t, command)
+        self.serve()
+
+    def serve(self) -> None:
+        """Compute the newest complete tick, once the setpoints' consumers hear us.
+
+        Until every node of ``setpoint_consumers`` has a matched subscription on both
+        setpoint topics, complete ticks wait (a timer retries); then only the newest is
+        computed, so a restarted guidance starts its reaching phase when its commands are
+        applied, not seconds before (in lockstep only one tick is ever pending).
+        """
+        complete = [t for t in self.inputs.stamps('pose') if self.inputs.complete(t)]
+        if not complete or not self.consumers_matched():
+            return
+        t = complete[-1]
+        if self.last_tick_ns < 0 and t > 0:
+            self.get_logger().warn(f'started mid-mission at t = {t / 1e9:.2f} s: a fresh '
+                                   f'reaching phase from where the vehicle is')
+        self.last_tick_ns = t
+        self.last_tick_wall = time.monotonic()
+        command = self.guidance.update(t // self.period_ns, self.inputs.get('pose', t),
+                                       self.inputs.get('twist', t),
+                                       self.inputs.get('waypoint', t))
+        self.inputs.drop_through(t)
+        self.publish(t, command)
+
+    def retry(self) -> None:
+        """Serve a tick that waited for the consumers; stop retrying once they are heard."""
+        self.serve()
+        if self.consumers_heard:
+            self.retry_timer.cancel()
+
+    def consumers_matched(self) -> bool:
+        """Whether the nodes of ``setpoint_consumers`` subscribe, matched, to both setpoints."""
+        if self.consumers_heard:
+            return True
+        wanted = set(self.params.config.setpoint_consumers)
+        for publisher in (self.attitude_pub, self.thrust_pub):
+            infos = self.get_subscriptions_info_by_topic(publisher.topic_name)
+            if not wanted <= {info.node_name for info in infos} or (
+                    publisher.get_subscription_count() < len(infos)):
+                if not self.consumers_reported:
+                    self.consumers_reported = True
+                    self.get_logger().info(f'waiting for {sorted(wanted)} to subscribe to the '
+                                           f'setpoints before the first tick')
+                return False
+        self.consumers_heard = True
+        return True
 
     def awaited(self) -> tuple[float, str] | None:
         """Once flying: what the next tick lacks, since the last tick (report_silent_peers)."""
