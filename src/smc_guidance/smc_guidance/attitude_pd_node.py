@@ -3,7 +3,8 @@
 For each state stamped t (``/quad/pose`` and ``/quad/twist``) it publishes
 ``/attitude/wrench_command`` stamped t: force.z = the thrust setpoint (N), torque from the
 attitude error and body rates (N m), frame ``base_link``. At a guidance tick in lockstep it
-waits for the setpoints stamped t; between ticks it holds the latest ones.
+waits for the setpoints stamped t; between ticks it holds the latest ones. In real-time
+mode a state that comes before any setpoint gets no wrench (the simulator keeps its last).
 
 Faults: an input with NaN/inf, an unexpected frame, a quaternion that is no rotation or a
 stamp going backwards is rejected with a throttled warning (the last valid input stands in for
@@ -112,9 +113,12 @@ class AttitudePdNode(GraphNode):
             self.take_setpoints(t)
             tick = t % config.period_ns == 0
             if self.held is None or (tick and config.lockstep and self.held.stamp_ns != t):
-                if self.waiting is None or self.waiting[1] != t:
+                if self.waiting is None:
                     self.waiting = (time.monotonic(), t)
-                return  # wait for the setpoints stamped t
+                if config.lockstep:
+                    return  # wait for the setpoints stamped t
+                self.states.drop_through(t)   # real time: no setpoints yet, no wrench
+                continue
             self.waiting = None
             attitude = self.states.get('pose', t)
             thrust, setpoint = self.setpoints_in_force(t, attitude)
