@@ -205,6 +205,24 @@ def test_pd_in_real_time_holds_level_at_hover_thrust_once_setpoints_stop(start_n
     assert_logged(pd, 'setpoints back at t = 1.30 s: failsafe hold of 0.79 s ended')
 
 
+def test_pd_in_real_time_publishes_nothing_before_the_first_setpoints(start_node):
+    """A guidance that starts late (its first tick after 0) must not stall the PD."""
+    pd, driver = start_node('smc_guidance', 'attitude_pd_node', (
+        'attitude_pd_node:lockstep:=false',), PD_FEEDS, PD_OUT)
+    for k in range(5):
+        feed_pd_state(driver, k * STEP_NS)
+    feed_pd_setpoints(driver, 5 * STEP_NS, LEVEL, 5.0)
+    # The states keep coming, as in real time; the setpoints (other topics) may reach the PD
+    # after some of them, which then get no wrench either.
+    for k in range(5, 305):
+        feed_pd_state(driver, k * STEP_NS)
+        if driver.wait_for(topics.WRENCH_COMMAND, k * STEP_NS, 0.05) is not None:
+            break
+    stamps = driver.stamps(topics.WRENCH_COMMAND)
+    assert stamps and stamps[0] >= 5 * STEP_NS, f'{stamps}\n{logs(pd)}'  # none before them
+    assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, stamps[0]), 5.0, [0.0, 0.0, 0.0])
+
+
 def feed_tick(driver: TopicDriver, k: int, position, velocity, w,
               waypoint_frame: str = topics.WORLD_FRAME) -> None:
     t = k * TICK_NS
