@@ -189,7 +189,12 @@ def test_pd_in_real_time_holds_level_at_hover_thrust_once_setpoints_stop(start_n
         if k == 121:                # fresh setpoints, stamped 1.3 s, sent at 1.2 s
             feed_pd_setpoints(driver, 13 * TICK_NS, tilted, 6.0)
         feed_pd_state(driver, k * STEP_NS, vehicle)
-        wrenches[k] = reply(pd, driver, topics.WRENCH_COMMAND, k * STEP_NS)
+        if wrenches or k >= 20:     # served from the first state after the setpoints came
+            wrenches[k] = reply(pd, driver, topics.WRENCH_COMMAND, k * STEP_NS)
+        else:   # the setpoints' topics may reach the PD after its first states (discovery)
+            first = driver.wait_for(topics.WRENCH_COMMAND, k * STEP_NS, 0.2)
+            if first is not None:
+                wrenches[k] = first
     # setpoint_timeout 0.5 s: the setpoints of t = 0 hold while t - 0 <= 0.5 s; those of
     # 1.3 s take over at 1.3 s, not before.
     for k, wrench in wrenches.items():
