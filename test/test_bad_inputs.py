@@ -293,6 +293,32 @@ def test_guidance_started_mid_mission_says_so_and_starts_a_reaching_phase(start_
                             's_0 = [-2.0, 0.5, -1.0] m')
 
 
+def test_guidance_waits_for_its_setpoint_consumers_then_serves_the_newest_tick(
+        start_node, ros_env):
+    """No reaching phase while nobody applies the setpoints (a restart before the PD matched):
+    ticks wait; once the consumer (default: attitude_pd_node) has matched, only the newest
+    is computed."""
+    guidance, driver = start_node('smc_guidance', 'smc_guidance_node', (), GUIDANCE_FEEDS,
+                                  GUIDANCE_OUT)
+    for k in (50, 51):
+        feed_tick(driver, k, (1.0, 0.0, 2.0), (0.0, 0.5, 0.0), (3.0, 0.0, 3.0))
+    assert guidance.wait_for_line("waiting for ['attitude_pd_node'] to subscribe to the "
+                                  "setpoints before the first tick", REPLY_TIMEOUT_S), \
+        logs(guidance)
+    assert driver.stamps(topics.THRUST_SETPOINT) == []
+    consumer = TopicDriver(ros_env, {}, {topics.ATTITUDE_SETPOINT: QuaternionStamped,
+                                         topics.THRUST_SETPOINT: Vector3Stamped},
+                           name='attitude_pd_node')
+    try:
+        assert consumer.wait_for(topics.THRUST_SETPOINT, 51 * TICK_NS, REPLY_TIMEOUT_S), \
+            logs(guidance)
+        assert driver.wait_for(topics.THRUST_SETPOINT, 51 * TICK_NS, REPLY_TIMEOUT_S)
+        assert driver.stamps(topics.THRUST_SETPOINT) == [51 * TICK_NS]   # tick 50 skipped
+        assert_logged(guidance, 'started mid-mission at t = 5.10 s')
+    finally:
+        consumer.close()
+
+
 def status_message(status: DiagnosticArray) -> str:
     return status.status[0].message
 
