@@ -71,7 +71,10 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     short = {topic: (counts.get(topic, 0), n) for topic, n in expected.items()
              if counts.get(topic, 0) != n}
     over = [topic for topic, (got, n) in short.items() if got > n]
-    for topic, records in read_topics(bag, tuple(over)).items() if over else ():
+    needed = tuple(short) if realtime else tuple(over)   # read each stream's stamps once
+    held = read_topics(bag, needed) if needed else {}
+    for topic in over:
+        records = held.get(topic, [])
         distinct = len({r.log_time_ns for r in records})
         if distinct == expected[topic]:   # every stamp once, some twice: not a loss
             print(f'  {topic}: {len(records) - distinct} stamps recorded twice (a restarted '
@@ -83,12 +86,10 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     if realtime and short:
         reference = {topics.POSE: stamps, topics.MISSION_STATUS: np.array(
             [r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])], dtype=np.int64)}
-        held = read_topics(bag, tuple(short))
         for topic in sorted(short):
-            base = topics.POSE if topic in PER_STATE else topics.MISSION_STATUS
+            base = reference[topics.POSE if topic in PER_STATE else topics.MISSION_STATUS]
             present = np.array([r.log_time_ns for r in held.get(topic, [])], dtype=np.int64)
-            expected = reference[base]
-            spans = missing_spans(expected, present, int(np.median(np.diff(expected))))
+            spans = missing_spans(base, present, int(np.median(np.diff(base))))
             print(f'  {topic}: none from ' + ', '.join(
                 f'{a / 1e9:.2f} to {b / 1e9:.2f} s' for a, b in spans)
                 + ' (real time: a node was away)')
