@@ -45,7 +45,7 @@ class InputGate:
         self._unreported = 0
         self._last_warning_at: float | None = None
 
-    def problem(self, stamp_ns: int, frame_id: str, values: np.ndarray) -> str | None:
+    def problem(self, frame_id: str, values: np.ndarray) -> str | None:
         """Why a message is not valid input, or None."""
         if frame_id != self.frame_id:
             return f"frame_id '{frame_id}' (expected '{self.frame_id}')"
@@ -69,7 +69,7 @@ class InputGate:
             return Admission(None, self._warn(
                 f'stamp {stamp_ns / NS_PER_S:.3f} s goes backwards (last {last}): dropped',
                 now_s))
-        problem = self.problem(stamp_ns, frame_id, np.asarray(values, dtype=float))
+        problem = self.problem(frame_id, np.asarray(values, dtype=float))
         if problem is None:
             self.last_stamp, self.last_value = stamp_ns, values
             return Admission(values, None)

@@ -30,14 +30,14 @@ _TYPES = {(float, False): ParameterType.PARAMETER_DOUBLE,
           (str, True): ParameterType.PARAMETER_STRING_ARRAY}
 
 
-def descriptor(spec: ParamSpec, read_only: bool) -> ParameterDescriptor:
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     """The ROS descriptor of ``spec``: description with unit and source, type, range."""
     text = spec.description
     if spec.unit:
         text += f' [{spec.unit}]'
     if spec.source:
         text += f' ({spec.source})'
-    desc = ParameterDescriptor(description=text, read_only=read_only, dynamic_typing=True,
+    desc = ParameterDescriptor(description=text, dynamic_typing=True,
                                additional_constraints=f'expected {spec.expectation()}')
     desc.type = _TYPES[(spec.kind, spec.length is not None)]
     if spec.length is None and (spec.minimum is not None or spec.maximum is not None):
@@ -80,7 +80,7 @@ class ParameterBinding(Generic[Config]):
         self.values = values
         self.config: Config = build(values)
         for spec in specs:
-            node.set_descriptor(spec.name, descriptor(spec, read_only=False))
+            node.set_descriptor(spec.name, descriptor(spec))
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)
 

@@ -41,13 +41,14 @@ NODE_NAME = 'waypoint_manager_node'
 STATUS_NAME = 'waypoint_manager: mission'
 
 
-def build_config(values) -> tuple[WaypointConfig, str]:
-    """The mission and the progress file, validated (one-line ConfigError)."""
+def build_config(values) -> tuple[WaypointConfig, pathlib.Path | None]:
+    """The mission and the progress file (None: not kept), validated (one-line ConfigError)."""
     progress_file = resolve((PROGRESS_FILE,), values, NODE_NAME)['progress_file']
     if progress_file and not pathlib.Path(progress_file).parent.is_dir():
         raise ConfigError(f'{NODE_NAME}.progress_file: expected a file in an existing folder, '
                           f'got {progress_file!r}')
-    return WaypointConfig.from_params(values, NODE_NAME), progress_file
+    return (WaypointConfig.from_params(values, NODE_NAME),
+            pathlib.Path(progress_file) if progress_file else None)
 
 
 class WaypointManagerNode(GraphNode):
@@ -57,8 +58,7 @@ class WaypointManagerNode(GraphNode):
         super().__init__(NODE_NAME, context=context)
         self.params = ParameterBinding(self, WAYPOINT_NODE_PARAMS, build_config,
                                        on_change=self.on_new_parameters, fixed=RUN_SHAPE)
-        config, progress_file = self.params.config
-        self.progress_file = pathlib.Path(progress_file) if progress_file else None
+        config, self.progress_file = self.params.config
         self.sequencer = WaypointSequencer(config)
         self.judged_through = -1   # ticks up to here were judged before a restart
         self.resume()
@@ -101,10 +101,9 @@ class WaypointManagerNode(GraphNode):
             self.get_logger().error(f'cannot keep the mission progress in '
                                     f'{self.progress_file}: {err.strerror}')
 
-    def on_new_parameters(self, new: tuple[WaypointConfig, str]) -> None:
-        config, progress_file = new
+    def on_new_parameters(self, new: tuple[WaypointConfig, pathlib.Path | None]) -> None:
+        config, self.progress_file = new
         old = self.sequencer
-        self.progress_file = pathlib.Path(progress_file) if progress_file else None
         self.sequencer = WaypointSequencer(config)
         if np.array_equal(old.config.waypoints, config.waypoints):
             MissionProgress.of(old).restore(self.sequencer)
