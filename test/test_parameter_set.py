@@ -54,6 +54,9 @@ REFUSED = [  # node, parameter, bad value, start of the reason
     ('smc_guidance_node', 'convergence_steps', [0, 60, 60],
      'smc_guidance_node.convergence_steps: expected a list of 3'),
     ('smc_guidance_node', 'mass', -1.0, 'Parameter mass out of range'),
+    ('smc_guidance_node', 'mass', 0.0, 'smc_guidance_node.mass: expected a finite number > 0'),
+    ('smc_guidance_node', 'disturbance_force_min', [0.5, -0.2, -0.15],
+     'smc_guidance_node.disturbance_force_min: expected <= disturbance_force_max'),
     ('smc_guidance_node', 'sampling_time', 0.2, f'smc_guidance_node.sampling_time: {FIXED}'),
     ('attitude_pd_node', 'lockstep', False, f'attitude_pd_node.lockstep: {FIXED}'),
     ('attitude_pd_node', 'kp', math.nan, 'Parameter kp out of range'),
@@ -131,6 +134,15 @@ def test_live_parameters_of_the_simulator_take_effect(make_node):
     [result] = node.set_parameters([Parameter('max_duration', value=60.0)])
     assert result.successful, result.reason
     assert node.run.max_duration_ns == 60_000_000_000
+
+
+def test_new_guidance_parameters_take_effect_with_a_fresh_guidance(make_node):
+    node = make_node('smc_guidance_node')
+    old_law = node.guidance
+    [result] = node.set_parameters([Parameter('convergence_steps', value=[50, 50, 50])])
+    assert result.successful, result.reason
+    assert list(node.params.config.smc.convergence_steps) == [50, 50, 50]
+    assert node.guidance is not old_law
 
 
 def test_new_pd_gains_take_effect(make_node):
