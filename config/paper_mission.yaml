@@ -82,3 +82,4 @@ attitude_pd_node:
     torque_limit: [1.0, 1.0, 0.1]   # N m, saturation of the PD torque per body axis (ours: within the hover envelope)
     setpoint_timeout: 0.5           # s of sim time without setpoints before the failsafe hold (real-time mode; as PX4 offboard)
     hover_thrust: 9.81              # N, thrust of the failsafe hold: m g (Table 1)
+    setpoint_latency_warning: 0.03  # s of sim time, setpoint stamp to first use, above which the PD warns (real-time mode)

@@ -165,12 +165,14 @@ wm_args=(-p "waypoint_manager_node:progress_file:=$out/mission_progress.yaml")
 sim_args=(-p "quad_sim_node:seed:=$seed"
           -p "quad_sim_node:wait_for_nodes:=[waypoint_manager_node, smc_guidance_node, attitude_pd_node, mcap_recorder]"
           -p quad_sim_node:wait_for_recorder:=true)
+mode=lockstep
 if [ -n "$realtime" ]; then
+    mode="real time x$realtime"
     pd_args=(-p attitude_pd_node:lockstep:=false)
     sim_args+=(-p quad_sim_node:lockstep:=false -p "quad_sim_node:realtime_factor:=$realtime")
 fi
 
-echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, ${realtime:+real time x$realtime}${realtime:-lockstep}"
+echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode"
 start_node quad_sim mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
 start_node waypoint_manager waypoint_manager_node "${wm_args[@]}"
 start_node smc_guidance smc_guidance_node

@@ -5,7 +5,8 @@ drives it through its topics from a :class:`TopicDriver` in the test process: a 
 NaN/inf or a wrong ``frame_id`` is rejected with a warning and the last valid input stands in
 for it (the tick is still served), a stamp going backwards is dropped with a warning; the
 attitude PD in real-time mode holds a level attitude at hover thrust once setpoints stop for
-``setpoint_timeout``; the guidance says it is not publishing once the state stops. Expected
+``setpoint_timeout`` and reports setpoints that come late; the guidance says it is not
+publishing once the state stops. Expected
 numbers are derived by hand in the comments: the PD torque is sat(K_p e - K_d omega) with
 K_p = 40 N m/rad, K_d = 2 N m s/rad, limits [1, 1, 0.1] N m (config/paper_mission.yaml);
 a rotation by a about the body x axis from the measured attitude gives e = [2 sin(a/2), 0, 0].
@@ -226,6 +227,34 @@ def test_pd_in_real_time_publishes_nothing_before_the_first_setpoints(start_node
     stamps = driver.stamps(topics.WRENCH_COMMAND)
     assert stamps and stamps[0] >= 5 * STEP_NS, f'{stamps}\n{logs(pd)}'  # none before them
     assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, stamps[0]), 5.0, [0.0, 0.0, 0.0])
+
+
+def test_pd_in_real_time_warns_of_late_setpoints_and_sums_up_their_latency(start_node):
+    """Setpoints stamped 0.10 s sent after the state of 0.14 s: applied, and reported late."""
+    pd, driver = start_node('smc_guidance', 'attitude_pd_node', (
+        'attitude_pd_node:lockstep:=false',), PD_FEEDS, PD_OUT)
+    feed_pd_setpoints(driver, 0, LEVEL, 5.0)
+    thrusts = {}
+    for k in range(40):             # states every 10 ms up to 0.39 s
+        if k == 15:                 # the setpoints of tick 1 come after the state of 0.14 s
+            feed_pd_setpoints(driver, TICK_NS, LEVEL, 6.0)
+        feed_pd_state(driver, k * STEP_NS)
+        wrench = driver.wait_for(topics.WRENCH_COMMAND, k * STEP_NS,
+                                 REPLY_TIMEOUT_S if thrusts else 0.2)  # discovery at first
+        if wrench is not None:
+            thrusts[k] = wrench.wrench.force.z
+    # Latency = the first state a setpoint acts on minus its stamp, read off the wrenches.
+    first_5, first_6 = (min(k for k, f in thrusts.items() if f == v) for v in (5.0, 6.0))
+    assert first_6 >= 15 and all(thrusts[k] == 6.0 for k in thrusts if k >= first_6), thrusts
+    late_ms = (first_6 * STEP_NS - TICK_NS) / 1e6        # >= 50 ms: above the 30 ms warning
+    assert_logged(pd, f'setpoints stamped 0.10 s first applied at {first_6 / 100:.2f} s: '
+                      f'{late_ms:.0f} ms late (warning above 30 ms')
+    assert pd.interrupt(REPLY_TIMEOUT_S) == 0, logs(pd)
+    latencies_ms = [first_5 * STEP_NS / 1e6, late_ms]
+    above = sum(v > 30.0 for v in latencies_ms)
+    assert (f'setpoint latency over 2 setpoints: median {np.median(latencies_ms):.0f} ms'
+            in pd.log), logs(pd)
+    assert f'max {max(latencies_ms):.0f} ms of sim time; {above} above 30 ms' in pd.log
 
 
 def feed_tick(driver: TopicDriver, k: int, position, velocity, w,

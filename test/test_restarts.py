@@ -134,16 +134,21 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
 def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
         launch, repo_root, ros_env, tmp_path):
     out = tmp_path / 'run'
-    mission = start_mission(launch, repo_root, ros_env, out, '--realtime', '2')
+    # Wall-clock pace (x1): at x2 the setpoint latency of the 2-core machine peaks at 60 ms
+    # of sim time, past what the law of eq. 23 survives around a restart (README, "Real-time
+    # mode and latency"); at x1 it stays at 10-20 ms, loaded or not.
+    mission = start_mission(launch, repo_root, ros_env, out, '--realtime', '1')
     assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected', RUN_TIMEOUT_S), \
         logs(mission)
     kill_node(mission, 'smc_guidance_node')
     pd_log = out / 'logs/attitude_pd_node.log'
     assert wait_for_log(pd_log, 'holding a level attitude at hover thrust 9.81 N', 30), \
         logs(mission)
-    time.sleep(2.0)   # wall time away: ~4 s of sim time at x2 (the gap the bag must show)
+    time.sleep(2.0)   # wall time away: 2 s of sim time more (the gap the bag must show)
     restarted = start_again(launch, mission, 'smc_guidance_node')
-    assert mission.wait(RUN_TIMEOUT_S) == 0, logs(mission, restarted)
+    assert mission.wait(RUN_TIMEOUT_S) == 0, (logs(mission, restarted)
+                                              + '\n--- attitude_pd_node log:\n'
+                                              + pd_log.read_text(errors='replace'))
     assert wait_for_log(pd_log, 'failsafe hold of', 5)
     bag = read_topics(out / 'bag', (topics.THRUST_SETPOINT, topics.WRENCH_COMMAND))
     ticks = [r.log_time_ns for r in bag[topics.THRUST_SETPOINT]]

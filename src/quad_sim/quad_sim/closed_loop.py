@@ -11,10 +11,16 @@ attitude step n, sim time t_n = n * attitude_step (integer ns):
    state and the active waypoint (eqs. 12-23, Section 3.5);
 3. the attitude PD turns the latest setpoints and the state into thrust and torques;
 4. the rotor allocation gives rotor speed commands and the plant integrates to t_{n+1}.
+
+``setpoint_delay_steps`` d > 0 models the latency of real-time mode: the setpoints of tick k
+reach the PD d attitude steps late (first applied at t_k + d * attitude_step); before the first
+setpoints arrive the vehicle gets no thrust and no torque, as in the real-time graph.
+``scripts/latency_margin.py`` measures how much latency the law tolerates.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -50,8 +56,9 @@ class FlightHistory:
 class ClosedLoop:
     """Composes the four cores exactly as the node graph does (module docstring)."""
 
-    def __init__(self, mission: MissionConfig) -> None:
+    def __init__(self, mission: MissionConfig, setpoint_delay_steps: int = 0) -> None:
         self.mission = mission
+        self.setpoint_delay_ns = int(setpoint_delay_steps) * mission.plant.attitude_step_ns
         plant = mission.plant
         self.quad = Quadrotor(plant)
         self.allocation = RotorAllocation(plant)
@@ -63,7 +70,9 @@ class ClosedLoop:
         self.history = FlightHistory()
         self.time_ns = 0
         self.wind_force = np.zeros(3)
-        self.command: GuidanceCommand | None = None
+        self.command: GuidanceCommand | None = None   # the latest computed
+        self.applied: GuidanceCommand | None = None   # the latest the PD holds
+        self.in_flight: deque[tuple[int, GuidanceCommand]] = deque()  # (applied from, command)
 
     def step(self) -> None:
         """One attitude step: measure, (tick: judge and guide), PD, allocate, integrate."""
@@ -79,8 +88,14 @@ class ClosedLoop:
             self.command = self.guidance.update(k, position, velocity,
                                                 self.sequencer.active_waypoint)
             self._record_tick(t_ns, self.command)
-        torque = self.attitude.torque(attitude, rates, self.command.attitude)
-        thrust = self.command.thrust
+            self.in_flight.append((t_ns + self.setpoint_delay_ns, self.command))
+        while self.in_flight and self.in_flight[0][0] <= t_ns:
+            self.applied = self.in_flight.popleft()[1]
+        if self.applied is None:
+            thrust, torque = 0.0, np.zeros(3)
+        else:
+            torque = self.attitude.torque(attitude, rates, self.applied.attitude)
+            thrust = self.applied.thrust
         rotor_command = self.allocation.rotor_speeds(thrust, torque)
         self.history.add(self.history.step, time_ns=t_ns, position=position, velocity=velocity,
                          quaternion=attitude, body_rates=rates,

@@ -69,6 +69,10 @@ FAILSAFE_PARAMS: tuple[ParamSpec, ...] = (
               maximum=60.0),
     ParamSpec('hover_thrust', 9.81, 'N', 'thrust of the failsafe hold: m g of Table 1',
               'Table 1', minimum=0.0, maximum=1.0e3),
+    ParamSpec('setpoint_latency_warning', 0.03, 's',
+              'sim time from a setpoint\'s stamp to the first state it is applied to above '
+              'which the PD warns (real-time mode; offline the paper mission fails at 60 ms)',
+              'ours, scripts/latency_margin.py', minimum=0.0, maximum=60.0),
 )
 
 ATTITUDE_NODE_PARAMS = (ATTITUDE_PARAMS + FAILSAFE_PARAMS
@@ -87,6 +91,7 @@ class AttitudeNodeConfig:
     peer_timeout: float  # wall s
     setpoint_timeout_ns: int  # sim time
     hover_thrust: float  # N
+    setpoint_latency_warning_ns: int  # sim time
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], owner: str = 'attitude_pd_node'
@@ -98,7 +103,7 @@ class AttitudeNodeConfig:
                               f"{v['setpoint_timeout']:g} s")
         return cls(AttitudeConfig.from_params(values, owner), seconds_to_ns(v['sampling_time']),
                    v['lockstep'], v['peer_timeout'], seconds_to_ns(v['setpoint_timeout']),
-                   v['hover_thrust'])
+                   v['hover_thrust'], seconds_to_ns(v['setpoint_latency_warning']))
 
 
 class AttitudePD:

@@ -11,6 +11,9 @@ stamp going backwards is rejected with a throttled warning (the last valid input
 bad content). In real-time mode, setpoints older than ``setpoint_timeout`` (sim time) are
 replaced by the failsafe hold: level attitude at the vehicle's heading, ``hover_thrust``; the
 node says when it enters and leaves it. In lockstep it waits instead, naming the silent peer.
+
+Real-time mode also measures how late each setpoint is first applied (``setpoint_latency.py``):
+a throttled warning above ``setpoint_latency_warning``, a summary line when the node stops.
 """
 
 from __future__ import annotations
@@ -35,6 +38,7 @@ from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
 from smc_guidance.attitude_pd import (
     ATTITUDE_NODE_PARAMS, AttitudeNodeConfig, AttitudePD, level_attitude)
+from smc_guidance.setpoint_latency import SetpointLatency
 
 NODE_NAME = 'attitude_pd_node'
 SETPOINTS = ('attitude', 'thrust')
@@ -62,6 +66,7 @@ class AttitudePdNode(GraphNode):
         self.setpoints = StampedInputs(SETPOINTS)
         self.held: HeldSetpoints | None = None
         self.failsafe_since: int | None = None  # stamp (ns) the failsafe hold began
+        self.latency = SetpointLatency(self.params.config.setpoint_latency_warning_ns)
         self.gates = {
             'pose': InputGate(topics.POSE, topics.WORLD_FRAME, quaternion=True),
             'twist': InputGate(topics.TWIST, topics.WORLD_FRAME),
@@ -83,6 +88,12 @@ class AttitudePdNode(GraphNode):
 
     def on_new_parameters(self, config: AttitudeNodeConfig) -> None:
         self.pd = AttitudePD(config.pd)
+        self.latency.warning_ns = config.setpoint_latency_warning_ns
+
+    def close(self) -> None:
+        summary = self.latency.summary()
+        if summary is not None:
+            self.get_logger().info(summary)
 
     def on_pose(self, msg: PoseStamped) -> None:
         self.store(self.states, 'pose', msg.header, xyzw(msg.pose.orientation))
@@ -153,12 +164,26 @@ class AttitudePdNode(GraphNode):
                        f'{t / 1e9:.2f} s (is smc_guidance_node running?)')
 
     def take_setpoints(self, t: int) -> None:
-        """Hold the newest complete pair of setpoints stamped t or earlier."""
+        """Hold the newest complete pair of setpoints stamped t or earlier.
+
+        In real-time mode, note how late the newly held setpoints are (first used at t).
+        """
+        taken = None
         for s in self.setpoints.stamps('attitude'):
             if s <= t and self.setpoints.complete(s):
+                taken = s
                 self.held = HeldSetpoints(s, self.setpoints.get('thrust', s),
                                           self.setpoints.get('attitude', s))
                 self.setpoints.drop_through(s)
+        if taken is None or self.params.config.lockstep:
+            return
+        late = self.latency.add(taken, t)
+        if late is not None:
+            self.get_logger().warn(
+                f'setpoints stamped {taken / 1e9:.2f} s first applied at {t / 1e9:.2f} s: '
+                f'{late / 1e6:.0f} ms late (warning above {self.latency.warning_ns / 1e6:g} ms; '
+                f'eq. 23 assumes none: lower the real-time factor or the load)',
+                throttle_duration_sec=1.0)
 
     def wrench(self, t: int, thrust: float, torque) -> WrenchStamped:
         msg = WrenchStamped(header=Header(stamp=ros_time(t), frame_id=topics.BODY_FRAME))
