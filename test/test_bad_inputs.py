@@ -234,15 +234,16 @@ def test_pd_in_real_time_warns_of_late_setpoints_and_sums_up_their_latency(start
     pd, driver = start_node('smc_guidance', 'attitude_pd_node', (
         'attitude_pd_node:lockstep:=false',), PD_FEEDS, PD_OUT)
     feed_pd_setpoints(driver, 0, LEVEL, 5.0)
-    thrusts = {}
+    served = False
     for k in range(40):             # states every 10 ms up to 0.39 s
         if k == 15:                 # the setpoints of tick 1 come after the state of 0.14 s
             feed_pd_setpoints(driver, TICK_NS, LEVEL, 6.0)
         feed_pd_state(driver, k * STEP_NS)
-        wrench = driver.wait_for(topics.WRENCH_COMMAND, k * STEP_NS,
-                                 REPLY_TIMEOUT_S if thrusts else 0.2)  # discovery at first
-        if wrench is not None:
-            thrusts[k] = wrench.wrench.force.z
+        served = driver.wait_for(topics.WRENCH_COMMAND, k * STEP_NS,
+                                 REPLY_TIMEOUT_S if served else 0.2) is not None  # discovery
+    # Every wrench is in once the last one is (one topic, reliable, in order).
+    thrusts = {t // STEP_NS: driver.wait_for(topics.WRENCH_COMMAND, t, 0.0).wrench.force.z
+               for t in driver.stamps(topics.WRENCH_COMMAND)}
     # Latency = the first state a setpoint acts on minus its stamp, read off the wrenches.
     first_5, first_6 = (min(k for k, f in thrusts.items() if f == v) for v in (5.0, 6.0))
     assert first_6 >= 15 and all(thrusts[k] == 6.0 for k in thrusts if k >= first_6), thrusts
