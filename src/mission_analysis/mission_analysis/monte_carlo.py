@@ -39,7 +39,6 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from datetime import datetime
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -47,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from quad_common.params import ConfigError, load_params_file, node_values
-from quad_common.run_output import describe_machine, writable_output_dir
+from quad_common.run_output import describe_machine, run_output_dir
 from quad_sim.mission_config import GUIDANCE_NODE, MissionConfig
 from quad_sim.wind import WIND_MODELS
 from mission_analysis.batch_loop import (
@@ -378,10 +377,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{PROG}: error: --controller {args.controller}: {err}', file=sys.stderr)
         return 2
     seeds = list(range(args.seed, args.seed + args.runs))
-    out_dir = args.out or Path('runs') / (
-        f"monte_carlo_{datetime.now().strftime('%Y%m%d-%H%M%S')}_seed{args.seed}_n{args.runs}")
     try:
-        writable_output_dir(out_dir)
+        out_dir = run_output_dir(args.out, 'monte_carlo', f'seed{args.seed}_n{args.runs}')
     except ConfigError as err:
         print(f'{PROG}: error: {err}', file=sys.stderr)
         return 2

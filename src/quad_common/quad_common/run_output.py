@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +22,13 @@ def writable_output_dir(path: Path, option: str = '--out') -> Path:
     except OSError as err:
         raise ConfigError(f'{option} {path}: cannot write there ({err.strerror or err})') from None
     return path
+
+
+def run_output_dir(out: Path | None, kind: str, suffix: str) -> Path:
+    """``out``, or ``runs/<kind>_<local date-time>_<suffix>``, created and proven writable
+    (:func:`writable_output_dir`: ConfigError, one line, if not)."""
+    stamp = datetime.now().strftime('%Y%m%d-%H%M%S')
+    return writable_output_dir(out or Path('runs') / f'{kind}_{stamp}_{suffix}')
 
 
 def describe_machine() -> str:

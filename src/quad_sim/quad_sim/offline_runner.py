@@ -11,13 +11,12 @@ import argparse
 import json
 import sys
 import time
-from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 
 from quad_common.params import ConfigError
-from quad_common.run_output import writable_output_dir
+from quad_common.run_output import run_output_dir
 from quad_sim.closed_loop import ClosedLoop
 from quad_sim.mission_config import MissionConfig
 
@@ -95,10 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.check:
         print(f'{args.config}: valid mission configuration')
         return 0
-    out_dir = args.out or Path('runs') / (
-        f"offline_{datetime.now().strftime('%Y%m%d-%H%M%S')}_seed{mission.plant.seed}")
     try:
-        writable_output_dir(out_dir)
+        out_dir = run_output_dir(args.out, 'offline', f'seed{mission.plant.seed}')
     except ConfigError as err:
         print(f'{PROG}: error: {err}', file=sys.stderr)
         return 2
