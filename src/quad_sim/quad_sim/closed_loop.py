@@ -70,7 +70,6 @@ class ClosedLoop:
         self.history = FlightHistory()
         self.time_ns = 0
         self.wind_force = np.zeros(3)
-        self.command: GuidanceCommand | None = None   # the latest computed
         self.applied: GuidanceCommand | None = None   # the latest the PD holds
         self.in_flight: deque[tuple[int, GuidanceCommand]] = deque()  # (applied from, command)
 
@@ -85,10 +84,10 @@ class ClosedLoop:
         if t_ns % self.mission.sampling_period_ns == 0:
             k = t_ns // self.mission.sampling_period_ns
             self.sequencer.judge(k, position, velocity)
-            self.command = self.guidance.update(k, position, velocity,
-                                                self.sequencer.active_waypoint)
-            self._record_tick(t_ns, self.command)
-            self.in_flight.append((t_ns + self.setpoint_delay_ns, self.command))
+            command = self.guidance.update(k, position, velocity,
+                                           self.sequencer.active_waypoint)
+            self._record_tick(t_ns, command)
+            self.in_flight.append((t_ns + self.setpoint_delay_ns, command))
         while self.in_flight and self.in_flight[0][0] <= t_ns:
             self.applied = self.in_flight.popleft()[1]
         if self.applied is None:
