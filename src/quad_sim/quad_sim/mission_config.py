@@ -34,8 +34,6 @@ class MissionConfig:
     attitude: AttitudeConfig
     sampling_period_ns: int
     guidance_setup: GuidanceSetup | None = None  # the controller choice (smc/pid) and both configs
-    run: SimRunConfig | None = None              # how quad_sim_node runs the flight
-    attitude_node: AttitudeNodeConfig | None = None  # the PD's node settings (failsafe, lockstep)
 
     @classmethod
     def from_file(cls, path: str | Path, seed: int | None = None) -> 'MissionConfig':
@@ -48,10 +46,11 @@ class MissionConfig:
         waypoints = WaypointConfig.from_params(node_values(nodes, WAYPOINT_NODE), WAYPOINT_NODE)
         setup = GuidanceSetup.from_params(node_values(nodes, GUIDANCE_NODE), GUIDANCE_NODE)
         guidance = setup.smc
-        attitude_node = AttitudeNodeConfig.from_params(node_values(nodes, ATTITUDE_NODE),
-                                                       ATTITUDE_NODE)
-        attitude = attitude_node.pd
-        run = SimRunConfig.from_params(plant_values, PLANT_NODE)
+        # The node settings of the simulator and the PD (run, failsafe, lockstep) are validated
+        # too, so that --check vouches for every node's file; only the PD's gains fly here.
+        attitude = AttitudeNodeConfig.from_params(node_values(nodes, ATTITUDE_NODE),
+                                                  ATTITUDE_NODE).pd
+        SimRunConfig.from_params(plant_values, PLANT_NODE)
         period_ns = seconds_to_ns(guidance.sampling_time)
         if seconds_to_ns(waypoints.sampling_time) != period_ns:
             raise ConfigError(f'{WAYPOINT_NODE}.sampling_time: expected the guidance sampling '
@@ -63,4 +62,4 @@ class MissionConfig:
                               f'got {attitude.attitude_rate:g} Hz')
         require_multiple(f'{GUIDANCE_NODE}.sampling_time', period_ns,
                          'the attitude step', plant.attitude_step_ns)
-        return cls(plant, waypoints, guidance, attitude, period_ns, setup, run, attitude_node)
+        return cls(plant, waypoints, guidance, attitude, period_ns, setup)
