@@ -53,7 +53,7 @@ def fly(out: Path, seed: int) -> dict:
 
 
 def offline_factor(out: Path, seed: int) -> str:
-    runner = ROOT / 'install/quad_sim/lib/quad_sim/offline_runner'
+    runner = ROOT / 'install/mission_runner/lib/mission_runner/offline_runner'
     result = subprocess.run([str(runner), '--config', str(ROOT / 'config/paper_mission.yaml'),
                              '--seed', str(seed), '--out', str(out)],
                             capture_output=True, text=True, check=True)

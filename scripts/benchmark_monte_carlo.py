@@ -33,9 +33,9 @@ def main() -> int:
     if args.runs < 1 or args.workers < 1 or args.seed < 0:
         parser.error('expected --runs >= 1, --workers >= 1 and --seed >= 0')
     try:
-        from mission_analysis.monte_carlo import Study, machine, simulate
-        from quad_sim.closed_loop import ClosedLoop
-        from quad_sim.mission_config import MissionConfig
+        from mission_runner.monte_carlo import Study, machine, simulate
+        from mission_runner.closed_loop import ClosedLoop
+        from mission_runner.mission_config import MissionConfig
     except ImportError as err:
         sys.exit(f'benchmark_monte_carlo: {err}: run it in `source scripts/setup_env.sh`')
 

@@ -20,7 +20,7 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-MONTE_CARLO = ROOT / 'install/mission_analysis/lib/mission_analysis/monte_carlo'
+MONTE_CARLO = ROOT / 'install/mission_runner/lib/mission_runner/monte_carlo'
 COLUMNS = (('mission_time_s', 'mission time (s)', '{:.1f}'),
            ('cross_track_rms_m', 'cross-track RMS (m)', '{:.3f}'),
            ('path_deviation_max_m', 'distance to the polyline, max (m)', '{:.3f}'),

@@ -10,7 +10,7 @@ root=$(cd -- "$(dirname -- "${BASH_SOURCE[0]}")/.." && pwd -P)
 # shellcheck source=scripts/setup_env.sh
 source "$root/scripts/setup_env.sh"
 
-runner="$root/install/quad_sim/lib/quad_sim/offline_runner"
+runner="$root/install/mission_runner/lib/mission_runner/offline_runner"
 if [ ! -x "$runner" ]; then
     echo "fly_offline.sh: $runner is not installed (see log/setup_env_build.log)" >&2
     exit 1

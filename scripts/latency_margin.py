@@ -24,8 +24,8 @@ CONFIG = ROOT / 'config' / 'paper_mission.yaml'
 
 def fly(seed: int, delay_steps: int, max_duration: float) -> float | None:
     """Mission time (s) of seed ``seed`` with ``delay_steps`` of latency; None: not completed."""
-    from quad_sim.closed_loop import ClosedLoop
-    from quad_sim.mission_config import MissionConfig
+    from mission_runner.closed_loop import ClosedLoop
+    from mission_runner.mission_config import MissionConfig
     mission = MissionConfig.from_file(CONFIG, seed)
     loop = ClosedLoop(mission, setpoint_delay_steps=delay_steps)
     if not loop.run(max_duration):
@@ -45,7 +45,7 @@ def main() -> int:
         parser.error('expected --seeds >= 1, --max-steps >= 0, --workers >= 1 and '
                      '--max-duration > 0')
     try:
-        from quad_sim.mission_config import MissionConfig
+        from mission_runner.mission_config import MissionConfig
         step_ms = MissionConfig.from_file(CONFIG).plant.attitude_step_ns / 1e6
     except ImportError as err:
         sys.exit(f'latency_margin: {err}: run it in `source scripts/setup_env.sh`')

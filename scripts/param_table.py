@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from quad_common.params import ParamSpec
-from quad_sim.mission_config import ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE
+from mission_runner.mission_config import ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE
 from quad_sim.sim_run_params import SIM_NODE_PARAMS
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS

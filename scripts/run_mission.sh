@@ -54,11 +54,11 @@ source "$root/scripts/setup_env.sh" >/dev/null || exit 1
 # The whole config is validated before any node starts (one line naming the problem).
 check_args=(--config "$config" --check)
 [ -n "$seed" ] && check_args+=(--seed "$seed")
-"$root/install/quad_sim/lib/quad_sim/offline_runner" "${check_args[@]}" >/dev/null || exit 2
+"$root/install/mission_runner/lib/mission_runner/offline_runner" "${check_args[@]}" >/dev/null || exit 2
 read -r config_seed grace < <(python - "$config" <<'EOF'
 import sys
 from quad_common.params import load_params_file, node_values
-from quad_sim.mission_config import PLANT_NODE
+from mission_runner.mission_config import PLANT_NODE
 from quad_sim.sim_run_params import SimRunConfig
 values = node_values(load_params_file(sys.argv[1]), PLANT_NODE)
 print(values.get('seed', 0), f'{SimRunConfig.from_params(values).peer_grace_period:g}')
@@ -173,7 +173,7 @@ if [ -n "$realtime" ]; then
 fi
 
 echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode"
-start_node quad_sim mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
+start_node mcap_bag mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
 start_node waypoint_manager waypoint_manager_node "${wm_args[@]}"
 start_node smc_guidance smc_guidance_node
 start_node smc_guidance attitude_pd_node "${pd_args[@]}"
@@ -217,7 +217,7 @@ elif [ "${#lost[@]}" -gt 0 ]; then
 fi
 
 echo "$prog: bag $out/bag, logs $out/logs"
-python -m quad_sim.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" \
+python -m mcap_bag.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" \
     ${realtime:+--realtime} ||
     [ "$sim_status" -ne 0 ] || sim_status=1
 # Figures, metrics.json and report.md into the run folder (also for an unfinished mission).

@@ -43,7 +43,7 @@ def flights(repo_root, ros_executable, tmp_path_factory):
     graph = run([repo_root / 'scripts/run_mission.sh', '--seed', SEED, '--out', base / 'graph'],
                 timeout=600)
     assert graph.returncode == 0, graph.stdout + graph.stderr
-    offline = run([ros_executable('quad_sim', 'offline_runner'), '--config', config,
+    offline = run([ros_executable('mission_runner', 'offline_runner'), '--config', config,
                    '--seed', SEED, '--out', base / 'offline'])
     assert offline.returncode == 0, offline.stderr
     analyze = ros_executable('mission_analysis', 'analyze')
@@ -144,7 +144,7 @@ def test_limit_metrics_agree_with_the_guidance_flags(flights, ros_executable, tm
         assert old in text
         text = text.replace(old, new)
     config.write_text(text)
-    result = run([ros_executable('quad_sim', 'offline_runner'), '--config', config,
+    result = run([ros_executable('mission_runner', 'offline_runner'), '--config', config,
                   '--seed', SEED, '--out', tmp_path / 'run'])
     assert result.returncode in (0, 1), result.stderr
     history = np.load(tmp_path / 'run/history.npz')

@@ -26,10 +26,10 @@ from mcap.reader import make_reader
 from rosbags.rosbag2 import Reader
 
 from quad_common import topics
-from quad_sim import bag_format
-from quad_sim.bag_reader import MCAP_MAGIC, open_bag
-from quad_sim.bag_writer import DEFAULT_CHUNK_SIZE, MESSAGE_RECORD_OVERHEAD
-from quad_sim.mcap_recorder import DRAIN_QUIET_S
+from mcap_bag import bag_format
+from mcap_bag.bag_reader import MCAP_MAGIC, open_bag
+from mcap_bag.bag_writer import DEFAULT_CHUNK_SIZE, MESSAGE_RECORD_OVERHEAD
+from mcap_bag.mcap_recorder import DRAIN_QUIET_S
 from mission_analysis.figures import FIGURES
 from support.mission_graph import MissionGraph, replay
 from support.processes import logs
@@ -213,7 +213,7 @@ def test_random_files_through_analyze_and_replay_are_one_line(repo_root, ros_exe
     path.write_bytes(MCAP_MAGIC + data if magic else data)
     for prog, args in (('analyze', [ros_executable('mission_analysis', 'analyze'), path,
                                     '--config', repo_root / CONFIG, '--out', folder / 'out']),
-                       ('bag_replay', [ros_executable('quad_sim', 'bag_replay'), path])):
+                       ('bag_replay', [ros_executable('mcap_bag', 'bag_replay'), path])):
         result = run_cli(args, ros_env)
         lines = result.stderr.splitlines()
         assert result.returncode != 0, (prog, result.stdout)

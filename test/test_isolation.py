@@ -8,7 +8,7 @@ import subprocess
 import numpy as np
 
 from quad_common import topics
-from quad_sim.bag_reading import read_topics
+from mcap_bag.bag_reading import read_topics
 
 
 def test_parallel_missions_stay_apart(repo_root, ros_executable, tmp_path):
@@ -25,7 +25,7 @@ def test_parallel_missions_stay_apart(repo_root, ros_executable, tmp_path):
         assert run.returncode == 0, outputs[seed]
         domains.add(outputs[seed].split('domain ', 1)[1].split(',', 1)[0])
         offline = tmp_path / f'offline{seed}'
-        subprocess.run([str(ros_executable('quad_sim', 'offline_runner')), '--config',
+        subprocess.run([str(ros_executable('mission_runner', 'offline_runner')), '--config',
                         str(repo_root / 'config/paper_mission.yaml'), '--seed', seed, '--out',
                         str(offline)], check=True, capture_output=True, timeout=300)
         history = np.load(offline / 'history.npz')

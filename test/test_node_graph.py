@@ -17,7 +17,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from quad_common import topics
-from quad_sim.bag_reading import read_topics
+from mcap_bag.bag_reading import read_topics
 
 SEED = '3'
 PAPER_WAYPOINTS = np.array([[0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]], float)
@@ -53,7 +53,7 @@ def flights(repo_root, ros_executable, tmp_path_factory):
     first = fly(repo_root, base / 'first')
     fly(repo_root, base / 'second')
     offline = subprocess.run(
-        [str(ros_executable('quad_sim', 'offline_runner')), '--config',
+        [str(ros_executable('mission_runner', 'offline_runner')), '--config',
          str(repo_root / 'config/paper_mission.yaml'), '--seed', SEED, '--out',
          str(base / 'offline')], capture_output=True, text=True, timeout=300)
     assert offline.returncode == 0, offline.stderr

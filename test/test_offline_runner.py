@@ -14,7 +14,7 @@ DETECTION_RADIUS = 0.5  # m, Table 2
 
 
 def run_offline(ros_executable, *args: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([str(ros_executable('quad_sim', 'offline_runner')), *args],
+    return subprocess.run([str(ros_executable('mission_runner', 'offline_runner')), *args],
                           capture_output=True, text=True, cwd=cwd, timeout=300)
 
 

@@ -30,8 +30,8 @@ from rosbags.typesys import Stores, get_typestore
 from quad_common import topics
 from quad_common.ros_qos import RECORDER_QOS
 from quad_common.cdr import stamp_ns_from_cdr
-from quad_sim import bag_format
-from quad_sim.bag_reader import open_bag
+from mcap_bag import bag_format
+from mcap_bag.bag_reader import open_bag
 from support.contract_messages import make_message, stamp_ns
 from support.mission_graph import replay, start_recorder
 from support.processes import LoggedProcess, logs
@@ -221,7 +221,7 @@ def unusable_bag_dir(case: str, tmp_path: Path) -> Path:
 def test_recorder_refuses_a_bag_dir_it_cannot_use(ros_executable, ros_env, tmp_path, case,
                                                   reason):
     bag_dir = unusable_bag_dir(case, tmp_path)
-    args = [ros_executable('quad_sim', 'mcap_recorder'), '--ros-args', '-p',
+    args = [ros_executable('mcap_bag', 'mcap_recorder'), '--ros-args', '-p',
             f'bag_dir:={bag_dir}']
     recorder = LoggedProcess('mcap_recorder', args, ros_env)
     status = recorder.wait(20)

@@ -19,7 +19,7 @@ import time
 import pytest
 
 from quad_common import topics
-from quad_sim.bag_reading import read_topics
+from mcap_bag.bag_reading import read_topics
 from support.processes import LoggedProcess, logs
 
 RUN_TIMEOUT_S = 400.0  # a lockstep mission takes ~10-20 s on 2 cores; generous for CI load

@@ -4,23 +4,24 @@
   <name>mission_analysis</name>
   <version>0.1.0</version>
   <description>
-    Evidence from flights: the paper's figures and metrics from a recorded bag or an offline
-    history, Monte Carlo robustness over wind seeds on the vectorised offline runner, and the
-    comparison with a cascaded PID baseline.
+    Evidence from flights: the paper's figures, metrics and report from a recorded bag or an
+    offline history.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>quad_common</exec_depend>
-  <exec_depend>quad_sim</exec_depend>
+  <exec_depend>mcap_bag</exec_depend>
+  <exec_depend>mission_runner</exec_depend>
   <exec_depend>smc_guidance</exec_depend>
-  <exec_depend>waypoint_manager</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <!-- mcap and mcap-ros2-support have no rosdep key: requirements.txt pins them. -->
 
   <test_depend>python3-pytest</test_depend>
+  <!-- test_disturbance_stress.py drives the plant's wind models directly. -->
+  <test_depend>quad_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

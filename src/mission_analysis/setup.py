@@ -14,13 +14,12 @@ setup(
     zip_safe=True,
     maintainer='Smcwaypoint maintainers',
     maintainer_email='maintainers@users.noreply.smcwaypoint.example',
-    description='Figures, metrics, Monte Carlo and baseline comparison of recorded missions',
+    description='Figures, metrics and report of recorded missions',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
             'analyze = mission_analysis.analyze:main',
-            'monte_carlo = mission_analysis.monte_carlo:main',
         ],
     },
 )

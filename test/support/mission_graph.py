@@ -36,7 +36,7 @@ def start_recorder(ros_executable: Callable[[str, str], Path], env: Mapping[str,
                    wrapper: tuple[str, ...] = ()) -> LoggedProcess:
     """Start ``mcap_recorder`` on ``bag_dir`` (``params``: ``name:=value``); wait until it
     records. ``name`` renames the node; ``wrapper`` is a command that runs it (prlimit ...)."""
-    args = [*wrapper, ros_executable('quad_sim', 'mcap_recorder'), '--ros-args',
+    args = [*wrapper, ros_executable('mcap_bag', 'mcap_recorder'), '--ros-args',
             '-r', f'__node:={name}', '-p', f'bag_dir:={bag_dir}',
             *[arg for p in params for arg in ('-p', p)]]
     recorder = LoggedProcess(name, args, env)
@@ -49,7 +49,7 @@ def start_recorder(ros_executable: Callable[[str, str], Path], env: Mapping[str,
 def replay(ros_executable: Callable[[str, str], Path], env: Mapping[str, str], *args: object,
            timeout: float = 30) -> LoggedProcess:
     """Run ``bag_replay`` with ``args`` to its end (killed after ``timeout`` s)."""
-    process = LoggedProcess('bag_replay', [ros_executable('quad_sim', 'bag_replay'), *args], env)
+    process = LoggedProcess('bag_replay', [ros_executable('mcap_bag', 'bag_replay'), *args], env)
     if process.wait(timeout) is None:
         process.kill()
     return process

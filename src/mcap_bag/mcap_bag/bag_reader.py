@@ -28,7 +28,7 @@ from mcap.records import Channel, Chunk, DataEnd, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.summary import Summary
 
-from quad_sim import bag_format as fmt
+from mcap_bag import bag_format as fmt
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'
 _FOOTER = struct.Struct('<BQQQI')   # opcode, length, summary start, offset start, summary CRC
@@ -281,7 +281,7 @@ def _inspect(path: Path) -> _File:
 def open_bag(path: str | Path) -> Bag:
     """Open a bag directory (``metadata.yaml`` + .mcap files) or a single .mcap file.
 
-    Raise :class:`quad_sim.bag_format.BagFormatError` (one-line message) when the path does not
+    Raise :class:`mcap_bag.bag_format.BagFormatError` (one-line message) when the path does not
     exist or is not such a bag.
     """
     path = Path(path)

@@ -1,8 +1,8 @@
 """Read a recorded bag back decoded: messages by topic, and the MCAP summary's counts.
 
-Files are found and read by :mod:`quad_sim.bag_reader` (tolerant of a truncated bag); each
+Files are found and read by :mod:`mcap_bag.bag_reader` (tolerant of a truncated bag); each
 message's CDR bytes are decoded by ``mcap-ros2-support``'s decoder, built from the full
-message definition of its type (:func:`quad_sim.bag_format.message_definition`), so no
+message definition of its type (:func:`mcap_bag.bag_format.message_definition`), so no
 ROS install is needed to read a bag.
 """
 
@@ -17,8 +17,8 @@ from typing import Any, Callable, Iterable
 from mcap.records import Schema
 from mcap_ros2.decoder import DecoderFactory
 
-from quad_sim import bag_format as fmt
-from quad_sim.bag_reader import open_bag
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_reader import open_bag
 
 
 @dataclass(frozen=True)

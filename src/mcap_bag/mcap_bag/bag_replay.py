@@ -39,8 +39,8 @@ from rosgraph_msgs.msg import Clock
 
 from quad_common import topics
 from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
-from quad_sim import bag_format as fmt
-from quad_sim.bag_reader import Bag, open_bag
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_reader import Bag, open_bag
 
 PROG = 'bag_replay'
 POLL_S = 0.02             # wall s between subscription-count checks

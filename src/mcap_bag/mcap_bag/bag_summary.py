@@ -1,4 +1,4 @@
-"""``python -m quad_sim.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
+"""``python -m mcap_bag.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
 
 Prints, from sim time only: the message count of every topic, whether ``/quad/pose`` has a
 gap or another stream lacks a message (one per state, or per tick as counted by
@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from quad_common import topics
-from quad_sim.bag_reader import open_bag
-from quad_sim.bag_reading import read_topics, stamp_s
+from mcap_bag.bag_reader import open_bag
+from mcap_bag.bag_reading import read_topics, stamp_s
 
 
 PER_STATE = (topics.CLOCK, topics.TWIST, topics.WRENCH_COMMAND)

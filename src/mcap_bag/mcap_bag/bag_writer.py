@@ -1,7 +1,7 @@
 """Write a rosbag2-compatible MCAP bag directory from serialized messages (no rclpy).
 
 The recorder node hands each message's CDR bytes and log time to :class:`BagWriter`; the
-layout is :mod:`quad_sim.bag_format`'s. ``metadata.yaml`` is written when the bag is created
+layout is :mod:`mcap_bag.bag_format`'s. ``metadata.yaml`` is written when the bag is created
 and again whenever a topic is added, so a directory left by a crash is still recognisably a bag
 with the right topic list; :meth:`BagWriter.close` writes the MCAP summary and index and the
 final ``metadata.yaml`` with the counts, times and durations.
@@ -25,11 +25,11 @@ from typing import Any, Iterable, Mapping
 
 from mcap.writer import CompressionType, Writer
 
-from quad_sim import bag_format as fmt
+from mcap_bag import bag_format as fmt
 
 DEFAULT_CHUNK_SIZE = 256 * 1024      # bytes of uncompressed records per chunk
 CHUNK_COMPRESSION = 'zstd'           # read by rosbag2 (mcap_vendor), Foxglove, rosbags, mcap
-LIBRARY = 'quad_sim mcap_recorder 0.1.0'
+LIBRARY = 'mcap_bag mcap_recorder 0.1.0'
 MESSAGE_RECORD_OVERHEAD = 1 + 8 + 2 + 4 + 8 + 8
 """Bytes of an MCAP message record besides the data: opcode, record length, channel id,
 sequence, log time, publish time. ``chunk_size`` counts these records."""

@@ -1,6 +1,6 @@
 """rclpy node ``mcap_recorder``: record topics into a rosbag2-compatible MCAP bag directory.
 
-``ros2 run quad_sim mcap_recorder --ros-args -p bag_dir:=runs/flight1`` records every topic of
+``ros2 run mcap_bag mcap_recorder --ros-args -p bag_dir:=runs/flight1`` records every topic of
 the contract (:data:`quad_common.topics.TOPIC_TYPES`) as serialized bytes (no deserialization)
 into ``runs/flight1/flight1_0.mcap`` with ``metadata.yaml`` beside it; ``-p topics:="[...]"``
 picks topics (a name outside the contract is subscribed once the graph shows its type). The
@@ -23,7 +23,7 @@ chunk on disk and is read back by ``bag_replay`` and ``analyze``. The paper miss
 5.9 s of sim time (1.5 s of wall time in lockstep at about 4x real time; 5.9 s at
 ``--realtime 1``). Messages still queued for the recorder when it dies are lost as well
 (normally none: it keeps up). Measured in ``test/test_bag_faults.py``. The file layout and
-the MCAP writing are in :mod:`quad_sim.bag_format` and :mod:`quad_sim.bag_writer`.
+the MCAP writing are in :mod:`mcap_bag.bag_format` and :mod:`mcap_bag.bag_writer`.
 """
 
 from __future__ import annotations
@@ -48,8 +48,8 @@ from quad_common.cdr import stamp_ns_from_cdr
 from quad_common.params import ConfigError
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, StopRequest, run_node
 from quad_common.ros_qos import LATCHED_QOS, RECORDER_QOS
-from quad_sim import bag_format as fmt
-from quad_sim.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY, BagWriteError,
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY, BagWriteError,
                                  BagWriter)
 
 PROG = 'mcap_recorder'

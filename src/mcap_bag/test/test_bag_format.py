@@ -1,4 +1,4 @@
-"""Unit tests of quad_sim.bag_format: message definitions, CDR stamps, QoS and metadata.yaml.
+"""Unit tests of mcap_bag.bag_format: message definitions, CDR stamps, QoS and metadata.yaml.
 
 Message definitions are checked by the two readers of the field (mcap-ros2-support's dynamic
 decoder and rosbags' msg parser): both must parse our text and decode the bytes rclpy
@@ -20,7 +20,7 @@ from rosbags.typesys import get_typestore, get_types_from_msg, Stores
 
 from quad_common import topics
 from quad_common.cdr import stamp_ns_from_cdr
-from quad_sim import bag_format as fmt
+from mcap_bag import bag_format as fmt
 
 STAMP_NS = 1_700_000_123 * 10**9 + 456_789_012
 OTHER_TYPES = [

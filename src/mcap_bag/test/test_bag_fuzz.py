@@ -2,7 +2,7 @@
 
 What the replay (``open_bag``, ``Bag.messages``), ``bag_summary`` (``read_topics``,
 ``message_counts``) and ``analyze`` (through ``open_bag`` and ``decoder``) read must never
-raise anything but the reader's one-line :class:`~quad_sim.bag_format.BagFormatError`
+raise anything but the reader's one-line :class:`~mcap_bag.bag_format.BagFormatError`
 (``message_counts``: ValueError, its documented refusal of a bag without a summary); what a
 damaged file still holds is read, and nothing that was not written comes out of it.
 """
@@ -21,9 +21,9 @@ from mcap.reader import make_reader
 from mcap.records import Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from quad_sim import bag_format as fmt
-from quad_sim.bag_reader import MCAP_MAGIC, open_bag
-from quad_sim.bag_reading import message_counts, read_topics
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_reader import MCAP_MAGIC, open_bag
+from mcap_bag.bag_reading import message_counts, read_topics
 from test_bag_io import write_bag
 
 FUZZ = settings(max_examples=300, deadline=None, derandomize=True,

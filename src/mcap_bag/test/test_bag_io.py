@@ -1,4 +1,4 @@
-"""Unit tests of quad_sim.bag_writer and quad_sim.bag_reader, without DDS.
+"""Unit tests of mcap_bag.bag_writer and mcap_bag.bag_reader, without DDS.
 
 Bags written by BagWriter must be read by rosbags (the rosbag2 reader of the Python world)
 and by our reader; a writer that never closed (a crash) leaves a bag whose completed chunks
@@ -15,10 +15,10 @@ from rosbags.typesys import get_typestore, Stores
 
 from quad_common import topics
 from quad_common.cdr import stamp_ns_from_cdr
-from quad_sim import bag_format as fmt
-from quad_sim import bag_summary
-from quad_sim.bag_reader import open_bag
-from quad_sim.bag_writer import BagWriteError, BagWriter
+from mcap_bag import bag_format as fmt
+from mcap_bag import bag_summary
+from mcap_bag.bag_reader import open_bag
+from mcap_bag.bag_writer import BagWriteError, BagWriter
 
 QOS = fmt.qos_profile_dict(3, 0, 1, 1, 2**63 - 1, 2**63 - 1, 1, 2**63 - 1, False)
 STEP_NS = 10_000_000

@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 
 from quad_common.params import ConfigError
-from quad_sim.bag_format import BagFormatError
+from mcap_bag.bag_format import BagFormatError
 from mission_analysis.figures import CAPTIONS, write_figures
 from mission_analysis.flight_record import FlightRecord, RecordError, from_bag, from_history
 from mission_analysis.metrics import compute_metrics

@@ -1,9 +1,9 @@
 """The node graph's bag as numpy arrays, by topic of the contract (no rclpy).
 
-Read through :mod:`quad_sim.bag_reader`, which reads a whole bag and, from a truncated or
+Read through :mod:`mcap_bag.bag_reader`, which reads a whole bag and, from a truncated or
 damaged one (a recorder killed before it wrote the summary), everything up to the first
 unreadable part. Each message's CDR bytes are decoded with ``mcap-ros2-support``'s decoder,
-built from the message definition of that type (:func:`quad_sim.bag_reading.decoder`), so
+built from the message definition of that type (:func:`mcap_bag.bag_reading.decoder`), so
 the same code serves whole and cut bags.
 Times are the header stamps: integer ns of sim time.
 """
@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 
 from quad_common import topics
-from quad_sim.bag_reader import open_bag
-from quad_sim.bag_reading import decoder
+from mcap_bag.bag_reader import open_bag
+from mcap_bag.bag_reading import decoder
 
 WANTED = (topics.POSE, topics.TWIST, topics.WIND, topics.ACTIVE_WAYPOINT,
           topics.MISSION_STATUS, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
@@ -76,7 +76,7 @@ def _is_complete(message: Any) -> bool:
 def read_bag_arrays(bag: str | Path) -> BagArrays:
     """Decode the analysis topics of a bag directory (or its .mcap file).
 
-    Raises :class:`quad_sim.bag_format.BagFormatError` (one line) when the path is not a bag.
+    Raises :class:`mcap_bag.bag_format.BagFormatError` (one line) when the path is not a bag.
     A damaged or truncated file gives what was readable; :attr:`BagArrays.problems` says what
     was lost. A message that cannot be decoded ends the reading of that topic, with a line.
     """

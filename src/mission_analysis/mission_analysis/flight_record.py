@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from quad_common import topics
-from quad_sim.mission_config import MissionConfig
+from mission_runner.mission_config import MissionConfig
 from smc_guidance.guidance_law import SmcGuidance
 from mission_analysis.bag_messages import BagArrays, read_bag_arrays
 from mission_analysis.phases import reaching_reference

@@ -11,8 +11,8 @@ from mission_analysis.flight_record import (
     Mission, RecordError, applied_from_setpoints, from_bag, from_history)
 from mission_analysis.phases import reaching_reference
 from quad_common import topics
-from quad_sim import bag_format as fmt
-from quad_sim.bag_writer import BagWriter
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_writer import BagWriter
 from smc_guidance.thrust_attitude import thrust_and_attitude
 from synthetic_flights import PAPER_MISSION, make_record, polyline_path
 

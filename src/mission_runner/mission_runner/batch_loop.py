@@ -1,4 +1,4 @@
-"""N missions at once: the closed loop of :mod:`quad_sim.closed_loop`, vectorised over wind seeds.
+"""N missions at once: the loop of :mod:`mission_runner.closed_loop`, vectorised over wind seeds.
 
 :class:`BatchClosedLoop` flies N copies of one mission, mission i with its own wind drawn
 from ``np.random.default_rng(seeds[i])``, in numpy arrays of shape (N, ...). It composes the
@@ -83,7 +83,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from quad_sim.mission_config import MissionConfig
+from mission_runner.mission_config import MissionConfig
 from quad_sim.quadrotor import POSITION, QUATERNION, BODY_RATES, VELOCITY, QuadrotorBatch
 from quad_sim.rotor_allocation import RotorAllocation
 from quad_sim.wind import plant_wind

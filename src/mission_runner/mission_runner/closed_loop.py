@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from quad_sim.mission_config import MissionConfig
+from mission_runner.mission_config import MissionConfig
 from quad_sim.quadrotor import Quadrotor
 from quad_sim.rotor_allocation import RotorAllocation
 from quad_sim.wind import plant_wind

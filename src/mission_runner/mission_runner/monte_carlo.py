@@ -1,7 +1,7 @@
 """Monte Carlo over wind seeds: ``monte_carlo --runs N --seed S [--workers W] [options]``.
 
 Flies N copies of a mission with the wind seeds S .. S+N-1 on the vectorised closed loop
-(:mod:`mission_analysis.batch_loop`; mission i equals the offline runner's flight with
+(:mod:`mission_runner.batch_loop`; mission i equals the offline runner's flight with
 ``--seed S+i`` bit for bit), the seeds split into W contiguous chunks flown by W processes
 (default: one per CPU core), and writes into ``--out`` (default
 ``runs/monte_carlo_<time>_seed<S>_n<N>/``):
@@ -12,7 +12,7 @@ Flies N copies of a mission with the wind seeds S .. S+N-1 on the vectorised clo
 - ``monte_carlo.md``: the same distribution as a markdown table;
 - ``hist_<metric>.png``: a histogram per metric (per-axis metrics: one panel per axis).
 
-The metrics are defined in :mod:`mission_analysis.batch_loop`. Success = completed (the
+The metrics are defined in :mod:`mission_runner.batch_loop`. Success = completed (the
 waypoint manager's rule) within ``--max-duration``. Distribution of a metric over the
 missions where it is defined (n of them): ``median``; ``p95``, the value that 95 % of those
 missions do no worse than (the 95th percentile where larger is worse, the 5th where smaller
@@ -47,9 +47,9 @@ import numpy as np
 
 from quad_common.params import ConfigError, load_params_file, node_values
 from quad_common.run_output import describe_machine, run_output_dir
-from quad_sim.mission_config import GUIDANCE_NODE, MissionConfig
+from mission_runner.mission_config import GUIDANCE_NODE, MissionConfig
 from quad_sim.wind import WIND_MODELS
-from mission_analysis.batch_loop import (
+from mission_runner.batch_loop import (
     AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS, BatchClosedLoop)
 
 PROG = 'monte_carlo'
@@ -356,7 +356,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def default_config() -> Path:
     from ament_index_python.packages import get_package_share_directory
-    return Path(get_package_share_directory('quad_sim')) / 'config' / 'paper_mission.yaml'
+    return Path(get_package_share_directory('mission_runner')) / 'config' / 'paper_mission.yaml'
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -364,7 +364,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config = args.config or default_config()
     except LookupError as err:  # PackageNotFoundError
-        print(f'{PROG}: error: --config not given and quad_sim is not installed ({err})',
+        print(f'{PROG}: error: --config not given and mission_runner is not installed ({err})',
               file=sys.stderr)
         return 2
     study = Study(config, args.wind_model, args.wind_scale, args.max_duration, args.controller)

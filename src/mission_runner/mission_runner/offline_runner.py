@@ -1,8 +1,9 @@
 """Fly a mission in one process (the fast path): ``offline_runner [--config F] [--seed N] ...``.
 
-Writes ``history.npz`` (the time history, names in :class:`quad_sim.closed_loop.FlightHistory`)
-and ``summary.json`` (waypoint detection times, final position, condition (22) per segment)
-into the output folder, prints the summary, and exits 0 only when the mission completed.
+Writes ``history.npz`` (the time history, names in
+:class:`mission_runner.closed_loop.FlightHistory`) and ``summary.json`` (waypoint detection
+times, final position, condition (22) per segment) into the output folder, prints the
+summary, and exits 0 only when the mission completed.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ import numpy as np
 
 from quad_common.params import ConfigError
 from quad_common.run_output import run_output_dir
-from quad_sim.closed_loop import ClosedLoop
-from quad_sim.mission_config import MissionConfig
+from mission_runner.closed_loop import ClosedLoop
+from mission_runner.mission_config import MissionConfig
 
 PROG = 'offline_runner'
 

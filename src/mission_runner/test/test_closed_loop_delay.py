@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from quad_sim.closed_loop import ClosedLoop
-from quad_sim.mission_config import MissionConfig
+from mission_runner.closed_loop import ClosedLoop
+from mission_runner.mission_config import MissionConfig
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
 STEPS_PER_TICK = 10   # T = 0.1 s over attitude steps of 10 ms (paper config)

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from quad_common.params import ConfigError
-from quad_sim import offline_runner
+from mission_runner import offline_runner
 from quad_sim.sim_run_params import SimRunConfig
 
 PAPER_WAYPOINTS = [0.0, 0.0, 3.0, 3.0, 0.0, 3.0, 3.0, 3.0, 3.0, 6.0, 3.0, 3.0, 6.0, 3.0, 0.0]

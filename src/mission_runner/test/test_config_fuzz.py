@@ -26,7 +26,7 @@ from hypothesis import assume, given, settings, strategies as st
 from quad_common.params import ConfigError, ParamSpec, load_params_file, node_values
 from quad_common.shared_params import (
     ATTITUDE_RATE, GRAVITY, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME)
-from quad_sim.mission_config import (
+from mission_runner.mission_config import (
     ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE, MissionConfig)
 from quad_sim.plant_params import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, RPM_TO_RAD_PER_S, PlantConfig
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig

@@ -11,17 +11,17 @@ import numpy as np
 import pytest
 from ament_index_python.packages import get_package_prefix
 
-from quad_sim.closed_loop import ClosedLoop
-from quad_sim.mission_config import MissionConfig
-from mission_analysis.monte_carlo import SMALLER_IS_WORSE
+from mission_runner.closed_loop import ClosedLoop
+from mission_runner.mission_config import MissionConfig
+from mission_runner.monte_carlo import SMALLER_IS_WORSE
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
 SEEDS = list(range(6))
 
 
 def executable() -> Path:
-    prefix = Path(get_package_prefix('mission_analysis'))
-    return prefix / 'lib' / 'mission_analysis' / 'monte_carlo'
+    prefix = Path(get_package_prefix('mission_runner'))
+    return prefix / 'lib' / 'mission_runner' / 'monte_carlo'
 
 
 def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:

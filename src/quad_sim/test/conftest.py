@@ -3,7 +3,6 @@
 from pathlib import Path
 
 import pytest
-import yaml
 
 from quad_common.params import load_params_file, node_values
 from quad_sim.plant_params import PlantConfig
@@ -20,10 +19,3 @@ def paper_values() -> dict:
 @pytest.fixture
 def paper_config(paper_values) -> PlantConfig:
     return PlantConfig.from_params(paper_values)
-
-
-@pytest.fixture(scope='session')
-def paper_sections() -> dict:
-    """config/paper_mission.yaml as YAML data, ``{node: {'ros__parameters': {...}}}``; tests
-    that change it change a deep copy."""
-    return yaml.safe_load(PAPER_MISSION.read_text())
