@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Fly the mission without ROS: the installed quad_sim offline_runner (plant + guidance +
-# attitude PD + waypoint manager in one process).
+# Fly the mission without ROS: the installed offline_runner of mission_runner (plant +
+# guidance + attitude PD + waypoint manager in one process).
 #   scripts/fly_offline.sh [--config FILE] [--seed N] [--out DIR]
 # --config defaults to the repository's config/paper_mission.yaml; all arguments are passed
 # to offline_runner unchanged (`scripts/fly_offline.sh --help` lists them).

@@ -1,8 +1,9 @@
 # shellcheck shell=bash
 # Workspace environment: `source scripts/setup_env.sh` (bash, from any directory) gives a shell
-# in which rclpy, the message packages, colcon, pytest and this workspace's four packages all
+# in which rclpy, the message packages, colcon, pytest and this workspace's seven packages all
 # work: `python`, `colcon`, `pytest` are the ones in .venv, and `ros2 run`-style lookups
-# (ament index: AMENT_PREFIX_PATH) find quad_sim, smc_guidance, waypoint_manager, quad_common.
+# (ament index: AMENT_PREFIX_PATH) find quad_common, quad_sim, smc_guidance, waypoint_manager,
+# mcap_bag, mission_runner, mission_analysis.
 # scripts/run_tests.sh and scripts/fly_offline.sh source it too.
 #
 # What it does, each step only when needed (a no-op source takes about 0.1 s):
