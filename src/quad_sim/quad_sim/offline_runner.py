@@ -15,10 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_common.params import ConfigError
+from quad_common.params import ConfigError, load_params_file, node_values
 from quad_common.run_output import run_output_dir
 from quad_sim.closed_loop import ClosedLoop
-from quad_sim.mission_config import MissionConfig
+from quad_sim.mission_config import PLANT_NODE, MissionConfig
+from quad_sim.sim_run_params import SimRunConfig
 
 PROG = 'offline_runner'
 
@@ -33,12 +34,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help='output folder (default: runs/offline_<time>_seed<N>)')
     parser.add_argument('--check', action='store_true',
                         help='only validate the config (all four nodes) and exit: 0 valid, 2 not')
-    parser.add_argument('--max-duration', type=float, default=120.0,
-                        help='sim time (s) after which an unfinished mission counts as failed')
+    parser.add_argument('--max-duration', type=float, default=None,
+                        help='sim time (s) after which an unfinished mission counts as failed '
+                             "(default: the config's quad_sim_node.max_duration, as in the graph)")
     args = parser.parse_args(argv)
     if args.seed is not None and args.seed < 0:
         parser.error(f'--seed: expected an integer >= 0, got {args.seed}')
-    if not np.isfinite(args.max_duration) or args.max_duration <= 0.0:
+    if args.max_duration is not None and (not np.isfinite(args.max_duration)
+                                          or args.max_duration <= 0.0):
         parser.error(f'--max-duration: expected a positive number of seconds, '
                      f'got {args.max_duration}')
     return args
@@ -99,9 +102,14 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f'{PROG}: error: {err}', file=sys.stderr)
         return 2
+    max_duration = args.max_duration
+    if max_duration is None:   # the file validated above, so this cannot fail
+        run = SimRunConfig.from_params(node_values(load_params_file(args.config), PLANT_NODE),
+                                       PLANT_NODE)
+        max_duration = run.max_duration_ns / 1e9
     loop = ClosedLoop(mission)
     started = time.perf_counter()
-    completed = loop.run(args.max_duration)
+    completed = loop.run(max_duration)
     wall_s = time.perf_counter() - started
     summary = summarize(loop, completed, args.config)
     np.savez_compressed(out_dir / 'history.npz', **loop.history.arrays())
