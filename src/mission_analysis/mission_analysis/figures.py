@@ -5,16 +5,26 @@ renderer writes the PNG), at 120 dpi. Units: m, m/s, m/s^2, N, s of sim time. Ea
 takes the :class:`~mission_analysis.flight_record.FlightRecord` and the metrics dict of
 :func:`mission_analysis.metrics.compute_metrics` and returns the figure;
 :func:`write_figures` saves them all.
+
+Readable for any number of waypoints: up to :data:`LEGEND_MAX` reaching phases get one
+colour and legend entry each; more are coloured by their index with a colour bar. Waypoint
+names are written at most :data:`LABEL_MAX` times per figure, spread evenly.
 """
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
+from matplotlib import colormaps
 from matplotlib.axes import Axes
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import ListedColormap, Normalize
 from matplotlib.figure import Figure
+from matplotlib.ticker import MaxNLocator
+from mpl_toolkits.mplot3d import proj3d
 
 from mission_analysis.flight_record import FlightRecord
 from mission_analysis.path_metrics import segment_of_states
@@ -22,56 +32,140 @@ from mission_analysis.path_metrics import segment_of_states
 DPI = 120
 AXES = ('x', 'y', 'z')
 AXIS_LABELS = ('$X_G$', '$Y_G$', '$Z_G$')
+LEGEND_MAX = 10
+"""Most reaching phases with a legend entry each (the tab10 colours); more: a colour bar."""
+LABEL_MAX = 20
+"""Most waypoint names along the time axis (the detection lines): 1/LABEL_MAX apart."""
+NAME_CLEARANCE = (0.05, 0.03)
+"""Fig. 3 names a waypoint only this far (x or y, fraction of the drawn box) from the names
+already written: about a name's width and height at 9 pt on the 8 in figure."""
+PHASE_MAP = ListedColormap(colormaps['viridis'](np.linspace(0.0, 0.9, 256)))
+"""Colour by phase index beyond LEGEND_MAX phases (viridis without its pale yellow end)."""
 
 
 def _seconds(t_ns: np.ndarray) -> np.ndarray:
     return np.asarray(t_ns, dtype=float) / 1e9
 
 
-def _phase_colour(j: int) -> str:
-    return f'C{j % 10}'
+def _phase_colour(j: int, n: int) -> str | tuple:
+    """Colour of the reaching phase towards w_{j+1} (j 0-based) of ``n`` phases."""
+    return f'C{j}' if n <= LEGEND_MAX else PHASE_MAP(j / (n - 1))
+
+
+def _phase_colourbar(fig: Figure, axes: list[Axes], n: int) -> None:
+    """The colour bar naming the phase colours of :func:`_phase_colour` (n > LEGEND_MAX)."""
+    bar = fig.colorbar(ScalarMappable(Normalize(1, n), PHASE_MAP), ax=axes, aspect=40,
+                       pad=0.01, ticks=MaxNLocator(nbins=10, integer=True))
+    bar.set_label('reaching phase towards $w_j$: j', fontsize=9)
 
 
 def _detection_lines(ax: Axes, metrics: dict, label: bool) -> None:
-    """Dotted vertical lines at the waypoint detections, named w_j on the top axes."""
-    for w in metrics['waypoints']:
-        if w['detected_time_s'] is None:
-            continue
-        ax.axvline(w['detected_time_s'], color='0.6', linestyle=':', linewidth=1)
-        if label:
-            ax.annotate(f"w{w['index']}", (w['detected_time_s'], 1.0), xycoords=('data',
-                        'axes fraction'), xytext=(2, -10), textcoords='offset points',
-                        fontsize=8, color='0.35')
+    """Dotted vertical lines at the waypoint detections; on the top axes (``label``) some are
+    named w_j, no two closer than 1/LABEL_MAX of the flight so that the names never touch."""
+    detected = [w for w in metrics['waypoints'] if w['detected_time_s'] is not None]
+    gap = metrics['duration_s'] / LABEL_MAX
+    named = None
+    for w in detected:
+        t = w['detected_time_s']
+        ax.axvline(t, color='0.6', linestyle=':', linewidth=1)
+        if label and (named is None or t - named >= gap):
+            named = t
+            ax.annotate(f"w{w['index']}", (t, 1.0), xycoords=('data', 'axes fraction'),
+                        xytext=(2, -10), textcoords='offset points', fontsize=8, color='0.35',
+                        bbox={'facecolor': 'white', 'edgecolor': 'none', 'alpha': 0.8,
+                              'pad': 0.5})
+
+
+MIN_SPAN = 1.0
+"""m, shortest axis range of Fig. 3 (an axis the flight hardly moves along: 2 lambda)."""
+MIN_BOX = 0.2
+"""Fig. 3 draws no axis shorter than this fraction of the longest (thinner ones stretched)."""
+
+
+def _projected(ax: Axes, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``points`` (n, 3), m, as the 3D axes (limits, box and view set) project them (2D)."""
+    x, y, _ = proj3d.proj_transform(*np.asarray(points).T, ax.get_proj())
+    return x, y
+
+
+def _projected_size(ax: Axes) -> np.ndarray:
+    """Width and height of the 3D axes' box as projected (units of :func:`_projected`)."""
+    corners = np.array(list(itertools.product(ax.get_xlim(), ax.get_ylim(), ax.get_zlim())))
+    return np.ptp(np.vstack(_projected(ax, corners)), axis=1)
+
+
+def _box_3d(ax: Axes, points: np.ndarray) -> str:
+    """Limits, box and ticks of Fig. 3's axes (view set) for ``points`` (n, 3), m: true
+    proportions, except that each axis spans at least MIN_SPAN and is drawn at least MIN_BOX
+    of the longest (stretched); a box that would project taller than matplotlib's default
+    (4, 4, 3), which fits the axes, is shrunk to that height. Tick count by drawn length, so
+    labels never crowd; the axis labels (m). Returns the note naming the stretched axes ('' if
+    none)."""
+    low, high = points.min(axis=0), points.max(axis=0)
+    span = np.maximum(high - low, MIN_SPAN)
+    centre = (low + high) / 2.0
+    box = np.maximum(span, MIN_BOX * span.max())
+    for i, axis in enumerate((ax.xaxis, ax.yaxis, ax.zaxis)):
+        ax.set(**{f'{AXES[i]}lim': (centre[i] - 0.6 * span[i], centre[i] + 0.6 * span[i])})
+        bins = int(np.clip(round(8 * box[i] / box.max()), 3, 8))
+        axis.set_major_locator(MaxNLocator(nbins=bins, steps=[1, 2, 2.5, 5, 10]))
+    ax.tick_params(labelsize=8)
+    ax.set_box_aspect((4.0, 4.0, 3.0))
+    fits = _projected_size(ax)[1]
+    ax.set_box_aspect(box)
+    ax.set_box_aspect(box, zoom=min(1.0, fits / _projected_size(ax)[1]))
+    for i, set_label in enumerate((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
+        # matplotlib moves an axis label off its tick labels along the axis its ticks point
+        # along (y for x, x for y and z), by an amount that shrinks with that axis' share of
+        # the box: pad (pt) in proportion, or the label lands on the tick labels
+        share = box[(1, 0, 0)[i]] / np.linalg.norm(box)
+        set_label(f'{AXES[i]} (m)', labelpad=max(4.0, 8.0 / share - 8.0))
+    stretch = box / span / (box / span).min()
+    return ', '.join(f'{AXES[i]} x{stretch[i]:.1f}' for i in range(3) if stretch[i] > 1.05)
+
+
+def _clear_of_each_other(ax: Axes, points: np.ndarray) -> list[int]:
+    """Indices of ``points`` (n, 3), m, whose names keep NAME_CLEARANCE from each other as
+    the 3D axes project them: the last point, then the others in order."""
+    x, y = _projected(ax, points)
+    dx, dy = np.multiply(NAME_CLEARANCE, _projected_size(ax).max())
+    named: list[int] = []
+    for j in [len(points) - 1, *range(len(points) - 1)]:
+        if all(abs(x[j] - x[k]) >= dx or abs(y[j] - y[k]) >= dy for k in named):
+            named.append(j)
+    return sorted(named)
 
 
 def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
     """Fig. 3: the 3D path flown (blue) against the reference polyline (dashed red), the
-    waypoints as stars, the last one red."""
+    waypoints as stars, the last one red, named where the names keep clear of each other."""
     m = record.mission
+    n = len(m.waypoints)
+    star = 180.0 * min(1.0, np.sqrt(LEGEND_MAX / n))   # pt^2: smaller when many
     fig = Figure(figsize=(8.0, 6.5), layout='constrained')
     ax = fig.add_subplot(projection='3d')
     reference = np.vstack([m.start_position, m.waypoints])
     ax.plot(*record.position.T, color='tab:blue', linewidth=1.6, label='path flown')
     ax.plot(*reference.T, color='red', linestyle='--', linewidth=1.2,
             label='reference $\\bar{r}$ (segments)')
-    ax.scatter(*m.waypoints[:-1].T, marker='*', s=180, color='tab:orange',
-               edgecolor='black', depthshade=False, label='waypoints $w_j$', zorder=5)
-    ax.scatter(*m.waypoints[-1], marker='*', s=240, color='red', edgecolor='black',
-               depthshade=False, label=f'last waypoint $w_{{{len(m.waypoints)}}}$', zorder=5)
+    if n > 1:
+        ax.scatter(*m.waypoints[:-1].T, marker='*', s=star, color='tab:orange',
+                   edgecolor='black', depthshade=False, label='waypoints $w_j$', zorder=5)
+    ax.scatter(*m.waypoints[-1], marker='*', s=1.3 * star, color='red', edgecolor='black',
+               depthshade=False, label=f'last waypoint $w_{{{n}}}$', zorder=5)
     ax.scatter(*m.start_position, marker='o', s=40, color='black', depthshade=False,
                label='start')
-    for j, w in enumerate(m.waypoints):
-        ax.text(w[0], w[1], w[2] + 0.15, f'w{j + 1}', fontsize=9)
-    span = np.ptp(np.vstack([reference, record.position]), axis=0)
-    ax.set_box_aspect(np.maximum(span, 0.2 * span.max()))
-    ax.set_xlabel('x (m)')
-    ax.set_ylabel('y (m)')
-    ax.set_zlabel('z (m)')
     ax.view_init(elev=22, azim=-62)
+    stretched = _box_3d(ax, np.vstack([reference, record.position]))
+    named = m.waypoints + [0.0, 0.0, 0.05 * np.diff(ax.get_zlim())[0]]
+    for j in _clear_of_each_other(ax, named):
+        ax.text(*named[j], f'w{j + 1}', fontsize=9)
     deviation = metrics['path_deviation']
     ax.set_title(f"Fig. 3: 3D path; distance to the reference RMS {deviation['rms_m']:.3f} m, "
                  f"max {deviation['max_m']:.3f} m; largest overshoot "
-                 f"{metrics['max_overshoot_m'] or 0.0:.3f} m", fontsize=10)
+                 f"{metrics['max_overshoot_m'] or 0.0:.3f} m"
+                 + (f'\naxes not to scale, drawn longer: {stretched}' if stretched else ''),
+                 fontsize=10)
     ax.legend(loc='upper left', fontsize=8)
     return fig
 
@@ -91,9 +185,10 @@ def _sliding_line(ax: Axes, delta: float, band: bool) -> None:
 
 def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
     """Figs. 4-6: phase plane of one axis, position error e = r^i - w_j^i (m) against the
-    velocity v^i (m/s), one colour per reaching phase (segment to w_j), with the sliding line
-    s^i = e + v = 0 (v = -e: in error coordinates the same line for every phase). Right: the
-    states within 1.2 lambda of w_j, where they slide, with the band |s^i| <= delta_d^i."""
+    velocity v^i (m/s), one colour per reaching phase (segment to w_j; a legend up to
+    LEGEND_MAX phases, else a colour bar), with the sliding line s^i = e + v = 0 (v = -e: in
+    error coordinates the same line for every phase). Right: the states within 1.2 lambda of
+    w_j, where they slide, with the band |s^i| <= delta_d^i."""
     fig = Figure(figsize=(12.0, 5.2), layout='constrained')
     whole, near = fig.subplots(1, 2, width_ratios=[1.5, 1.0])
     segment = segment_of_states(record)
@@ -102,13 +197,14 @@ def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
     error = record.position[:, axis] - waypoints[segment, axis]
     velocity = record.velocity[:, axis]
     zoom = 1.2 * record.mission.detection_radius
+    phases = len(waypoints)
     for ax in (whole, near):
         for j in np.unique(segment):
             mask = segment == j
-            ax.plot(error[mask], velocity[mask], color=_phase_colour(j), linewidth=1.3,
-                    label=f'to w{j + 1}')
-            ax.plot(error[mask][0], velocity[mask][0], 'o', color=_phase_colour(j),
-                    markersize=5)
+            colour = _phase_colour(j, phases)
+            ax.plot(error[mask], velocity[mask], color=colour, linewidth=1.3,
+                    label=f'to w{j + 1}' if phases <= LEGEND_MAX else None)
+            ax.plot(error[mask][0], velocity[mask][0], 'o', color=colour, markersize=5)
         ax.axhline(0.0, color='0.7', linewidth=0.8)
         ax.axvline(0.0, color='0.7', linewidth=0.8)
         ax.grid(True, alpha=0.4)
@@ -117,7 +213,7 @@ def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
     whole.margins(0.05)
     whole.autoscale_view()
     _sliding_line(whole, delta, band=False)
-    whole.legend(fontsize=8, loc='best')
+    whole.legend(fontsize=8, loc='best', ncol=2 if phases > LEGEND_MAX // 2 else 1)
     whole.set_title('whole flight (o = start of a phase)', fontsize=10)
     close = np.abs(error) <= zoom
     v_close = velocity[close] if close.any() else np.zeros(1)
@@ -127,6 +223,8 @@ def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
     handles, labels = near.get_legend_handles_labels()
     near.legend(handles[-2:], labels[-2:], fontsize=8, loc='upper right')
     near.set_title(f'within {zoom:.1f} m of $w_j$: sliding', fontsize=10)
+    if phases > LEGEND_MAX:
+        _phase_colourbar(fig, [whole, near], phases)
     fig.suptitle(f'Fig. {4 + axis}: phase plane, {AXIS_LABELS[axis]} direction')
     return fig
 
