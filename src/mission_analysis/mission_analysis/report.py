@@ -1,5 +1,6 @@
-"""``metrics.json`` (the metrics dict, indent 2) and ``report.md`` (a short markdown report:
-the mission, the metrics, condition (22) per segment, the figures) for one flight."""
+"""``metrics.json`` (the metrics dict, indent 2) and ``report.md`` (a markdown report: a short
+summary first, then the mission, the metrics, the per-waypoint table, condition (22) per
+segment and the figures) for one flight."""
 
 from __future__ import annotations
 
@@ -81,24 +82,63 @@ def metrics_table(m: dict) -> list[str]:
     ]
 
 
+def _segment_name(segment: dict) -> str:
+    """``segment 3 (w2 -> w3)``; w0 is the start position."""
+    j = segment['segment']
+    return f'segment {j} (w{j - 1} -> w{j})'
+
+
+def summary(m: dict) -> list[str]:
+    """The short summary the report leads with, as markdown bullet lines: completion and
+    mission time, the worst cross-track error and its segment, the band per axis, and the
+    worst segment (the largest cross-track RMS)."""
+    detected = sum(w['detected_time_s'] is not None for w in m['waypoints'])
+    count = f"{detected} of {len(m['waypoints'])} waypoints detected"
+    if m['completed']:
+        done = (f"**Completed** at {m['mission_time_s']:.2f} s of sim time "
+                f"({m['completion_source']}); {count}.")
+    else:
+        done = f"**Not completed** within the {m['duration_s']:.2f} s recorded; {count}."
+    lines = [f'- {done}']
+    flown = [s for s in m['cross_track']['segments'] if s['states'] > 0]
+    if flown:
+        worst_max = max(flown, key=lambda s: s['max_m'])
+        worst_rms = max(flown, key=lambda s: s['rms_m'])
+        lines.append(f"- Worst cross-track error {_num(worst_max['max_m'])} m, on "
+                     f"{_segment_name(worst_max)}; RMS over the flight "
+                     f"{_num(m['cross_track']['rms_m'])} m.")
+    band = m['sliding_band']
+    lines.append(f"- Band \\|s^i\\| <= delta_d^i once s_bar^i = 0, x / y / z: "
+                 f"{_per_axis(band, 'fraction_inside', _percent)} of the ticks; largest "
+                 f"\\|s^i\\| / delta_d^i {_per_axis(band, 'max_ratio', lambda v: _num(v, 2))}.")
+    if flown:
+        overshoot = m['overshoot'][worst_rms['segment'] - 1]['overshoot_m']
+        lines.append(f"- Worst segment (largest cross-track RMS): {_segment_name(worst_rms)}, "
+                     f"RMS {_num(worst_rms['rms_m'])} m, max {_num(worst_rms['max_m'])} m, "
+                     f"overshoot past w{worst_rms['segment']} {_num(overshoot, 4)} m.")
+    return lines
+
+
 def report_markdown(m: dict, figures: Iterable[tuple[str, str]]) -> str:
     """The report; ``figures`` are (file name relative to the report, caption) pairs."""
     mission = m['mission']
     lines = [f"# Mission analysis: `{m['source']}`", '',
              f"{m['states']} states and {m['ticks']} guidance ticks over {m['duration_s']:.2f} s "
-             f"of sim time. Equation and figure numbers are the paper's.", '', '## Mission', '',
-             f"Detection radius lambda = {mission['detection_radius_m']} m, T = "
+             f"of sim time. Equation and figure numbers are the paper's.", '', '## Summary', '',
+             *summary(m), '', '## Mission', '',
+             f"{len(m['waypoints'])} waypoints. Detection radius lambda = "
+             f"{mission['detection_radius_m']} m, T = "
              f"{mission['sampling_time_s']} s, tau = {mission['convergence_steps']} samples, "
              f"delta_d = {_num(mission['delta_d_m'], 5)} m, d_0 = {_num(mission['d_0_m'], 5)} m, "
              f"start w_0 = {mission['start_position_m']} m.", '',
+             '## Metrics', '', *metrics_table(m), '', '## Per waypoint', '',
              '| waypoint | position (m) | detected at (s) | overshoot (m) | cross-track RMS / '
              'max on the way to it (m) |', '|---|---|---|---|---|']
     for w, o, seg in zip(m['waypoints'], m['overshoot'], m['cross_track']['segments']):
         lines.append(f"| w{w['index']} | {w['position_m']} | {_num(w['detected_time_s'], 2)} | "
                      f"{_num(o['overshoot_m'], 4)} | {_num(seg['rms_m'])} / "
                      f"{_num(seg['max_m'])} |")
-    lines += ['', '## Metrics', '', *metrics_table(m), '',
-              '## Condition (22) per segment', '',
+    lines += ['', '## Condition (22) per segment', '',
               'tau^i < |s_0^i| / (2 delta_d^i), with s_0 = s at the first tick of the segment.',
               '',
               '| segment | towards | k_start | s_0 (m) | \\|s_0\\| / (2 delta_d) | x | y | z |',
