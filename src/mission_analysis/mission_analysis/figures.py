@@ -212,6 +212,10 @@ def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
         ax.set_ylabel(f'velocity $v^{axis + 1}$ (m/s)')
     whole.margins(0.05)
     whole.autoscale_view()
+    for limits, set_limits in ((whole.get_xlim(), whole.set_xlim),
+                               (whole.get_ylim(), whole.set_ylim)):
+        middle, half = np.mean(limits), max(np.ptp(limits), zoom) / 2.0   # no axis < zoom
+        set_limits(middle - half, middle + half)
     _sliding_line(whole, delta, band=False)
     whole.legend(fontsize=8, loc='best', ncol=2 if phases > LEGEND_MAX // 2 else 1)
     whole.set_title('whole flight (o = start of a phase)', fontsize=10)

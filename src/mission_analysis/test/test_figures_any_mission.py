@@ -152,10 +152,11 @@ def test_the_100_waypoint_phase_plane_has_a_colour_bar_not_100_legend_entries(an
         assert entries == n + 1 and len(fig.axes) == 2      # to w1..wn and the sliding line
 
 
-@pytest.mark.parametrize('waypoints', sorted(MISSIONS), ids=lambda n: f'{n}_waypoints')
+@pytest.mark.parametrize('waypoints', [1, 100], ids=lambda n: f'{n}_waypoints')
 def test_monte_carlo_histograms_render_without_warnings_at_their_size(waypoints, tmp_path):
     """The histograms of 20 synthetic missions of the given waypoint count; one metric equal
-    in every mission (a degenerate histogram) and some missions without a mission time."""
+    in every mission (a degenerate histogram) and some missions without a mission time. (The
+    paper's 5 waypoints: test_monte_carlo.py, on real flights.)"""
     text = PAPER_MISSION.read_text()
     paper = ('waypoints: [0.0, 0.0, 3.0,  3.0, 0.0, 3.0,  3.0, 3.0, 3.0,  '
              '6.0, 3.0, 3.0,  6.0, 3.0, 0.0]')
