@@ -78,6 +78,8 @@ def _detection_lines(ax: Axes, metrics: dict, label: bool) -> None:
 
 MIN_SPAN = 1.0
 """m, shortest axis range of Fig. 3 (an axis the flight hardly moves along: 2 lambda)."""
+TICK_LABEL = (0.06, 0.03)
+"""Width and height of an 8 pt tick label of Fig. 3, as a fraction of the drawn box."""
 MIN_BOX = 0.2
 """Fig. 3 draws no axis shorter than this fraction of the longest (thinner ones stretched)."""
 
@@ -105,15 +107,23 @@ def _box_3d(ax: Axes, points: np.ndarray) -> str:
     span = np.maximum(high - low, MIN_SPAN)
     centre = (low + high) / 2.0
     box = np.maximum(span, MIN_BOX * span.max())
-    for i, axis in enumerate((ax.xaxis, ax.yaxis, ax.zaxis)):
+    for i in range(3):
         ax.set(**{f'{AXES[i]}lim': (centre[i] - 0.6 * span[i], centre[i] + 0.6 * span[i])})
-        bins = int(np.clip(round(8 * box[i] / box.max()), 3, 8))
-        axis.set_major_locator(MaxNLocator(nbins=bins, steps=[1, 2, 2.5, 5, 10]))
     ax.tick_params(labelsize=8)
     ax.set_box_aspect((4.0, 4.0, 3.0))
     fits = _projected_size(ax)[1]
     ax.set_box_aspect(box)
     ax.set_box_aspect(box, zoom=min(1.0, fits / _projected_size(ax)[1]))
+    size = _projected_size(ax).max()
+    low = np.array([ax.get_xlim()[0], ax.get_ylim()[0], ax.get_zlim()[0]])
+    for i, axis in enumerate((ax.xaxis, ax.yaxis, ax.zaxis)):
+        ends = np.array([low, low])
+        ends[1, i] += 1.2 * span[i]
+        x, y = _projected(ax, ends)
+        # room for a tick label along the axis as drawn: TICK_LABEL (width, height) apart
+        room = abs(np.diff(x)[0]) / TICK_LABEL[0] + abs(np.diff(y)[0]) / TICK_LABEL[1]
+        axis.set_major_locator(MaxNLocator(nbins=int(np.clip(room / size / 2.0, 2, 8)),
+                                           steps=[1, 2, 2.5, 5, 10]))
     for i, set_label in enumerate((ax.set_xlabel, ax.set_ylabel, ax.set_zlabel)):
         # matplotlib moves an axis label off its tick labels along the axis its ticks point
         # along (y for x, x for y and z), by an amount that shrinks with that axis' share of
