@@ -17,14 +17,19 @@
 #      a .venv of another Python version is made anew (and build/, install/ with it).
 #   3. pip-installs requirements.txt (+ requirements-ros.txt and -c constraints.txt with the
 #      wheels) when those files or the Python changed (stamp: .venv/.quad_requirements.stamp);
-#      pip's output goes to .venv/.quad_pip.log, shown only if pip fails.
+#      pip's output goes to .venv/.quad_pip.log, shown only if pip fails. With a ROS install
+#      the constraints are constraints.txt with numpy and PyYAML pinned to the system's
+#      versions (.venv/.quad_constraints_ros.txt), so that pip never puts a second numpy or
+#      PyYAML into .venv (Ubuntu 24.04: numpy 1.26.4, PyYAML 6.0.1; ROS is built against them).
 #   4. runs `colcon build` when a file under src/ (tests aside) or config/ was added, removed
 #      or touched since the last build (stamp: install/.quad_build.stamp); its output goes to
 #      log/setup_env_build.log, shown only if the build fails.
 #   5. with the wheels, puts .venv on AMENT_PREFIX_PATH (the wheels' ament index, message
 #      definitions); sources install/setup.bash (the workspace overlay).
-# It sets nothing else: VIRTUAL_ENV and PATH (.venv/bin first) and what the sourced setup.bash
-# files set. It does not change the caller's directory. Errors are one line on stderr and a
+# It sets VIRTUAL_ENV, PATH (.venv/bin first), what the sourced setup.bash files set, and
+# PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 with PYTEST_PLUGINS naming the one plugin the tests use
+# (hypothesis's): a ROS install registers pytest plugins of its own (launch_testing's does not
+# load in pytest 9), and `pytest` or `colcon test` here must not depend on them. It does not change the caller's directory. Errors are one line on stderr and a
 # non-zero return status; it is safe to source under `set -euo pipefail`.
 
 if [ -z "${BASH_VERSION:-}" ]; then
@@ -60,6 +65,24 @@ _quad_find_python() {
     printf '%s' "$found"
 }
 
+# Prints "numpy==X PyYAML==Y", the versions the system Python (the base of .venv $1, with the
+# ROS install's PYTHONPATH) has; one line on stderr and status 1 if it lacks one. A .venv's
+# own copy (a pip run before the pins) is removed first: the system's must be the one used.
+_quad_system_pins() {
+    local base out
+    base=$(sed -n 's/^executable *= *//p' "$1/pyvenv.cfg")
+    [ -x "$base" ] || base="$1/bin/python"
+    if compgen -G "$1/lib/python3*/site-packages/numpy" >/dev/null ||
+            compgen -G "$1/lib/python3*/site-packages/yaml" >/dev/null; then
+        "$1/bin/python" -m pip uninstall --quiet --yes numpy PyYAML >/dev/null 2>&1
+    fi
+    out=$("$base" -s -c 'from importlib.metadata import version as v
+print(f"numpy=={v("numpy")} PyYAML=={v("PyYAML")}")' 2>/dev/null) || {
+        echo "setup_env.sh: the system Python $base lacks numpy or PyYAML, which the ROS install needs (Ubuntu: apt install python3-numpy python3-yaml)" >&2
+        return 1; }
+    printf '%s\n' "$out"
+}
+
 # Runs "$@" (source of a setup.bash) with nounset off: ROS and colcon scripts read unset vars.
 _quad_source_lenient() {
     local had_u=0 rc=0
@@ -72,7 +95,7 @@ _quad_source_lenient() {
 
 _quad_setup_env() {
     local root venv mode py pyver venv_ver found cand req_files req_hash stamp build_stamp
-    local fingerprint envline files log f ros_setup ros_root ros_py
+    local fingerprint envline files log f ros_setup ros_root ros_py system_pins
     root=$(cd -- "$(dirname -- "${BASH_SOURCE[0]}")/.." && pwd -P) || {
         echo "setup_env.sh: cannot resolve the repository root" >&2; return 1; }
     venv="$root/.venv"
@@ -173,14 +196,19 @@ _quad_setup_env() {
     esac
 
     # 3. Python requirements, when they or the interpreter changed.
-    req_files=("$root/requirements.txt")
+    req_files=("$root/requirements.txt" "$root/constraints.txt")
     if [ "$mode" = wheels ]; then
-        req_files+=("$root/requirements-ros.txt" "$root/constraints.txt")
+        req_files+=("$root/requirements-ros.txt")
     fi
     for f in "${req_files[@]}"; do
         [ -f "$f" ] || { echo "setup_env.sh: $f is missing" >&2; return 1; }
     done
-    req_hash=$( { cat "${req_files[@]}"; echo "python=$venv_ver mode=$mode"; } | sha256sum)
+    system_pins=''
+    if [ "$mode" = opt ]; then
+        system_pins=$(_quad_system_pins "$venv") || return 1
+    fi
+    req_hash=$( { cat "${req_files[@]}"; echo "python=$venv_ver mode=$mode $system_pins"; } |
+        sha256sum)
     req_hash=${req_hash%% *}
     stamp="$venv/.quad_requirements.stamp"
     if [ "$(cat "$stamp" 2>/dev/null)" != "$req_hash" ]; then
@@ -188,6 +216,11 @@ _quad_setup_env() {
         set -- -r "$root/requirements.txt"
         if [ "$mode" = wheels ]; then
             set -- "$@" -r "$root/requirements-ros.txt" -c "$root/constraints.txt"
+        else
+            f="$venv/.quad_constraints_ros.txt"
+            { grep -v -i -E '^(numpy|pyyaml)==' "$root/constraints.txt"
+              printf '%s\n' $system_pins; } > "$f"
+            set -- "$@" -c "$f"
         fi
         if ! "$venv/bin/python" -m pip install --quiet --disable-pip-version-check "$@" \
                 >"$log" 2>&1; then
@@ -247,9 +280,10 @@ _quad_setup_env() {
     fi
     exec {lock_fd}>&-
 
-    # 5. The workspace overlay.
+    # 5. The workspace overlay; pytest with only the plugins the tests use.
     _quad_source_lenient "$root/install/setup.bash" || {
         echo "setup_env.sh: sourcing $root/install/setup.bash failed" >&2; return 1; }
+    export PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 PYTEST_PLUGINS=_hypothesis_pytestplugin
     return 0
 }
 
@@ -258,7 +292,8 @@ _quad_setup_env() {
 _quad_main() {
     local rc=0
     _quad_setup_env || rc=1
-    unset -f _quad_setup_env _quad_find_python _quad_probe_python _quad_source_lenient _quad_main
+    unset -f _quad_setup_env _quad_find_python _quad_probe_python _quad_source_lenient \
+        _quad_system_pins _quad_main
     return "$rc"
 }
 _quad_main
