@@ -5,7 +5,9 @@
 # quad_sim_node, each with `ros2 run <package> <executable> --ros-args --params-file FILE`
 # (without the ros2 CLI: the same installed executable from install/<package>/lib/<package>,
 # which is what `ros2 run` starts), each in a process group of its own, on a ROS_DOMAIN_ID of
-# its own. Lockstep by default (deterministic, as fast as the machine goes); --realtime FACTOR
+# its own. The pid printed for a node is the node's own: `ros2 run` starts the node as its
+# child and does not pass SIGKILL on, so the script finds that child; the process group
+# (`kill -- -PGID`, printed too) holds `ros2 run` and the node. Lockstep by default (deterministic, as fast as the machine goes); --realtime FACTOR
 # runs free at FACTOR x wall-clock pace for watching live. When the mission is complete (or
 # fails) it stops every node cleanly, the recorder last, and prints a summary.
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
@@ -34,7 +36,7 @@ while [ "$#" -gt 0 ]; do
         --seed) need_value "$@"; seed=$2; shift 2 ;;
         --out) need_value "$@"; out=$2; shift 2 ;;
         --realtime) need_value "$@"; realtime=$2; shift 2 ;;
-        -h | --help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h | --help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime)" ;;
     esac
 done
@@ -101,11 +103,16 @@ export ROS_DOMAIN_ID
 export ROS_AUTOMATIC_DISCOVERY_RANGE=${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}
 export PYTHONUNBUFFERED=1 RCUTILS_COLORIZED_OUTPUT=0
 
+via_ros2=''
+command -v ros2 >/dev/null 2>&1 && via_ros2=1
+
+# pids[exe]: what the script started, the leader of the node's process group (`ros2 run`, or
+# the node itself without the ros2 CLI); its exit status is the node's.
 declare -A pids=() commands=()
 start_node() {  # start_node <package> <executable> [extra ros args...]
-    local pkg=$1 exe=$2 cmd
+    local pkg=$1 exe=$2 cmd leader node='' restart_note=''
     shift 2
-    if command -v ros2 >/dev/null 2>&1; then
+    if [ -n "$via_ros2" ]; then
         cmd=(ros2 run "$pkg" "$exe")
     else
         cmd=("$root/install/$pkg/lib/$pkg/$exe")
@@ -113,16 +120,37 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
     cmd+=(--ros-args --params-file "$config" "$@")
     commands[$exe]="ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE$(printf ' %q' "${cmd[@]}")"
     setsid "${cmd[@]}" >"$out/logs/$exe.log" 2>&1 </dev/null &
-    pids[$exe]=$!
-    echo "$prog: started $exe, pid $!"
+    leader=$!
+    pids[$exe]=$leader
+    if [ -n "$via_ros2" ]; then
+        # The node is ros2 run's child, once ros2 run has found it (up to 30 s under load).
+        for _ in $(seq 300); do
+            read -r node _ < "/proc/$leader/task/$leader/children" 2>/dev/null
+            [ -n "$node" ] || ! kill -0 -- "$leader" 2>/dev/null || { sleep 0.1; continue; }
+            break
+        done
+        echo "$prog: started $exe, pid ${node:-$leader} (process group $leader, with its ros2 run: kill -- -$leader signals both)"
+    else
+        echo "$prog: started $exe, pid $leader"
+    fi
+}
+
+# leader_status <pid>: waits for a node's group leader; its exit status in $status. `ros2 run`
+# exits with 256 - N when its node died of signal N (it returns the child's return code -N):
+# given as the shell's 128 + N, as without the ros2 CLI.
+leader_status() {
+    status=0
+    wait "$1" 2>/dev/null || status=$?
+    if [ -n "$via_ros2" ] && [ "$status" -gt 192 ]; then
+        status=$((128 + 256 - status))
+    fi
 }
 
 lost=()   # loop nodes that died during the run
 recorder_lost=''
 node_exited() {  # node_exited <executable>: it is gone; say what that means for the run
     local exe=$1 status
-    wait "${pids[$exe]}" 2>/dev/null
-    status=$?
+    leader_status "${pids[$exe]}"
     unset "pids[$exe]"
     if [ "$exe" = mcap_recorder ]; then
         echo "$prog: error: mcap_recorder exited (status $status): the bag is incomplete; stopping the run (see $out/logs/$exe.log)" >&2
@@ -132,6 +160,9 @@ node_exited() {  # node_exited <executable>: it is gone; say what that means for
     lost+=("$exe")
     echo "$prog: $exe exited (status $status, see $out/logs/$exe.log); the run waits up to $grace s for it. Start it again with:" >&2
     echo "    ${commands[$exe]}" >&2
+    if [ -n "$via_ros2" ]; then
+        echo "    (ros2 run does not pass SIGKILL on to the node: stop it with Ctrl-C, or signal its process group)" >&2
+    fi
 }
 
 stop_node() {  # stop_node <executable> <seconds>: SIGINT to its group, SIGKILL if it lingers
@@ -139,10 +170,10 @@ stop_node() {  # stop_node <executable> <seconds>: SIGINT to its group, SIGKILL 
     [ -n "$pid" ] || return 0
     kill -INT -- "-$pid" 2>/dev/null
     for _ in $(seq $((grace * 10))); do
-        kill -0 -- "$pid" 2>/dev/null || break
+        kill -0 -- "-$pid" 2>/dev/null || break
         sleep 0.1
     done
-    if kill -0 -- "$pid" 2>/dev/null; then
+    if kill -0 -- "-$pid" 2>/dev/null; then
         echo "$prog: $exe did not stop within $grace s: killed" >&2
         kill -KILL -- "-$pid" 2>/dev/null
     fi
@@ -186,7 +217,8 @@ sim_pid=${pids[quad_sim_node]}
 for _ in $(seq $((wall_limit * 10))); do
     kill -0 -- "$sim_pid" 2>/dev/null || break
     for exe in "${!pids[@]}"; do
-        if [ "$exe" != quad_sim_node ] && ! kill -0 -- "${pids[$exe]}" 2>/dev/null; then
+        # Gone when nothing of its process group is left (ros2 run and the node).
+        if [ "$exe" != quad_sim_node ] && ! kill -0 -- "-${pids[$exe]}" 2>/dev/null; then
             node_exited "$exe"
         fi
     done
@@ -198,8 +230,8 @@ if kill -0 -- "$sim_pid" 2>/dev/null; then
     sim_status=1
     stop_node quad_sim_node 10
 else
-    wait "$sim_pid"
-    sim_status=$?
+    leader_status "$sim_pid"
+    sim_status=$status
     unset "pids[quad_sim_node]"
 fi
 ended=$(date +%s.%N)
