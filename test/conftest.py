@@ -3,6 +3,11 @@
 System tests start the installed node executables as subprocesses (launch_testing is not on
 PyPI). Run them with ``scripts/run_tests.sh``, which builds the workspace and sources it
 first, so ``os.environ`` already holds PATH, PYTHONPATH and AMENT_PREFIX_PATH.
+
+No process may outlive the test that started it: every test runs with a mark of its own in
+``os.environ`` (inherited by whatever it starts, through scripts, ``ros2 run`` and restarts),
+and a process still carrying it after the test's teardown is killed and fails the test, named;
+processes of module-scoped fixtures are checked the same way when their module ends.
 """
 
 from __future__ import annotations
@@ -10,8 +15,9 @@ from __future__ import annotations
 import itertools
 import os
 from pathlib import Path
+import signal
 import socket
-from typing import Callable, Dict, Iterator
+from typing import Callable, Dict, Iterator, List
 
 import pytest
 
@@ -95,3 +101,72 @@ def ros_executable(repo_root: Path) -> Callable[[str, str], Path]:
             pytest.fail(f'{path} is not installed: run scripts/run_tests.sh (it builds first)')
         return path
     return find
+
+
+# Marks in the environment: "<mark>:<mark>..." (a pytest run inside a test adds its own).
+_RUN_MARK = 'QUAD_TEST_RUN'     # this pytest run: checked when a test module ends
+_CASE_MARK = 'QUAD_TEST_CASE'   # the running test: checked after its teardown
+_CASES = itertools.count()
+
+
+def _add_mark(variable: str, mark: str) -> str:
+    return f'{os.environ[variable]}:{mark}' if os.environ.get(variable) else mark
+
+
+os.environ[_RUN_MARK] = _add_mark(_RUN_MARK, str(os.getpid()))
+
+
+def _marked_processes(variable: str, mark: str) -> List[int]:
+    """Pids of live processes (of this user) whose environment's ``variable`` holds ``mark``;
+    not this process (its environment is that of its start) nor zombies (theirs reads empty)."""
+    found = []
+    wanted = f'{variable}='.encode()
+    for entry in Path('/proc').iterdir():
+        if not entry.name.isdigit() or int(entry.name) == os.getpid():
+            continue
+        try:
+            environ = (entry / 'environ').read_bytes().split(b'\0')
+        except OSError:   # another user's process, or gone meanwhile
+            continue
+        for item in environ:
+            if item.startswith(wanted) and mark in item[len(wanted):].decode().split(':'):
+                found.append(int(entry.name))
+    return found
+
+
+def _command_line(pid: int) -> str:
+    try:
+        raw = Path(f'/proc/{pid}/cmdline').read_bytes()
+    except OSError:
+        return '(gone)'
+    return raw.replace(b'\0', b' ').decode(errors='replace').strip()
+
+
+def _kill_leftovers(variable: str, mark: str, what: str) -> None:
+    """SIGKILL every process marked ``mark``; fail naming them if there were any."""
+    leftovers = {pid: _command_line(pid) for pid in _marked_processes(variable, mark)}
+    for pid in leftovers:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    if leftovers:
+        named = '; '.join(f'pid {pid}: {cmd}' for pid, cmd in leftovers.items())
+        pytest.fail(f'{len(leftovers)} process(es) outlived {what} (killed now): {named}',
+                    pytrace=False)
+
+
+@pytest.fixture(autouse=True, scope='module')
+def no_process_outlives_the_module(request) -> Iterator[None]:
+    yield
+    _kill_leftovers(_RUN_MARK, os.environ[_RUN_MARK].rsplit(':', 1)[-1],
+                    f'module {request.module.__name__}')
+
+
+@pytest.fixture(autouse=True)
+def no_process_outlives_the_test(request, monkeypatch) -> Iterator[None]:
+    """Marks the test's environment; after its teardown, nothing it started may still run."""
+    mark = f'{os.getpid()}-{next(_CASES)}'
+    monkeypatch.setenv(_CASE_MARK, _add_mark(_CASE_MARK, mark))
+    yield
+    _kill_leftovers(_CASE_MARK, mark, request.node.nodeid)

@@ -64,8 +64,14 @@ class LoggedProcess:
         return self.wait(timeout)
 
     def kill(self) -> None:
+        """SIGKILL this process and every process it started (``ros2 run`` does not pass
+        SIGKILL on to its node, which would be left running)."""
         if self.proc.poll() is None:
-            self.proc.kill()
+            for pid in [*descendants(self.proc.pid), self.proc.pid]:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except OSError:   # gone meanwhile
+                    pass
             self.wait(5)
 
     def wait_until_idle(self, quiet: float, timeout: float) -> bool:
@@ -87,6 +93,21 @@ class LoggedProcess:
         with open(f'/proc/{self.proc.pid}/stat', encoding='ascii') as stat:
             fields = stat.read().rsplit(')', 1)[1].split()
         return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def descendants(pid: int) -> list[int]:
+    """The children of ``pid``, their children, ... (Linux /proc), deepest last."""
+    found: list[int] = []
+    kids: list[int] = []
+    try:
+        for task in os.listdir(f'/proc/{pid}/task'):   # a child belongs to the thread forking it
+            with open(f'/proc/{pid}/task/{task}/children', encoding='ascii') as children:
+                kids += [int(k) for k in children.read().split()]
+    except OSError:   # gone meanwhile
+        pass
+    for kid in kids:
+        found += [kid, *descendants(kid)]
+    return found
 
 
 def logs(*processes: LoggedProcess) -> str:
