@@ -1,0 +1,273 @@
+"""The workspace on a full ROS 2 Jazzy install (Ubuntu 24.04, ``/opt/ros/jazzy``), stood in for
+by one built here from the same PyPI wheels, in the layout of the Ubuntu packages:
+
+- a "system" Python 3.12 with a prefix of its own (the interpreter, the standard library
+  linked in) whose site-packages hold numpy 1.26.4 and PyYAML 6.0.1, Ubuntu 24.04's
+  python3-numpy and python3-yaml;
+- ``opt/ros/jazzy``: the ROS packages installed under that prefix (``lib/python3.12/
+  site-packages``, ``lib/*.so``, ``share/``) and a ``setup.bash`` putting them on PYTHONPATH,
+  LD_LIBRARY_PATH, AMENT_PREFIX_PATH and PATH, as the real one does;
+- a ``ros2`` whose ``run`` starts the node as its child, as ros2run 0.32 does
+  (``support/ros2_cli_standin.py``);
+- a pytest plugin registered by entry point on that PYTHONPATH with launch_testing's hook
+  ``pytest_pycollect_makemodule(path, parent)``, which pytest 9 refuses.
+
+A copy of this workspace sets itself up there (``QUAD_ROS_SETUP``, ``QUAD_PYTHON``); then each
+test checks one thing a user of such an install meets: the Python libraries in use, a node
+killed by the pid the mission script printed and started again with the command it printed,
+and the test command.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from support.processes import LoggedProcess, logs
+
+SYSTEM_PINS = ('numpy==1.26.4', 'PyYAML==6.0.1')   # Ubuntu 24.04's python3-numpy, python3-yaml
+STEP_TIMEOUT_S = 900.0   # a set-up or pip run: ~1-3 min here; generous for a loaded CI machine
+RUN_TIMEOUT_S = 400.0    # a lockstep mission, as in test_restarts.py
+# Variables of this test run's environment that a fresh shell on the ROS install lacks.
+OUTER_VARIABLES = ('VIRTUAL_ENV', 'PYTHONPATH', 'AMENT_PREFIX_PATH', 'LD_LIBRARY_PATH',
+                   'COLCON_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'ROS_DISTRO', 'ROS_VERSION',
+                   'ROS_PYTHON_VERSION', 'PYTEST_DISABLE_PLUGIN_AUTOLOAD', 'PYTEST_PLUGINS',
+                   'PYTEST_ADDOPTS', '_ROS_WHEELS_BOOTSTRAP_COMPLETE', 'ROS_DOMAIN_ID')
+
+
+def run(args: list, env: dict, cwd: Path, timeout: float = STEP_TIMEOUT_S):
+    return subprocess.run([str(a) for a in args], env=env, cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def checked(args: list, env: dict, cwd: Path) -> str:
+    """Run a step of building the stand-in; fail the test with its output if it fails."""
+    result = run(args, env, cwd)
+    if result.returncode != 0:
+        pytest.fail(f'building the stand-in install: {args} exited {result.returncode}:\n'
+                    f'{result.stdout}\n{result.stderr}', pytrace=False)
+    return result.stdout
+
+
+def python312_prefix(env: dict) -> Path:
+    """The installation prefix of a Python 3.12 (this one, ``python3.12``, or pyenv's)."""
+    probe = 'import sys; print(sys.base_prefix if sys.version_info[:2] == (3, 12) else "")'
+    candidates = [[sys.executable], ['python3.12']]
+    pyenv = shutil.which('pyenv', path=env.get('PATH'))
+    if pyenv:
+        root = run([pyenv, 'root'], env, Path.cwd()).stdout.strip()
+        candidates += [[str(p)] for p in sorted(Path(root).glob('versions/3.12*/bin/python3.12'))]
+    for command in candidates:
+        try:
+            found = run([*command, '-c', probe], env, Path.cwd(), 60).stdout.strip()
+        except OSError:
+            continue
+        if found:
+            return Path(found)
+    pytest.fail('no Python 3.12 found (ROS 2 Jazzy on Ubuntu 24.04 is built for it)',
+                pytrace=False)
+
+
+def make_system_python(base: Path, root: Path, env: dict) -> Path:
+    """A Python of its own prefix ``root``: ``base``'s interpreter and standard library
+    (linked), an empty site-packages, then pip and the system's numpy and PyYAML in it."""
+    (root / 'bin').mkdir(parents=True)
+    python = root / 'bin' / 'python3.12'
+    shutil.copy2(base / 'bin' / 'python3.12', python)
+    (root / 'lib' / 'python3.12').mkdir(parents=True)
+    for entry in (base / 'lib').glob('libpython3*'):
+        (root / 'lib' / entry.name).symlink_to(entry)
+    for entry in (base / 'lib' / 'python3.12').iterdir():
+        if entry.name != 'site-packages':
+            (root / 'lib' / 'python3.12' / entry.name).symlink_to(entry)
+    site = checked([python, '-c', 'import site; print(site.getsitepackages()[0])'], env,
+                   root).strip()
+    Path(site).mkdir(parents=True, exist_ok=True)
+    checked([python, '-m', 'ensurepip'], env, root)
+    checked([python, '-m', 'pip', 'install', '--quiet', *SYSTEM_PINS], env, root)
+    return python
+
+
+def make_ros_install(python: Path, prefix: Path, repo_root: Path, env: dict) -> Path:
+    """``prefix`` laid out as /opt/ros/jazzy from the ROS wheels of constraints.txt; returns
+    its setup.bash."""
+    wheels = [line.strip() for line in (repo_root / 'constraints.txt').read_text().splitlines()
+              if line.startswith('ros-') and not line.startswith('ros-wheels-bootstrapper')]
+    checked([python, '-m', 'pip', 'install', '--quiet', '--no-deps', '--no-warn-script-location',
+             '--prefix', prefix, *wheels], env, prefix.parent)
+    site = prefix / 'lib' / 'python3.12' / 'site-packages'
+    assert (site / 'rclpy').is_dir(), f'the ROS wheels did not install into {site}'
+    # The ros2 CLI, run by the system Python (its shebang) as /opt/ros/jazzy/bin/ros2 is.
+    (prefix / 'bin').mkdir(exist_ok=True)
+    ros2 = prefix / 'bin' / 'ros2'
+    ros2.write_text(f'#!{python}\n'
+                    + (repo_root / 'test/support/ros2_cli_standin.py').read_text())
+    ros2.chmod(0o755)
+    # launch_testing's pytest plugin, registered by entry point.
+    shutil.copy(repo_root / 'test/support/launch_testing_standin.py', site)
+    info = site / 'launch_testing-1.8.0.dist-info'
+    info.mkdir()
+    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: launch_testing\n'
+                                   'Version: 1.8.0\n')
+    (info / 'entry_points.txt').write_text('[pytest11]\nlaunch_testing = launch_testing_standin\n')
+    # The libraries the wheels carry (ros_*.libs) are the system's (apt's) on Ubuntu.
+    libraries = ':'.join([str(prefix / 'lib'), *map(str, sorted(site.glob('ros_*.libs')))])
+    setup = prefix / 'setup.bash'
+    setup.write_text(f'''# Stand-in for /opt/ros/jazzy/setup.bash: the same variables.
+export ROS_DISTRO=jazzy ROS_VERSION=2 ROS_PYTHON_VERSION=3
+export AMENT_PREFIX_PATH="{prefix}${{AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}}"
+export PYTHONPATH="{site}${{PYTHONPATH:+:$PYTHONPATH}}"
+export LD_LIBRARY_PATH="{libraries}${{LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}}"
+export PATH="{prefix}/bin:$PATH"
+''')
+    return setup
+
+
+def copy_workspace(repo_root: Path, dest: Path, env: dict) -> None:
+    """The workspace's files as a fresh clone has them (tracked and new, not ignored)."""
+    listed = checked(['git', 'ls-files', '-z', '--cached', '--others', '--exclude-standard'],
+                     env, repo_root)
+    for name in filter(None, listed.split('\0')):
+        source = repo_root / name
+        if source.is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(source, dest / name)
+
+
+class RosInstall:
+    """The stand-in install, the workspace copy set up on it, and a shell's environment."""
+
+    def __init__(self, root: Path, repo_root: Path) -> None:
+        self.repo_root = repo_root
+        self.ros = {}
+        self.python = make_system_python(python312_prefix(self.env), root / 'usr', self.env)
+        self.site = Path(checked([self.python, '-c', 'import site; '
+                                  'print(site.getsitepackages()[0])'], self.env, root).strip())
+        self.prefix = root / 'opt' / 'ros' / 'jazzy'
+        self.prefix.mkdir(parents=True)
+        setup = make_ros_install(self.python, self.prefix, repo_root, self.env)
+        self.ros = {'QUAD_ROS_SETUP': str(setup), 'QUAD_PYTHON': str(self.python)}
+        self.ws = root / 'ws'
+        copy_workspace(repo_root, self.ws, self.env)
+        self.setup = self.shell('true')
+
+    @property
+    def env(self) -> dict:
+        """A fresh shell's environment (taken now: it carries the running test's marks), with
+        QUAD_ROS_SETUP and QUAD_PYTHON naming the stand-in once it is built."""
+        env = {k: v for k, v in os.environ.items() if k not in OUTER_VARIABLES}
+        env['PATH'] = os.pathsep.join(p for p in env['PATH'].split(os.pathsep)
+                                      if p and not Path(p).resolve().is_relative_to(
+                                          self.repo_root))
+        return {**env, **self.ros}
+
+    def shell(self, command: str, timeout: float = STEP_TIMEOUT_S):
+        """``command`` in a bash that sourced the workspace's setup_env.sh (its output kept)."""
+        return run(['bash', '-c', f'source scripts/setup_env.sh && {command}'], self.env,
+                   self.ws, timeout)
+
+
+@pytest.fixture(scope='module')
+def ros_install(tmp_path_factory, repo_root) -> RosInstall:
+    return RosInstall(tmp_path_factory.mktemp('ros_install'), repo_root)
+
+
+def test_set_up_keeps_the_system_numpy_and_pyyaml(ros_install):
+    assert ros_install.setup.returncode == 0, ros_install.setup.stderr
+    result = ros_install.shell('python -c "import numpy, yaml, rclpy; '
+                               'print(numpy.__version__, numpy.__file__); '
+                               'print(yaml.__version__, yaml.__file__); print(rclpy.__file__)"')
+    assert result.returncode == 0, result.stderr
+    numpy_line, yaml_line, rclpy_line = result.stdout.split('\n')[:3]
+    assert numpy_line.startswith(f'1.26.4 {ros_install.site}/'), numpy_line
+    assert yaml_line.startswith(f'6.0.1 {ros_install.site}/'), yaml_line
+    assert rclpy_line.startswith(f'{ros_install.prefix}/'), rclpy_line
+    venv_site = ros_install.ws / '.venv' / 'lib' / 'python3.12' / 'site-packages'
+    second = sorted(p.name for p in venv_site.iterdir()
+                    if re.match(r'(numpy|pyyaml|yaml)([-_.]|$)', p.name, re.I))
+    assert not second, f'pip put a second numpy/PyYAML into .venv: {second}'
+
+
+def node_processes(ws: Path, node: str) -> list[int]:
+    """Pids of processes running the workspace's installed ``node`` (directly or by path)."""
+    found = []
+    for entry in Path('/proc').iterdir():
+        try:
+            argv = (entry / 'cmdline').read_bytes().decode(errors='replace').split('\0')
+        except OSError:
+            continue
+        if any(arg.startswith(str(ws / 'install')) and arg.endswith(f'/{node}') for arg in argv):
+            found.append(int(entry.name))
+    return found
+
+
+def wait_for(check, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if check():
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def test_killed_node_is_gone_and_its_restart_completes_the_mission(ros_install):
+    node = 'waypoint_manager_node'
+    ws, env = ros_install.ws, ros_install.env
+    out = ws / 'runs' / 'restart'
+    mission = LoggedProcess('run_mission.sh', [ws / 'scripts/run_mission.sh', '--seed', '0',
+                                               '--out', out], env)
+    restarted = None
+    try:
+        progress = out / 'logs' / f'{node}.log'
+        assert wait_for(lambda: progress.exists() and 'w2 detected' in progress.read_text(),
+                        RUN_TIMEOUT_S), logs(mission)
+        [pid] = re.findall(rf'started {node}, pid (\d+)', mission.log)
+        os.kill(int(pid), signal.SIGKILL)
+        # What the pid named is gone, and no copy of the node runs on (an orphan).
+        assert wait_for(lambda: not node_processes(ws, node), 10), \
+            f'{node} still runs after SIGKILL to pid {pid}: {node_processes(ws, node)}'
+        assert mission.wait_for_line(f'{node} exited (status 137', 20), logs(mission)
+        at = next(i for i, line in enumerate(mission.lines) if f'{node} exited' in line)
+        assert wait_for(lambda: len(mission.lines) > at + 1, 5), logs(mission)
+        command = mission.lines[at + 1].strip()
+        assert ' ros2 run waypoint_manager waypoint_manager_node ' in command, command
+        restarted = LoggedProcess(node, ['bash', '-c', f'source {ws}/scripts/setup_env.sh && '
+                                         f'exec env {command}'], env)
+        assert mission.wait(RUN_TIMEOUT_S) == 0, logs(mission, restarted)
+        assert f'{node} exited during the run and came back' in mission.log
+        assert 'the analysis failed' not in mission.log, logs(mission)   # matplotlib, numpy 1.26
+        assert 'resuming the mission kept in' in restarted.log, logs(restarted)
+        assert len(node_processes(ws, node)) == 1, logs(restarted)   # the restarted one
+        # Ctrl-C to the restarted `ros2 run` reaches its node (passed on), which exits.
+        assert restarted.interrupt(30) == 0, logs(restarted)
+        assert not node_processes(ws, node)
+    finally:
+        for process in (restarted, mission):
+            if process is not None:
+                process.kill()
+
+
+def test_the_test_command_runs_beside_the_ros_install_s_pytest_plugins(ros_install):
+    # The stand-in's plugin is live: a pytest that loads the plugins it finds stops at once.
+    bare = ros_install.shell('env -u PYTEST_DISABLE_PLUGIN_AUTOLOAD -u PYTEST_PLUGINS '
+                             'python -m pytest --co -q test/test_readme.py')
+    assert bare.returncode != 0 and 'PluginValidationError' in bare.stderr + bare.stdout, \
+        bare.stdout + bare.stderr
+    # The test command as it is; colcon's defaults file narrows its `colcon test` to one
+    # package and the arguments its pytest to a few tests (all of them take ~10 min here).
+    defaults = ros_install.ws.parent / 'colcon_defaults.yaml'
+    defaults.write_text('test:\n  packages-select: [quad_common]\n')
+    result = run(['scripts/run_tests.sh', '-k', 'readme or refused'],
+                 {**ros_install.env, 'COLCON_DEFAULTS_FILE': str(defaults)}, ros_install.ws)
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output[-6000:]
+    assert re.search(r'Summary: [1-9]\d* tests, 0 errors, 0 failures', output), output[-6000:]
+    assert re.search(r'=+ \d+ passed', output), output[-3000:]
