@@ -128,6 +128,7 @@ export PYTHONPATH="{site}${{PYTHONPATH:+:$PYTHONPATH}}"
 export LD_LIBRARY_PATH="{libraries}${{LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}}"
 export PATH="{prefix}/bin:$PATH"
 ''')
+    (prefix / 'local_setup.bash').write_text(f'source {setup}\n')   # colcon looks for it
     return setup
 
 
