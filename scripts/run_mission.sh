@@ -7,9 +7,10 @@
 # which is what `ros2 run` starts), each in a process group of its own, on a ROS_DOMAIN_ID of
 # its own. The pid printed for a node is the node's own: `ros2 run` starts the node as its
 # child and does not pass SIGKILL on, so the script finds that child; the process group
-# (`kill -- -PGID`, printed too) holds `ros2 run` and the node. Lockstep by default (deterministic, as fast as the machine goes); --realtime FACTOR
-# runs free at FACTOR x wall-clock pace for watching live. When the mission is complete (or
-# fails) it stops every node cleanly, the recorder last, and prints a summary.
+# (`kill -- -PGID`, printed too) holds `ros2 run` and the node. Lockstep by default
+# (deterministic, as fast as the machine goes); --realtime FACTOR runs free at FACTOR x
+# wall-clock pace for watching live. When the mission is complete (or fails) it stops every
+# node cleanly, the recorder last, and prints a summary.
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
 # logs/<node>.log, config.yaml (the config flown, with its seed), and the analysis: figures,
 # metrics.json, report.md; mission_progress.yaml (what a restarted waypoint manager resumes).
@@ -110,7 +111,7 @@ command -v ros2 >/dev/null 2>&1 && via_ros2=1
 # the node itself without the ros2 CLI); its exit status is the node's.
 declare -A pids=() commands=()
 start_node() {  # start_node <package> <executable> [extra ros args...]
-    local pkg=$1 exe=$2 cmd leader node='' restart_note=''
+    local pkg=$1 exe=$2 cmd leader node=''
     shift 2
     if [ -n "$via_ros2" ]; then
         cmd=(ros2 run "$pkg" "$exe")
