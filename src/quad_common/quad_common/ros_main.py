@@ -12,6 +12,7 @@ and exit status 2, no traceback. A node ends the spin itself with :meth:`GraphNo
 
 from __future__ import annotations
 
+import copy
 import signal
 import sys
 import time
@@ -20,14 +21,17 @@ from typing import Any, Callable
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.qos_overriding_options import InvalidQosOverridesError
 from rclpy.signals import SignalHandlerOptions
 
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import at_ticks
-from quad_common.ros_qos import INPUT_QOS
+from quad_common.ros_qos import INPUT_QOS, OVERRIDES, LatestResender
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor
@@ -77,6 +81,41 @@ class GraphNode(Node):
         for publisher in self.publishers:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
+    def publisher(self, msg_type: type, topic: str, qos: QoSProfile,
+                  resend_latest: bool = False) -> Any:
+        """A publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters may change.
+
+        ``resend_latest``: a :class:`LatestResender` (the latest message goes out again to a
+        subscription matched later), for what the control loop waits on.
+        """
+        resender = LatestResender() if resend_latest else None
+        publisher = self._overridable('publisher', topic, lambda profile: self.create_publisher(
+            msg_type, topic, profile, qos_overriding_options=OVERRIDES,
+            event_callbacks=resender.events if resender else None), qos)
+        if resender is None:
+            return publisher
+        resender.publisher = publisher
+        return resender
+
+    def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
+                     qos: QoSProfile = INPUT_QOS, **kwargs: Any) -> Any:
+        """A subscription whose QoS ``qos_overrides.<topic>.subscription.*`` may change."""
+        return self._overridable('subscription', topic, lambda profile: self.create_subscription(
+            msg_type, topic, callback, profile, qos_overriding_options=OVERRIDES, **kwargs), qos)
+
+    def _overridable(self, role: str, topic: str, create: Callable[[QoSProfile], Any],
+                     qos: QoSProfile) -> Any:
+        """``create(a copy of qos)`` (rclpy overrides the profile in place); a bad override
+        is a user mistake: one line naming the parameter."""
+        try:
+            return create(copy.copy(qos))
+        except (RuntimeError, ValueError, InvalidParameterTypeException,
+                InvalidQosOverridesError) as err:
+            name = f'qos_overrides.{self.resolve_topic_name(topic)}.{role}'
+            raise ConfigError(f'{name}: {str(err).splitlines()[0]} (expected history '
+                              f'keep_last/keep_all, depth >= 0, reliability reliable/'
+                              f'best_effort, durability volatile/transient_local)') from None
+
     def report_silent_peers(self, timeout_s: Callable[[], float],
                             awaited: Callable[[], tuple[float, str] | None]) -> None:
         """Name what the node waits for, once every ``timeout_s()`` of wall time it stays missing.
@@ -105,9 +144,8 @@ class GraphNode(Node):
         Raw subscription: the stamp is read from the bytes and only tick messages are
         deserialized (``ros_conversions.at_ticks``); ticks follow ``self.period_ns`` (ns).
         """
-        self.create_subscription(msg_type, topic,
-                                 at_ticks(msg_type, lambda: self.period_ns, callback),
-                                 INPUT_QOS, raw=True)
+        self.subscription(msg_type, topic, at_ticks(msg_type, lambda: self.period_ns, callback),
+                          INPUT_QOS, raw=True)
 
     def wind_down(self, executor: Executor, stop: StopRequest) -> None:
         """Called once the spin has ended normally; the default does nothing."""

@@ -3,7 +3,10 @@
 ``ros2 run quad_sim mcap_recorder --ros-args -p bag_dir:=runs/flight1`` records every topic of
 the contract (:data:`quad_common.topics.TOPIC_TYPES`) as serialized bytes (no deserialization)
 into ``runs/flight1/flight1_0.mcap`` with ``metadata.yaml`` beside it; ``-p topics:="[...]"``
-picks topics (a name outside the contract is subscribed once the graph shows its type). The
+picks topics (a name outside the contract is subscribed once the graph shows its type, with
+the QoS its publishers offer, as rosbag2 adapts). Contract streams are subscribed RELIABLE +
+VOLATILE (any publisher matches), latched topics TRANSIENT_LOCAL (the value published before
+the recorder came); ``qos_overrides./<topic>.subscription.*`` changes either. The
 log time of a message is its header stamp in sim time (:func:`quad_common.cdr.stamp_ns_from_cdr`);
 for a type without a leading stamp, the latest recorded /clock (or the node's clock).
 
@@ -47,7 +50,8 @@ from quad_common import topics
 from quad_common.cdr import stamp_ns_from_cdr
 from quad_common.params import ConfigError
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, StopRequest, run_node
-from quad_common.ros_qos import LATCHED_QOS, RECORDER_QOS
+from quad_common.ros_qos import (
+    LATCHED_QOS, RECORDER_LATCHED_QOS, RECORDER_QOS, offered_profile)
 from quad_sim import bag_format as fmt
 from quad_sim.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY, BagWriteError,
                                  BagWriter)
@@ -70,7 +74,7 @@ def offered_qos_dict(profile: QoSProfile) -> dict[str, Any]:
 
 
 class McapRecorder(GraphNode):
-    """Subscribes to each topic with ``raw=True`` and RECORDER_QOS, writes what arrives."""
+    """Subscribes to each topic with ``raw=True``, writes what arrives."""
 
     def __init__(self) -> None:
         super().__init__('mcap_recorder')
@@ -103,12 +107,13 @@ class McapRecorder(GraphNode):
         self._warned_incompatible: set[str] = set()
         self._subscribed: list[str] = []
         for name, type_name, msg_class in plan:
-            self._subscribe(name, type_name, msg_class)
+            self._subscribe(name, type_name, msg_class, RECORDER_LATCHED_QOS
+                            if name in topics.LATCHED_TOPICS else RECORDER_QOS)
         # On the steady clock: with use_sim_time, a sim-time timer would wait for the sim.
         self._discovery_timer = (self.create_timer(DISCOVERY_PERIOD_S, self._discover,
                                                    clock=Clock(clock_type=ClockType.STEADY_TIME))
                                  if self._pending else None)
-        self.ready_pub = self.create_publisher(Bool, topics.RECORDER_READY, LATCHED_QOS)
+        self.ready_pub = self.publisher(Bool, topics.RECORDER_READY, LATCHED_QOS)
         self.ready_pub.publish(Bool(data=False))
         self._ready_timer = self.create_timer(READY_CHECK_S, self._announce_ready,
                                               clock=STEADY_CLOCK)
@@ -155,7 +160,7 @@ class McapRecorder(GraphNode):
                                   f'({str(err).splitlines()[0]})') from None
         return Path(bag_dir), expanded, int(chunk_size)
 
-    def _subscribe(self, name: str, type_name: str, msg_class: type) -> None:
+    def _subscribe(self, name: str, type_name: str, msg_class: type, qos: QoSProfile) -> None:
         """Subscribe to ``name`` (remapping applies); the bag names it as resolved."""
         resolved = self.resolve_topic_name(name)
         # Only the incompatible-QoS event (rclpy's defaults add an incompatible-type handler
@@ -163,10 +168,10 @@ class McapRecorder(GraphNode):
         events = SubscriptionEventCallbacks(
             incompatible_qos=lambda info: self._on_incompatible_qos(resolved, info),
             use_default_callbacks=False)
-        self.create_subscription(
+        self.subscription(
             msg_class, name,
             self._make_callback(resolved, type_name, fmt.has_leading_stamp(type_name)),
-            RECORDER_QOS, event_callbacks=events, raw=True)
+            qos, event_callbacks=events, raw=True)
         self._subscribed.append(resolved)
 
     def _make_callback(self, name: str, type_name: str,
@@ -216,8 +221,9 @@ class McapRecorder(GraphNode):
         self._warned_incompatible.add(name)
         policy = QoSPolicyKind(info.last_policy_kind).name.lower()
         self.get_logger().warning(
-            f'{name}: a publisher offers a QoS the recorder cannot match ({policy}; the recorder '
-            f'asks for reliable, transient_local): its messages are not recorded')
+            f'{name}: a publisher offers a QoS the recorder cannot match ({policy}): its '
+            f'messages are not recorded (qos_overrides.{name}.subscription.{policy} changes '
+            f'what the recorder asks for)')
 
     def _discover(self) -> None:
         graph = dict(self.get_topic_names_and_types())
@@ -226,8 +232,11 @@ class McapRecorder(GraphNode):
             if not types:
                 continue
             self._pending.remove(name)
+            offered = [info.qos_profile for info in self.get_publishers_info_by_topic(
+                self.resolve_topic_name(name))]
             try:
-                self._subscribe(name, types[0], fmt.message_class(types[0]))
+                self._subscribe(name, types[0], fmt.message_class(types[0]),
+                                offered_profile(offered))
             except fmt.BagFormatError as err:
                 self.get_logger().error(f'{name}: not recorded: {err}')
                 continue

@@ -33,7 +33,7 @@ from quad_common.input_gate import InputGate
 from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.ros_qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
+from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
 from quad_sim.plant_params import PlantConfig
 from quad_sim.quadrotor import Quadrotor
 from quad_sim.rotor_allocation import RotorAllocation
@@ -75,18 +75,19 @@ class QuadSimNode(GraphNode):
         self.round_trips: list[float] = []  # wall s from publishing a state to its wrench
         self.stepping_since = 0.0
         self.started = False
-        self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STREAM_QOS)
-        self.pose_pub = self.create_publisher(PoseStamped, topics.POSE, STREAM_QOS)
-        self.twist_pub = self.create_publisher(TwistStamped, topics.TWIST, STREAM_QOS)
-        self.wind_pub = self.create_publisher(Vector3Stamped, topics.WIND, STREAM_QOS)
-        self.create_subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench, INPUT_QOS)
+        self.clock_pub = self.publisher(ClockMsg, topics.CLOCK, STREAM_QOS)
+        # The state, which the loop waits on: a node (re)started in flight gets the latest.
+        self.pose_pub = self.publisher(PoseStamped, topics.POSE, STREAM_QOS, resend_latest=True)
+        self.twist_pub = self.publisher(TwistStamped, topics.TWIST, STREAM_QOS,
+                                        resend_latest=True)
+        self.wind_pub = self.publisher(Vector3Stamped, topics.WIND, STREAM_QOS)
+        self.inputs = [self.subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench)]
         self.recorder_ready = not self.run.wait_for_recorder
         if self.run.wait_for_recorder:
-            self.create_subscription(Bool, topics.RECORDER_READY, self.on_recorder_ready,
-                                     LATCHED_QOS)
+            self.subscription(Bool, topics.RECORDER_READY, self.on_recorder_ready, LATCHED_QOS)
         if self.run.stop_on_mission_complete:
-            self.create_subscription(DiagnosticArray, topics.MISSION_STATUS, self.on_status,
-                                     INPUT_QOS)
+            self.inputs.append(self.subscription(DiagnosticArray, topics.MISSION_STATUS,
+                                                 self.on_status))
         self.start_timer = self.create_timer(0.05, self.try_start, clock=STEADY_CLOCK)
         self.created_at = time.monotonic()
         self.report_silent_peers(lambda: self.run.peer_timeout, self.awaited)
@@ -108,11 +109,18 @@ class QuadSimNode(GraphNode):
         for publisher in (self.clock_pub, self.pose_pub, self.twist_pub, self.wind_pub):
             seen = self.count_subscribers(publisher.topic_name)
             matched = publisher.get_subscription_count()
-            needed = publisher in (self.pose_pub, self.twist_pub)  # the loop's inputs
-            if (needed and seen == 0) or matched < seen:
+            if matched < seen:
                 return f'{publisher.topic_name}: {matched} of {seen} subscriptions matched'
-        if self.count_publishers(topics.WRENCH_COMMAND) == 0:
-            return f'no publisher of {topics.WRENCH_COMMAND}'
+        for publisher in (self.pose_pub, self.twist_pub):  # the loop's inputs: volatile, so
+            # every consumer must hear step 0 (the nodes awaited are the state's consumers)
+            subscribers = {info.node_name for info in
+                           self.get_subscriptions_info_by_topic(publisher.topic_name)}
+            deaf = [name for name in self.run.wait_for_nodes if name not in subscribers]
+            if deaf:
+                return f'{publisher.topic_name}: no subscription of {deaf} yet'
+        for subscription in self.inputs:
+            if subscription.get_publisher_count() == 0:
+                return f'no publisher of {subscription.topic_name} matched'
         if not self.recorder_ready:
             return f'the recorder is not ready ({topics.RECORDER_READY})'
         return None

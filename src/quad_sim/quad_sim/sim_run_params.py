@@ -36,7 +36,9 @@ SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
               'flight) before it gives up and exits 3 naming it', 'ours',
               minimum=0.0, exclusive_minimum=True, maximum=3600.0),
     ParamSpec('wait_for_nodes', LOOP_NODES, '',
-              'nodes that must be up before step 0 is published', 'ours', kind=str, length=-1),
+              'nodes that must be up, each with a matched subscription to /quad/pose and '
+              '/quad/twist, before step 0 is published (they hear the first state)', 'ours',
+              kind=str, length=-1),
     ParamSpec('wait_for_recorder', False, '',
               'start only once the recorder says every recorded topic is matched '
               '(/mcap_recorder/ready): no message before it is lost', 'ours', kind=bool),

@@ -34,7 +34,7 @@ from quad_common.ros_conversions import ros_time, stamp_ns, vector3, xyz, xyzw
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.shared_params import RUN_SHAPE
-from quad_common.ros_qos import INPUT_QOS, STREAM_QOS
+from quad_common.ros_qos import STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
 from smc_guidance.attitude_pd import (
     ATTITUDE_NODE_PARAMS, AttitudeNodeConfig, AttitudePD, level_attitude)
@@ -73,13 +73,13 @@ class AttitudePdNode(GraphNode):
             'attitude': InputGate(topics.ATTITUDE_SETPOINT, topics.WORLD_FRAME, quaternion=True),
             'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
-        self.wrench_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
-        self.create_subscription(PoseStamped, topics.POSE, self.on_pose, INPUT_QOS)
-        self.create_subscription(TwistStamped, topics.TWIST, self.on_twist, INPUT_QOS)
-        self.create_subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude,
-                                 INPUT_QOS)
-        self.create_subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust,
-                                 INPUT_QOS)
+        # The simulator waits on the wrench: a simulator (re)started gets the latest.
+        self.wrench_pub = self.publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS,
+                                         resend_latest=True)
+        self.subscription(PoseStamped, topics.POSE, self.on_pose)
+        self.subscription(TwistStamped, topics.TWIST, self.on_twist)
+        self.subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude)
+        self.subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust)
         self.report_silent_peers(lambda: self.params.config.peer_timeout, self.awaited)
         pd = self.params.config.pd
         self.get_logger().info(f'K_p = {pd.kp:g} N m/rad, K_d = {pd.kd:g} N m s/rad, torque limit '

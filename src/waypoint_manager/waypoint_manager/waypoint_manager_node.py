@@ -66,12 +66,12 @@ class WaypointManagerNode(GraphNode):
         self.inputs = StampedInputs(('pose', 'twist'))
         self.gates = {'pose': InputGate(topics.POSE, topics.WORLD_FRAME),
                       'twist': InputGate(topics.TWIST, topics.WORLD_FRAME)}
-        # A per-tick stream (TRANSIENT_LOCAL like every publisher here): its history lets a
-        # recorder that matched late still get the first ticks.
-        self.active_pub = self.create_publisher(PointStamped, topics.ACTIVE_WAYPOINT, STREAM_QOS)
-        self.status_pub = self.create_publisher(DiagnosticArray, topics.MISSION_STATUS,
-                                                STREAM_QOS)
-        self.path_pub = self.create_publisher(Path, topics.PATH, LATCHED_QOS)
+        # Per-tick streams the loop waits on: a node (re)started in flight gets the latest.
+        self.active_pub = self.publisher(PointStamped, topics.ACTIVE_WAYPOINT, STREAM_QOS,
+                                         resend_latest=True)
+        self.status_pub = self.publisher(DiagnosticArray, topics.MISSION_STATUS, STREAM_QOS,
+                                         resend_latest=True)
+        self.path_pub = self.publisher(Path, topics.PATH, LATCHED_QOS)
         self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)
         self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
         self.publish_path()
