@@ -28,7 +28,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from quad_common import topics
-from quad_common.ros_qos import RECORDER_QOS
+from quad_common.ros_qos import STREAM_QOS
 from quad_common.cdr import stamp_ns_from_cdr
 from quad_sim import bag_format
 from quad_sim.bag_reader import open_bag
@@ -41,6 +41,9 @@ COUNT = 40               # messages per topic
 CHUNK_SIZE = 4096        # small chunks, so the bag has several (and can be cut between them)
 FILE_LIMIT = 16384       # bytes: the largest bag file the failing-write test allows
 PUBLISHER = Path(__file__).resolve().parent / 'support' / 'publish_contract.py'
+UNSTAMPED = {topic for topic, name in topics.TOPIC_TYPES.items()
+             if not bag_format.has_leading_stamp(name)}
+"""Contract topics whose type has no header (the markers): log time is the latest /clock."""
 
 
 def expected_messages(count: int = COUNT) -> dict[str, list[tuple[int, object]]]:
@@ -132,12 +135,16 @@ def test_every_published_message_is_in_the_bag_stamped(recording):
     assert set(recorded) == set(topics.TOPIC_TYPES)
     for topic, expected in expected_messages().items():
         got = recorded[topic]
-        assert [log for log, _, _ in got] == [stamp for stamp, _ in expected], topic
         assert all(log == pub for log, pub, _ in got), topic   # publish time = log time
         # Messages, not bytes: CDR alignment padding is not zeroed by the serializer.
         cls = bag_format.message_class(topics.TOPIC_TYPES[topic])
         assert [deserialize_message(data, cls) for _, _, data in got] == \
             [msg for _, msg in expected], topic
+        if topic in UNSTAMPED:   # message i comes a round (all topics) after /clock i - 1
+            assert all(stamp_ns(i - 1) <= log <= stamp_ns(i)
+                       for i, (log, _, _) in enumerate(got) if i), topic
+            continue
+        assert [log for log, _, _ in got] == [stamp for stamp, _ in expected], topic
         assert [stamp_ns_from_cdr(data) for _, _, data in got] == \
             [stamp for stamp, _ in expected]
 
@@ -170,8 +177,12 @@ def test_rosbags_reads_and_deserializes_every_message(recording):
         assert reader.message_count == COUNT * len(topics.TOPIC_TYPES)
         for connection, timestamp, raw in reader.messages():
             msg = typestore.deserialize_cdr(raw, connection.msgtype)
-            stamp = msg.clock if connection.topic == topics.CLOCK else msg.header.stamp
-            assert timestamp == stamp.sec * 10**9 + stamp.nanosec
+            if connection.topic in UNSTAMPED:
+                stamp = msg.markers[0].header.stamp   # stamped at publishing, logged after
+                assert timestamp <= stamp.sec * 10**9 + stamp.nanosec
+            else:
+                stamp = msg.clock if connection.topic == topics.CLOCK else msg.header.stamp
+                assert timestamp == stamp.sec * 10**9 + stamp.nanosec
             counts[connection.topic] += 1
     assert counts == {topic: COUNT for topic in topics.TOPIC_TYPES}
     # AnyReader builds its types from the definitions stored in the bag.
@@ -306,7 +317,7 @@ def test_recorder_records_a_topic_outside_the_contract(ros_executable, ros_env, 
     try:
         node = rclpy.create_node('chatter', context=context)
         publisher = node.create_publisher(bag_format.message_class('std_msgs/msg/String'),
-                                          '/chatter', RECORDER_QOS)
+                                          '/chatter', STREAM_QOS)
         before = time.time_ns()
         for i in range(5):
             publisher.publish(bag_format.message_class('std_msgs/msg/String')(data=f'hi {i}'))
@@ -338,14 +349,15 @@ def test_unstamped_message_gets_the_latest_recorded_clock(ros_executable, ros_en
     try:
         node = rclpy.create_node('clock_and_chatter', context=context)
         clock = node.create_publisher(bag_format.message_class('rosgraph_msgs/msg/Clock'),
-                                      topics.CLOCK, RECORDER_QOS)
-        chatter = node.create_publisher(string, '/chatter', RECORDER_QOS)
-        clock.publish(make_message(topics.CLOCK, 0, 7_000_000_123))
+                                      topics.CLOCK, STREAM_QOS)
+        chatter = node.create_publisher(string, '/chatter', STREAM_QOS)
         assert recorder.wait_for_line('/chatter: found type', 20), logs(recorder)
         deadline = time.monotonic() + 20
         while min(clock.get_subscription_count(), chatter.get_subscription_count()) < 1:
             assert time.monotonic() < deadline, logs(recorder)
             time.sleep(0.02)
+        # /clock is a stream: the recorder's volatile subscription hears it once matched.
+        clock.publish(make_message(topics.CLOCK, 0, 7_000_000_123))
         # Acknowledged: in the recorder's queue before the chatter message, so taken first.
         assert clock.wait_for_all_acked(Duration(seconds=20))
         chatter.publish(string(data='at 7 s'))

@@ -17,6 +17,7 @@ from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternio
 from nav_msgs.msg import Path
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
+from visualization_msgs.msg import Marker, MarkerArray
 
 from quad_common import topics
 
@@ -67,6 +68,10 @@ def make_message(topic: str, index: int, ns: int) -> Any:
         return PointStamped(header=_header(ns), point=Point(x=3.0, y=x, z=3.0))
     if topic == topics.PATH:
         return Path(header=_header(ns), poses=[_pose(index + k, ns) for k in range(3)])
+    if topic == topics.MARKERS:   # no header of its own: each marker has one
+        sphere = Marker(header=_header(ns), ns='spheres', id=index, type=Marker.SPHERE)
+        sphere.pose = _pose(index, ns).pose
+        return MarkerArray(markers=[sphere])
     if topic == topics.MISSION_STATUS:
         status = DiagnosticStatus(level=DiagnosticStatus.OK, name='mission',
                                   message=f'tick {index}', hardware_id='quad',

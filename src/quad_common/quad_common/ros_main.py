@@ -21,6 +21,7 @@ from typing import Any, Callable
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -31,7 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import at_ticks
-from quad_common.ros_qos import INPUT_QOS, OVERRIDES, LatestResender
+from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor
@@ -63,6 +64,11 @@ class GraphNode(Node):
 
     exit_code: int | None = None
 
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self._catching_up: dict[Any, bool] = {}   # catch-up subscription: its input delivered
+        self.create_timer(0.1, self._end_catch_up, clock=STEADY_CLOCK)
+
     def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
         """``values`` if the message is valid input, the last valid input in place of bad
         content, or None to drop it; a throttled warning says what was rejected."""
@@ -81,27 +87,40 @@ class GraphNode(Node):
         for publisher in self.publishers:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
-    def publisher(self, msg_type: type, topic: str, qos: QoSProfile,
-                  resend_latest: bool = False) -> Any:
-        """A publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters may change.
-
-        ``resend_latest``: a :class:`LatestResender` (the latest message goes out again to a
-        subscription matched later), for what the control loop waits on.
-        """
-        resender = LatestResender() if resend_latest else None
-        publisher = self._overridable('publisher', topic, lambda profile: self.create_publisher(
-            msg_type, topic, profile, qos_overriding_options=OVERRIDES,
-            event_callbacks=resender.events if resender else None), qos)
-        if resender is None:
-            return publisher
-        resender.publisher = publisher
-        return resender
+    def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> Any:
+        """A publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters may change."""
+        return self._overridable('publisher', topic, lambda profile: self.create_publisher(
+            msg_type, topic, profile, qos_overriding_options=OVERRIDES), qos)
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
-                     qos: QoSProfile = INPUT_QOS, **kwargs: Any) -> Any:
-        """A subscription whose QoS ``qos_overrides.<topic>.subscription.*`` may change."""
-        return self._overridable('subscription', topic, lambda profile: self.create_subscription(
-            msg_type, topic, callback, profile, qos_overriding_options=OVERRIDES, **kwargs), qos)
+                     qos: QoSProfile = INPUT_QOS, catch_up: bool = True, **kwargs: Any) -> Any:
+        """A subscription whose QoS ``qos_overrides.<topic>.subscription.*`` may change.
+
+        ``catch_up`` (loop inputs): until this subscription delivers its first message, a
+        second one (CATCH_UP_QOS) takes the latest message a TRANSIENT_LOCAL publisher holds,
+        so a node started after it was published (a restart in flight) still gets the step
+        lockstep waits on. Both call ``callback``: the consumer drops the repeated stamp.
+        """
+        if not catch_up:
+            return self._overridable('subscription', topic, lambda profile: (
+                self.create_subscription(msg_type, topic, callback, profile,
+                                         qos_overriding_options=OVERRIDES, **kwargs)), qos)
+        extra = self.create_subscription(
+            msg_type, topic, callback, CATCH_UP_QOS, event_callbacks=SubscriptionEventCallbacks(
+                incompatible_qos=lambda _: None, use_default_callbacks=False), **kwargs)
+        self._catching_up[extra] = False
+
+        def first(msg: Any) -> None:
+            if extra in self._catching_up:
+                self._catching_up[extra] = True     # the timer ends it (not in a callback)
+            callback(msg)
+        return self.subscription(msg_type, topic, first, qos, catch_up=False, **kwargs)
+
+    def _end_catch_up(self) -> None:
+        for extra, done in list(self._catching_up.items()):
+            if done:
+                del self._catching_up[extra]
+                self.destroy_subscription(extra)
 
     def _overridable(self, role: str, topic: str, create: Callable[[QoSProfile], Any],
                      qos: QoSProfile) -> Any:

@@ -10,8 +10,11 @@ with a history, which matches every subscription. Latched mission data (``/waypo
 ``/waypoints/markers``) is RELIABLE + TRANSIENT_LOCAL depth 1 on both sides, as REP-2003
 does for maps: a viewer that connects later still gets it.
 
-What the late joiner's history gave before (a restarted node got the step the loop was
-waiting on) a volatile subscription does not get; :class:`LatestResender` gives it back.
+What the publishers' history gave a late joiner (a node restarted in flight got the step the
+lockstep loop waits on; a subscription matched just after a first message still got it) a
+volatile subscription does not get: each loop input also has a short-lived CATCH_UP_QOS
+subscription, which takes the latest messages from a TRANSIENT_LOCAL publisher's history
+and ends once the input's own subscription delivers (``GraphNode.subscription``).
 Every publisher and subscription of the graph declares rclpy's ``qos_overrides.<topic>.
 <publisher|subscription>.<history|depth|reliability|durability>`` parameters
 (:data:`OVERRIDES`), the ROS 2 way to change a QoS without code.
@@ -19,10 +22,6 @@ Every publisher and subscription of the graph declares rclpy's ``qos_overrides.<
 
 from __future__ import annotations
 
-from typing import Any
-
-from rclpy.event_handler import PublisherEventCallbacks
-from rclpy.publisher import Publisher
 from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy)
 from rclpy.qos_overriding_options import QoSOverridingOptions
@@ -45,6 +44,12 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 """Both sides of latched data: only the latest value matters (the path, the markers)."""
+
+CATCH_UP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.RELIABLE,
+                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""The catch-up subscription of a loop input: the latest message of a TRANSIENT_LOCAL
+publisher's history (it does not match a volatile publisher, and says nothing about it)."""
 
 RECORDER_DEPTH = 10000
 """The recorder's queue: a busy moment never drops a message."""
@@ -75,30 +80,3 @@ def offered_profile(offered: list[QoSProfile]) -> QoSProfile:
         history=HistoryPolicy.KEEP_LAST, depth=RECORDER_DEPTH,
         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
-
-
-class LatestResender:
-    """Re-sends a publisher's latest message to each subscription that matches after it.
-
-    A node (re)started in flight subscribes after the step the lockstep loop waits on was
-    published; its volatile subscription would never get it, and the loop would stall. On
-    every new match (the publisher's matched event) the latest message goes out again: the
-    newcomer gets it, the others drop the repeated stamp quietly (``InputGate``); a recorder
-    records it twice. Give ``events`` to ``create_publisher``, then set :attr:`publisher`.
-    """
-
-    def __init__(self) -> None:
-        self.publisher: Publisher | None = None
-        self.latest: Any = None
-        self.events = PublisherEventCallbacks(matched=self._on_matched)
-
-    def publish(self, msg: Any) -> None:
-        self.latest = msg
-        self.publisher.publish(msg)
-
-    def _on_matched(self, info: Any) -> None:
-        if info.current_count_change > 0 and self.latest is not None:
-            self.publisher.publish(self.latest)
-
-    def __getattr__(self, name: str) -> Any:   # topic_name, get_subscription_count, ...
-        return getattr(self.publisher, name)

@@ -14,6 +14,7 @@ TWIST = '/quad/twist'
 WIND = '/quad/wind'
 ACTIVE_WAYPOINT = '/waypoints/active'
 PATH = '/waypoints/path'
+MARKERS = '/waypoints/markers'
 MISSION_STATUS = '/mission/status'
 ATTITUDE_SETPOINT = '/guidance/attitude_setpoint'
 THRUST_SETPOINT = '/guidance/thrust_setpoint'
@@ -28,6 +29,7 @@ TOPIC_TYPES: dict[str, str] = {
     WIND: 'geometry_msgs/msg/Vector3Stamped',
     ACTIVE_WAYPOINT: 'geometry_msgs/msg/PointStamped',
     PATH: 'nav_msgs/msg/Path',
+    MARKERS: 'visualization_msgs/msg/MarkerArray',
     MISSION_STATUS: 'diagnostic_msgs/msg/DiagnosticArray',
     ATTITUDE_SETPOINT: 'geometry_msgs/msg/QuaternionStamped',
     THRUST_SETPOINT: 'geometry_msgs/msg/Vector3Stamped',
@@ -42,5 +44,6 @@ RECORDER_READY = '/mcap_recorder/ready'
 records. A lockstep simulator told to wait for it starts only then, so no early message is
 lost to a recorder whose subscriptions matched late. Not part of the recorded contract."""
 
-LATCHED_TOPICS = frozenset({PATH})
-"""Published once, TRANSIENT_LOCAL depth 1: late subscribers get the last message."""
+LATCHED_TOPICS = frozenset({PATH, MARKERS})
+"""Published once or on a change, TRANSIENT_LOCAL depth 1 on both sides (REP-2003's latched
+data): late subscribers get the last message."""

@@ -171,7 +171,7 @@ class McapRecorder(GraphNode):
         self.subscription(
             msg_class, name,
             self._make_callback(resolved, type_name, fmt.has_leading_stamp(type_name)),
-            qos, event_callbacks=events, raw=True)
+            qos, catch_up=False, event_callbacks=events, raw=True)
         self._subscribed.append(resolved)
 
     def _make_callback(self, name: str, type_name: str,

@@ -76,15 +76,14 @@ class QuadSimNode(GraphNode):
         self.stepping_since = 0.0
         self.started = False
         self.clock_pub = self.publisher(ClockMsg, topics.CLOCK, STREAM_QOS)
-        # The state, which the loop waits on: a node (re)started in flight gets the latest.
-        self.pose_pub = self.publisher(PoseStamped, topics.POSE, STREAM_QOS, resend_latest=True)
-        self.twist_pub = self.publisher(TwistStamped, topics.TWIST, STREAM_QOS,
-                                        resend_latest=True)
+        self.pose_pub = self.publisher(PoseStamped, topics.POSE, STREAM_QOS)
+        self.twist_pub = self.publisher(TwistStamped, topics.TWIST, STREAM_QOS)
         self.wind_pub = self.publisher(Vector3Stamped, topics.WIND, STREAM_QOS)
         self.inputs = [self.subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench)]
         self.recorder_ready = not self.run.wait_for_recorder
         if self.run.wait_for_recorder:
-            self.subscription(Bool, topics.RECORDER_READY, self.on_recorder_ready, LATCHED_QOS)
+            self.subscription(Bool, topics.RECORDER_READY, self.on_recorder_ready, LATCHED_QOS,
+                              catch_up=False)
         if self.run.stop_on_mission_complete:
             self.inputs.append(self.subscription(DiagnosticArray, topics.MISSION_STATUS,
                                                  self.on_status))

@@ -73,9 +73,7 @@ class AttitudePdNode(GraphNode):
             'attitude': InputGate(topics.ATTITUDE_SETPOINT, topics.WORLD_FRAME, quaternion=True),
             'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
-        # The simulator waits on the wrench: a simulator (re)started gets the latest.
-        self.wrench_pub = self.publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS,
-                                         resend_latest=True)
+        self.wrench_pub = self.publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
         self.subscription(PoseStamped, topics.POSE, self.on_pose)
         self.subscription(TwistStamped, topics.TWIST, self.on_twist)
         self.subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude)

@@ -55,11 +55,9 @@ class SmcGuidanceNode(GraphNode):
         self.last_tick_wall = 0.0
         self.consumers_heard = False     # setpoint_consumers matched (then never re-checked)
         self.consumers_reported = False
-        # The setpoints, which the PD waits on: a PD (re)started in flight gets the latest.
         self.attitude_pub = self.publisher(QuaternionStamped, topics.ATTITUDE_SETPOINT,
-                                           STREAM_QOS, resend_latest=True)
-        self.thrust_pub = self.publisher(Vector3Stamped, topics.THRUST_SETPOINT, STREAM_QOS,
-                                         resend_latest=True)
+                                           STREAM_QOS)
+        self.thrust_pub = self.publisher(Vector3Stamped, topics.THRUST_SETPOINT, STREAM_QOS)
         self.surface_pub = self.publisher(Vector3Stamped, topics.SLIDING_SURFACE, STREAM_QOS)
         self.input_pub = self.publisher(Vector3Stamped, topics.CONTROL_INPUT, STREAM_QOS)
         self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)

@@ -3,7 +3,9 @@
 Subscribes ``/quad/pose`` and ``/quad/twist``; at each tick (stamp a whole multiple of T) it
 judges that state, then publishes the active waypoint ``/waypoints/active`` and the mission
 status ``/mission/status`` stamped with the state's stamp. ``/waypoints/path`` (the whole
-mission, for RViz and Foxglove) is latched once at start.
+mission, for RViz and Foxglove) is latched once at start, ``/waypoints/markers`` (the
+detection spheres, the active one highlighted) at start and whenever a waypoint is
+detected.
 
 Faults: a pose or twist with NaN/inf, a frame other than ``world`` or a stamp going
 backwards is rejected with a throttled warning (the last valid input stands in for bad
@@ -23,6 +25,7 @@ from nav_msgs.msg import Path
 import numpy as np
 from rclpy.context import Context
 from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
 
 from quad_common import topics
 from quad_common.input_gate import InputGate
@@ -35,6 +38,7 @@ from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
 from waypoint_manager.mission_progress import (
     PROGRESS_FILE, WAYPOINT_NODE_PARAMS, MissionProgress, load_progress)
+from waypoint_manager.waypoint_markers import waypoint_markers
 from waypoint_manager.waypoint_sequence import WaypointConfig, WaypointSequencer
 
 NODE_NAME = 'waypoint_manager_node'
@@ -66,12 +70,12 @@ class WaypointManagerNode(GraphNode):
         self.inputs = StampedInputs(('pose', 'twist'))
         self.gates = {'pose': InputGate(topics.POSE, topics.WORLD_FRAME),
                       'twist': InputGate(topics.TWIST, topics.WORLD_FRAME)}
-        # Per-tick streams the loop waits on: a node (re)started in flight gets the latest.
-        self.active_pub = self.publisher(PointStamped, topics.ACTIVE_WAYPOINT, STREAM_QOS,
-                                         resend_latest=True)
-        self.status_pub = self.publisher(DiagnosticArray, topics.MISSION_STATUS, STREAM_QOS,
-                                         resend_latest=True)
+        # Per-tick streams (TRANSIENT_LOCAL like every publisher here): a node (re)started in
+        # flight catches up on the latest from the history (GraphNode.subscription).
+        self.active_pub = self.publisher(PointStamped, topics.ACTIVE_WAYPOINT, STREAM_QOS)
+        self.status_pub = self.publisher(DiagnosticArray, topics.MISSION_STATUS, STREAM_QOS)
         self.path_pub = self.publisher(Path, topics.PATH, LATCHED_QOS)
+        self.markers_pub = self.publisher(MarkerArray, topics.MARKERS, LATCHED_QOS)
         self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)
         self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
         self.publish_path()
@@ -123,6 +127,14 @@ class WaypointManagerNode(GraphNode):
             pose.pose.orientation.w = 1.0
             path.poses.append(pose)
         self.path_pub.publish(path)
+        self.publish_markers(0)
+
+    def publish_markers(self, t: int) -> None:
+        """The detection spheres as they stand after judging the state stamped ``t`` (ns)."""
+        seq = self.sequencer
+        self.markers_pub.publish(waypoint_markers(
+            seq.config.waypoints, seq.config.detection_radius, seq.active_index,
+            len(seq.detection_ticks), Header(stamp=ros_time(t), frame_id=topics.WORLD_FRAME)))
 
     def on_pose(self, t: int, msg: PoseStamped) -> None:
         self.store('pose', t, msg.header.frame_id, xyz(msg.pose.position))
@@ -149,6 +161,8 @@ class WaypointManagerNode(GraphNode):
         self.inputs.drop_through(t)
         if detected or (self.sequencer.complete and not was_complete):
             self.keep_progress()
+        if detected:
+            self.publish_markers(t)
         stamp = ros_time(t)
         self.active_pub.publish(PointStamped(
             header=Header(stamp=stamp, frame_id=topics.WORLD_FRAME),
