@@ -7,12 +7,17 @@ of the paper, the double integrator of eq. 6 with no disturbance, x_{k+1} = A x_
 (eqs. 8-9, T = 0.1 s), publishing ``/clock``, ``/quad/pose`` and ``/quad/twist`` at the
 guidance ticks only. In lockstep it waits for the setpoints of each tick before it steps, and
 it checks every u_k the guidance publishes against eq. 23 computed here, and every active
-waypoint against eq. 19 computed here.
+waypoint against eq. 19 computed here. The nodes take ``config/external_plant.yaml`` over the
+mission's file, as the README tells a user to.
+
+A BEST_EFFORT state source (as PX4's DDS bridge publishes its odometry) flies the mission in
+real-time mode once the subscriptions are told so by ``qos_overrides`` parameters.
 """
 
 from __future__ import annotations
 
 import os
+import re
 import threading
 import time
 
@@ -23,6 +28,7 @@ from geometry_msgs.msg import (PointStamped, PoseStamped, QuaternionStamped, Twi
 import numpy as np
 import pytest
 import rclpy
+import yaml
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rosgraph_msgs.msg import Clock
@@ -170,12 +176,11 @@ def nodes_under_test(ros_env, ros_executable, repo_root):
     def start(*names: str) -> list[LoggedProcess]:
         packages = {'waypoint_manager_node': 'waypoint_manager',
                     'smc_guidance_node': 'smc_guidance'}
-        for name in names:
+        for name in names:   # external_plant.yaml names this plant the setpoints' consumer
             started.append(LoggedProcess(name, [
-                ros_executable(packages[name], name), '--ros-args', '--params-file',
-                repo_root / 'config/paper_mission.yaml',
-                # the guidance computes a tick once its consumer (this plant) hears it
-                '-p', f'smc_guidance_node:setpoint_consumers:=[{PLANT_NAME}]'], ros_env))
+                ros_executable(packages[name], name), '--ros-args',
+                '--params-file', repo_root / 'config/paper_mission.yaml',
+                '--params-file', repo_root / 'config/external_plant.yaml'], ros_env))
         return started
     yield start
     for process in started:
@@ -249,3 +254,55 @@ def test_single_volatile_state_published_once_reaches_the_waypoint_manager(
         assert (values['active_waypoint'], values['detected']) == ('2', '1'), values
     finally:
         plant.close()
+
+
+BEST_EFFORT_STATE = """    qos_overrides:
+      /quad/pose:
+        publisher: {reliability: best_effort}
+        subscription: {reliability: best_effort}
+      /quad/twist:
+        publisher: {reliability: best_effort}
+        subscription: {reliability: best_effort}
+"""
+"""For the shared section of the mission file: quad_sim_node publishes the state BEST_EFFORT,
+every subscriber (waypoint manager, guidance, PD, recorder) is told to accept it."""
+
+
+def test_best_effort_state_source_flies_the_mission_in_real_time(repo_root, ros_env,
+                                                                 tmp_path):
+    text = (repo_root / 'config/paper_mission.yaml').read_text()
+    shared_end = re.search(r'^    lockstep: .*\n', text, re.MULTILINE).end()
+    config = tmp_path / 'best_effort_state.yaml'
+    config.write_text(text[:shared_end] + BEST_EFFORT_STATE + text[shared_end:])
+    out = tmp_path / 'run'
+    # x1: wall-clock pace, where the setpoint latency stays inside the law's margin (README,
+    # "Real-time mode and latency"); a 33 s mission plus start-up.
+    mission = LoggedProcess('run_mission.sh', [
+        repo_root / 'scripts/run_mission.sh', '--config', config, '--seed', '0',
+        '--out', out, '--realtime', '1'], ros_env)
+    try:
+        status = mission.wait(300)
+    finally:
+        mission.kill()
+    assert status == 0 and 'mission COMPLETED' in mission.log, logs(mission)
+    metadata = yaml.safe_load((out / 'bag/metadata.yaml').read_text())
+    offered = {t['topic_metadata']['name']: t['topic_metadata']['offered_qos_profiles']
+               for t in metadata['rosbag2_bagfile_information']['topics_with_message_count']}
+    for topic in ('/quad/pose', '/quad/twist'):   # the source really was best effort
+        assert [p['reliability'] for p in offered[topic]] == ['best_effort'], offered[topic]
+    assert [p['reliability'] for p in offered['/quad/wind']] == ['reliable']
+
+
+@pytest.mark.parametrize('override, reason', [
+    ('reliability:=sometimes', 'Unexpected QoS override for policy `reliability`'),
+    ('depth:=ten', "expecting type 'INTEGER'")])
+def test_bad_qos_override_is_one_line(ros_env, ros_executable, override, reason):
+    node = LoggedProcess('waypoint_manager_node', [
+        ros_executable('waypoint_manager', 'waypoint_manager_node'), '--ros-args',
+        '-p', f'qos_overrides./quad/pose.subscription.{override}'], ros_env)
+    status = node.wait(30)
+    node.kill()
+    assert status == 2, logs(node)
+    (line,) = [line for line in node.lines if 'error' in line]
+    assert line.startswith('waypoint_manager_node: error: qos_overrides./quad/pose.subscription')
+    assert reason in line and 'Traceback' not in node.log, logs(node)

@@ -66,7 +66,7 @@ class GraphNode(Node):
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
-        self._catching_up: dict[Any, bool] = {}   # catch-up subscription: its input delivered
+        self._catching_up: dict[Any, list[bool]] = {}  # catch-up: [its input delivered]
         self.create_timer(0.1, self._end_catch_up, clock=STEADY_CLOCK)
 
     def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
@@ -99,26 +99,31 @@ class GraphNode(Node):
         ``catch_up`` (loop inputs): until this subscription delivers its first message, a
         second one (CATCH_UP_QOS) takes the latest message a TRANSIENT_LOCAL publisher holds,
         so a node started after it was published (a restart in flight) still gets the step
-        lockstep waits on. Both call ``callback``: the consumer drops the repeated stamp.
+        lockstep waits on. Both call ``callback`` (the consumer drops a repeated stamp) until
+        this one delivers; from then on the catch-up delivers nothing and a timer ends it.
         """
         if not catch_up:
             return self._overridable('subscription', topic, lambda profile: (
                 self.create_subscription(msg_type, topic, callback, profile,
                                          qos_overriding_options=OVERRIDES, **kwargs)), qos)
-        extra = self.create_subscription(
-            msg_type, topic, callback, CATCH_UP_QOS, event_callbacks=SubscriptionEventCallbacks(
-                incompatible_qos=lambda _: None, use_default_callbacks=False), **kwargs)
-        self._catching_up[extra] = False
+        delivered = [False]
 
-        def first(msg: Any) -> None:
-            if extra in self._catching_up:
-                self._catching_up[extra] = True     # the timer ends it (not in a callback)
+        def caught_up(msg: Any) -> None:
+            if not delivered[0]:
+                callback(msg)
+
+        def regular(msg: Any) -> None:
+            delivered[0] = True
             callback(msg)
-        return self.subscription(msg_type, topic, first, qos, catch_up=False, **kwargs)
+        extra = self.create_subscription(
+            msg_type, topic, caught_up, CATCH_UP_QOS, event_callbacks=SubscriptionEventCallbacks(
+                incompatible_qos=lambda _: None, use_default_callbacks=False), **kwargs)
+        self._catching_up[extra] = delivered
+        return self.subscription(msg_type, topic, regular, qos, catch_up=False, **kwargs)
 
     def _end_catch_up(self) -> None:
-        for extra, done in list(self._catching_up.items()):
-            if done:
+        for extra, delivered in list(self._catching_up.items()):
+            if delivered[0]:
                 del self._catching_up[extra]
                 self.destroy_subscription(extra)
 
