@@ -17,6 +17,7 @@ real-time mode once the subscriptions are told so by ``qos_overrides`` parameter
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import re
 import threading
 import time
@@ -31,6 +32,7 @@ import rclpy
 import yaml
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
@@ -81,7 +83,7 @@ def _stamp(ns: int) -> Time:
 class DoubleIntegratorPlant:
     """An rclpy node of its own (own context, the test's domain), default QoS everywhere."""
 
-    def __init__(self, env: dict) -> None:
+    def __init__(self, env: dict, state_qos: QoSProfile | int = 10) -> None:
         self.context = Context()
         saved = os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE')
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = env['ROS_AUTOMATIC_DISCOVERY_RANGE']
@@ -94,9 +96,9 @@ class DoubleIntegratorPlant:
             else:
                 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = saved
         node = self.node
-        self.clock_pub = node.create_publisher(Clock, '/clock', 10)
-        self.pose_pub = node.create_publisher(PoseStamped, '/quad/pose', 10)
-        self.twist_pub = node.create_publisher(TwistStamped, '/quad/twist', 10)
+        self.clock_pub = node.create_publisher(Clock, '/clock', state_qos)
+        self.pose_pub = node.create_publisher(PoseStamped, '/quad/pose', state_qos)
+        self.twist_pub = node.create_publisher(TwistStamped, '/quad/twist', state_qos)
         self.inbox: dict[str, dict[int, object]] = {}
         self.changed = threading.Condition()
         self.subs = {topic: self._collect(cls, topic) for cls, topic in (
@@ -150,6 +152,12 @@ class DoubleIntegratorPlant:
         velocity.x, velocity.y, velocity.z = (float(v) for v in x[3:])
         self.twist_pub.publish(twist)
 
+    def latest(self, topic: str, t: int):
+        """The newest message on ``topic`` stamped ``t`` or earlier, or None."""
+        with self.changed:
+            stamps = [s for s in self.inbox[topic] if s <= t]
+            return self.inbox[topic][max(stamps)] if stamps else None
+
     def wait_for(self, topics: tuple[str, ...], t: int, timeout: float) -> dict | None:
         """The messages stamped ``t`` on every topic of ``topics`` (None after ``timeout``)."""
         deadline = time.monotonic() + timeout
@@ -173,14 +181,15 @@ def nodes_under_test(ros_env, ros_executable, repo_root):
     """``start(*nodes)``: the waypoint manager and/or the guidance with the paper config."""
     started: list[LoggedProcess] = []
 
-    def start(*names: str) -> list[LoggedProcess]:
+    def start(*names: str, plant_file: Path | None = None) -> list[LoggedProcess]:
         packages = {'waypoint_manager_node': 'waypoint_manager',
                     'smc_guidance_node': 'smc_guidance'}
         for name in names:   # external_plant.yaml names this plant the setpoints' consumer
             started.append(LoggedProcess(name, [
                 ros_executable(packages[name], name), '--ros-args',
                 '--params-file', repo_root / 'config/paper_mission.yaml',
-                '--params-file', repo_root / 'config/external_plant.yaml'], ros_env))
+                '--params-file', plant_file or repo_root / 'config/external_plant.yaml'],
+                ros_env))
         return started
     yield start
     for process in started:
@@ -306,3 +315,42 @@ def test_bad_qos_override_is_one_line(ros_env, ros_executable, override, reason)
     (line,) = [line for line in node.lines if 'error' in line]
     assert line.startswith('waypoint_manager_node: error: qos_overrides./quad/pose.subscription')
     assert reason in line and 'Traceback' not in node.log, logs(node)
+
+
+def test_best_effort_plant_in_real_time_completes_the_mission(ros_env, nodes_under_test,
+                                                              repo_root, tmp_path):
+    """The independent plant publishing BEST_EFFORT at wall-clock pace (one tick per 0.1 s
+    of wall time, the latest u_k it holds applied), the nodes told so by the switch that
+    external_plant.yaml documents."""
+    text = (repo_root / 'config/external_plant.yaml').read_text()
+    plant_file = tmp_path / 'best_effort_plant.yaml'
+    assert text.count('reliability: reliable') == 2     # pose and twist subscriptions
+    plant_file.write_text(text.replace('reliability: reliable', 'reliability: best_effort'))
+    processes = nodes_under_test('waypoint_manager_node', 'smc_guidance_node',
+                                 plant_file=plant_file)
+    plant = DoubleIntegratorPlant(ros_env, QoSProfile(
+        depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    try:
+        assert plant.wait_matched(2, GUIDANCE_REPLY + WAYPOINT_REPLY, START_TIMEOUT_S), \
+            f'not matched\n{logs(*processes)}'
+        x, u = np.zeros(6), np.zeros(3)
+        late, complete = 0, False
+        started = time.monotonic()
+        for k in range(MAX_TICKS):
+            plant.publish_state(k * TICK_NS, x)
+            time.sleep(max(0.0, started + (k + 1) * T - time.monotonic()))
+            reply = plant.latest('/guidance/control_input', k * TICK_NS)
+            if reply is not None:
+                u = xyz(reply.vector)
+            late += reply is None or reply.header.stamp.sec * 10**9 \
+                + reply.header.stamp.nanosec != k * TICK_NS
+            status = plant.latest('/mission/status', k * TICK_NS)
+            if status is not None and {kv.key: kv.value for kv in status.status[0].values}[
+                    'complete'] == 'true':
+                complete = True
+                break
+            x = A @ x + B @ u         # eq. 6, the latest u_k held
+        print(f'best-effort plant: {k + 1} ticks, {late} without their own u_k in time')
+        assert complete, f'{late} ticks late\n{logs(*processes)}'
+    finally:
+        plant.close()

@@ -80,3 +80,13 @@ def offered_profile(offered: list[QoSProfile]) -> QoSProfile:
         history=HistoryPolicy.KEEP_LAST, depth=RECORDER_DEPTH,
         reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+
+
+def serves(offered: QoSProfile, requested: QoSProfile) -> bool:
+    """Whether a publisher offering ``offered`` matches a subscription requesting
+    ``requested`` in the two policies the graph sets (DDS's request-offered rule: reliable
+    asks a reliable publisher, transient_local a transient_local one)."""
+    return not ((requested.reliability == ReliabilityPolicy.RELIABLE
+                 and offered.reliability == ReliabilityPolicy.BEST_EFFORT)
+                or (requested.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                    and offered.durability == DurabilityPolicy.VOLATILE))

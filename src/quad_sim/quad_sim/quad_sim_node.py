@@ -33,7 +33,7 @@ from quad_common.input_gate import InputGate
 from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
+from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS, serves
 from quad_sim.plant_params import PlantConfig
 from quad_sim.quadrotor import Quadrotor
 from quad_sim.rotor_allocation import RotorAllocation
@@ -106,16 +106,18 @@ class QuadSimNode(GraphNode):
         if missing:
             return f'nodes not up: {missing}'
         for publisher in (self.clock_pub, self.pose_pub, self.twist_pub, self.wind_pub):
-            seen = self.count_subscribers(publisher.topic_name)
+            # The graph's subscriptions this publisher's QoS can serve (not, e.g., a catch-up
+            # subscription asking transient-local of a best-effort publisher).
+            infos = [info for info in self.get_subscriptions_info_by_topic(publisher.topic_name)
+                     if serves(publisher.qos_profile, info.qos_profile)]
             matched = publisher.get_subscription_count()
-            if matched < seen:
-                return f'{publisher.topic_name}: {matched} of {seen} subscriptions matched'
-        for publisher in (self.pose_pub, self.twist_pub):  # the loop's inputs: volatile, so
-            # every consumer must hear step 0 (the nodes awaited are the state's consumers)
-            subscribers = {info.node_name for info in
-                           self.get_subscriptions_info_by_topic(publisher.topic_name)}
-            deaf = [name for name in self.run.wait_for_nodes if name not in subscribers]
-            if deaf:
+            if matched < len(infos):
+                return f'{publisher.topic_name}: {matched} of {len(infos)} subscriptions matched'
+            # The loop's inputs are volatile, so every consumer must hear step 0 (the nodes
+            # awaited are the state's consumers).
+            deaf = [name for name in self.run.wait_for_nodes
+                    if name not in {info.node_name for info in infos}]
+            if publisher in (self.pose_pub, self.twist_pub) and deaf:
                 return f'{publisher.topic_name}: no subscription of {deaf} yet'
         for subscription in self.inputs:
             if subscription.get_publisher_count() == 0:
