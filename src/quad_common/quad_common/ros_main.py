@@ -40,6 +40,9 @@ except ImportError:  # pragma: no cover - older rclpy
     _Executor = SingleThreadedExecutor
 
 EXIT_CONFIG_ERROR = 2
+CATCH_UP_DELAY_S = 0.5
+"""Wall s a caught-up message waits for the input's own subscription before it is used:
+in flight the state comes every few ms; a stalled lockstep loop waits for ever."""
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 """For wall-clock timers: a node on sim time would not fire a ROS-time timer while sim time
 stands still."""
@@ -55,6 +58,36 @@ class StopRequest:
         self.count += 1
 
 
+class CatchUp:
+    """What a loop input's catch-up subscription holds (GraphNode.subscription).
+
+    It keeps the latest message from a TRANSIENT_LOCAL publisher's history and hands it to
+    the consumer only if the input's own subscription has delivered nothing CATCH_UP_DELAY_S
+    (wall) after it came: a node started after the step lockstep waits on was published gets
+    that step, while a node whose input flows never sees the catch-up (which, with its depth
+    of 1, may skip messages). Once the input's own subscription delivers, it is ended.
+    """
+
+    def __init__(self, callback: Callable[[Any], None]) -> None:
+        self.callback = callback
+        self.delivered = False
+        self.held: Any = None
+        self.since = 0.0
+
+    def hold(self, msg: Any) -> None:
+        if not self.delivered:
+            self.held, self.since = msg, time.monotonic()
+
+    def regular(self, msg: Any) -> None:
+        self.delivered, self.held = True, None
+        self.callback(msg)
+
+    def hand_over(self, now: float) -> None:
+        if self.held is not None and now - self.since >= CATCH_UP_DELAY_S:
+            msg, self.held = self.held, None
+            self.callback(msg)
+
+
 class GraphNode(Node):
     """A node that can end its own spin (``finish``) and flush its publishers on the way out.
 
@@ -66,7 +99,7 @@ class GraphNode(Node):
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
-        self._catching_up: dict[Any, list[bool]] = {}  # catch-up: [its input delivered]
+        self._catching_up: dict[Any, CatchUp] = {}   # catch-up subscription: its state
         self.create_timer(0.1, self._end_catch_up, clock=STEADY_CLOCK)
 
     def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
@@ -99,33 +132,27 @@ class GraphNode(Node):
         ``catch_up`` (loop inputs): until this subscription delivers its first message, a
         second one (CATCH_UP_QOS) takes the latest message a TRANSIENT_LOCAL publisher holds,
         so a node started after it was published (a restart in flight) still gets the step
-        lockstep waits on. Both call ``callback`` (the consumer drops a repeated stamp) until
-        this one delivers; from then on the catch-up delivers nothing and a timer ends it.
+        lockstep waits on (see :class:`CatchUp`).
         """
         if not catch_up:
             return self._overridable('subscription', topic, lambda profile: (
                 self.create_subscription(msg_type, topic, callback, profile,
                                          qos_overriding_options=OVERRIDES, **kwargs)), qos)
-        delivered = [False]
-
-        def caught_up(msg: Any) -> None:
-            if not delivered[0]:
-                callback(msg)
-
-        def regular(msg: Any) -> None:
-            delivered[0] = True
-            callback(msg)
+        catch = CatchUp(callback)
         extra = self.create_subscription(
-            msg_type, topic, caught_up, CATCH_UP_QOS, event_callbacks=SubscriptionEventCallbacks(
+            msg_type, topic, catch.hold, CATCH_UP_QOS, event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=lambda _: None, use_default_callbacks=False), **kwargs)
-        self._catching_up[extra] = delivered
-        return self.subscription(msg_type, topic, regular, qos, catch_up=False, **kwargs)
+        self._catching_up[extra] = catch
+        return self.subscription(msg_type, topic, catch.regular, qos, catch_up=False, **kwargs)
 
     def _end_catch_up(self) -> None:
-        for extra, delivered in list(self._catching_up.items()):
-            if delivered[0]:
+        now = time.monotonic()
+        for extra, catch in list(self._catching_up.items()):
+            if catch.delivered:
                 del self._catching_up[extra]
                 self.destroy_subscription(extra)
+            else:
+                catch.hand_over(now)
 
     def _overridable(self, role: str, topic: str, create: Callable[[QoSProfile], Any],
                      qos: QoSProfile) -> Any:

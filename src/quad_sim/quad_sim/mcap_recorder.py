@@ -61,6 +61,7 @@ DRAIN_QUIET_S = 0.3       # wall s without a message that ends the drain
 DRAIN_MAX_S = 5.0         # wall s after which the drain ends even if messages keep coming
 DISCOVERY_PERIOD_S = 0.5  # wall s between graph checks for topics outside the contract
 READY_CHECK_S = 0.05      # wall s between checks that every topic has a matched publisher
+OFFERED_WAIT_S = 1.0     # wall s the graph may lag a topic's first message
 MIN_CHUNK_SIZE = 1024
 MAX_CHUNK_SIZE = 64 * 1024 * 1024
 
@@ -189,9 +190,7 @@ class McapRecorder(GraphNode):
                 return
             try:
                 if not writer.has_topic(name):
-                    offered = [offered_qos_dict(info.qos_profile)
-                               for info in self.get_publishers_info_by_topic(name)]
-                    writer.add_topic(name, type_name, offered)
+                    writer.add_topic(name, type_name, self._offered(name))
                 writer.write(name, data, stamp)
             except OSError as err:          # disk full, directory removed, ...
                 self.failure = (f'cannot write the bag {writer.mcap_path} '
@@ -201,6 +200,17 @@ class McapRecorder(GraphNode):
                     f'readable up to its last complete chunk')
                 self.finish(1)
         return on_message
+
+    def _offered(self, name: str) -> list[dict[str, Any]]:
+        """The offered QoS of ``name``'s publishers. The graph learns of a publisher in
+        another thread than the one delivering its first message, so on a busy machine it
+        may lag that message: wait for it, at most OFFERED_WAIT_S of wall time."""
+        deadline = time.monotonic() + OFFERED_WAIT_S
+        while True:
+            infos = self.get_publishers_info_by_topic(name)
+            if infos or time.monotonic() > deadline:
+                return [offered_qos_dict(info.qos_profile) for info in infos]
+            time.sleep(0.01)
 
     def _fallback_time_ns(self) -> int:
         if self._latest_clock_ns is not None:
