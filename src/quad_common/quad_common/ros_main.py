@@ -32,7 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import at_ticks
-from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES
+from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, serves
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor
@@ -41,6 +41,8 @@ except ImportError:  # pragma: no cover - older rclpy
 
 EXIT_CONFIG_ERROR = 2
 CATCH_UP_DELAY_S = 0.5
+CATCH_UP_AGAIN_S = 1.0
+"""Wall s a node waits for an input in flight before it catches up again (CatchUp)."""
 """Wall s a caught-up message waits for the input's own subscription before it is used:
 in flight the state comes every few ms; a stalled lockstep loop waits for ever."""
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
@@ -65,11 +67,16 @@ class CatchUp:
     the consumer only if the input's own subscription has delivered nothing CATCH_UP_DELAY_S
     (wall) after it came: a node started after the step lockstep waits on was published gets
     that step, while a node whose input flows never sees the catch-up (which, with its depth
-    of 1, may skip messages). Once the input's own subscription delivers, it is ended.
+    of 1, may skip messages). It waits too until the node's publishers have matched every
+    subscription the graph shows, so that what the node answers reaches the consumers that
+    wait for it. Once the input's own subscription delivers, it is ended. A node that waits
+    in flight (``report_silent_peers``) catches up again: a peer restarted meanwhile answered
+    before this node's volatile subscription had matched it, and only its history has it.
     """
 
     def __init__(self, callback: Callable[[Any], None]) -> None:
         self.callback = callback
+        self.subscription: Any = None
         self.delivered = False
         self.held: Any = None
         self.since = 0.0
@@ -78,12 +85,11 @@ class CatchUp:
         if not self.delivered:
             self.held, self.since = msg, time.monotonic()
 
-    def regular(self, msg: Any) -> None:
-        self.delivered, self.held = True, None
-        self.callback(msg)
+    def due(self, now: float) -> bool:
+        return self.held is not None and now - self.since >= CATCH_UP_DELAY_S
 
-    def hand_over(self, now: float) -> None:
-        if self.held is not None and now - self.since >= CATCH_UP_DELAY_S:
+    def hand_over(self) -> None:
+        if self.held is not None:
             msg, self.held = self.held, None
             self.callback(msg)
 
@@ -99,7 +105,9 @@ class GraphNode(Node):
 
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
-        self._catching_up: dict[Any, CatchUp] = {}   # catch-up subscription: its state
+        self._inputs: list[tuple[type, str, Callable[[Any], None], dict]] = []  # catch_up
+        self._catch_of: dict[int, CatchUp] = {}       # input index: its running catch-up
+        self._outputs: list[Any] = []                 # the publishers made by publisher()
         self.create_timer(0.1, self._end_catch_up, clock=STEADY_CLOCK)
 
     def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
@@ -122,8 +130,18 @@ class GraphNode(Node):
 
     def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> Any:
         """A publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters may change."""
-        return self._overridable('publisher', topic, lambda profile: self.create_publisher(
+        publisher = self._overridable('publisher', topic, lambda profile: self.create_publisher(
             msg_type, topic, profile, qos_overriding_options=OVERRIDES), qos)
+        self._outputs.append(publisher)
+        return publisher
+
+    def outputs_matched(self) -> bool:
+        """Whether every publisher has matched each subscription the graph shows that its
+        QoS can serve."""
+        return all(publisher.get_subscription_count() >= sum(
+            serves(publisher.qos_profile, info.qos_profile)
+            for info in self.get_subscriptions_info_by_topic(publisher.topic_name))
+            for publisher in self._outputs)
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
                      qos: QoSProfile = INPUT_QOS, catch_up: bool = True, **kwargs: Any) -> Any:
@@ -138,21 +156,41 @@ class GraphNode(Node):
             return self._overridable('subscription', topic, lambda profile: (
                 self.create_subscription(msg_type, topic, callback, profile,
                                          qos_overriding_options=OVERRIDES, **kwargs)), qos)
+        index = len(self._inputs)
+        self._inputs.append((msg_type, topic, callback, kwargs))
+        self._start_catch_up(index)
+
+        def regular(msg: Any) -> None:
+            catch = self._catch_of.get(index)
+            if catch is not None:
+                catch.delivered, catch.held = True, None
+            callback(msg)
+        return self.subscription(msg_type, topic, regular, qos, catch_up=False, **kwargs)
+
+    def _start_catch_up(self, index: int) -> None:
+        msg_type, topic, callback, kwargs = self._inputs[index]
         catch = CatchUp(callback)
-        extra = self.create_subscription(
+        catch.subscription = self.create_subscription(
             msg_type, topic, catch.hold, CATCH_UP_QOS, event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=lambda _: None, use_default_callbacks=False), **kwargs)
-        self._catching_up[extra] = catch
-        return self.subscription(msg_type, topic, catch.regular, qos, catch_up=False, **kwargs)
+        self._catch_of[index] = catch
+
+    def catch_up_again(self) -> None:
+        """A catch-up subscription for every input that has none running."""
+        for index in range(len(self._inputs)):
+            if index not in self._catch_of:
+                self._start_catch_up(index)
 
     def _end_catch_up(self) -> None:
         now = time.monotonic()
-        for extra, catch in list(self._catching_up.items()):
+        due = [catch for catch in self._catch_of.values() if catch.due(now)]
+        if due and self.outputs_matched():
+            for catch in due:
+                catch.hand_over()
+        for index, catch in list(self._catch_of.items()):
             if catch.delivered:
-                del self._catching_up[extra]
-                self.destroy_subscription(extra)
-            else:
-                catch.hand_over(now)
+                del self._catch_of[index]
+                self.destroy_subscription(catch.subscription)
 
     def _overridable(self, role: str, topic: str, create: Callable[[QoSProfile], Any],
                      qos: QoSProfile) -> Any:
@@ -183,6 +221,8 @@ class GraphNode(Node):
                 return
             since, text = waiting
             now, timeout = time.monotonic(), timeout_s()
+            if now - since >= CATCH_UP_AGAIN_S:
+                self.catch_up_again()
             if now - since >= timeout and now - last_report[0] >= timeout:
                 last_report[0] = now
                 self.get_logger().error(f'{text} (waited {now - since:.0f} s of wall time)')

@@ -13,8 +13,9 @@ does for maps: a viewer that connects later still gets it.
 What the publishers' history gave a late joiner (a node restarted in flight got the step the
 lockstep loop waits on; a subscription matched just after a first message still got it) a
 volatile subscription does not get: each loop input also has a short-lived CATCH_UP_QOS
-subscription, which takes the latest messages from a TRANSIENT_LOCAL publisher's history
-and ends once the input's own subscription delivers (``GraphNode.subscription``).
+subscription, which holds the latest message of a TRANSIENT_LOCAL publisher's history, hands
+it over only when the input's own subscription stays silent, and ends once that one delivers
+(``ros_main.CatchUp``).
 Every publisher and subscription of the graph declares rclpy's ``qos_overrides.<topic>.
 <publisher|subscription>.<history|depth|reliability|durability>`` parameters
 (:data:`OVERRIDES`), the ROS 2 way to change a QoS without code.
