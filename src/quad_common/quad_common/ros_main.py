@@ -12,6 +12,7 @@ and exit status 2, no traceback. A node ends the spin itself with :meth:`GraphNo
 
 from __future__ import annotations
 
+import copy
 import signal
 import sys
 import time
@@ -20,14 +21,18 @@ from typing import Any, Callable
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
+from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
+from rclpy.qos_overriding_options import InvalidQosOverridesError
 from rclpy.signals import SignalHandlerOptions
 
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import at_ticks
-from quad_common.ros_qos import INPUT_QOS
+from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, serves
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor
@@ -35,6 +40,11 @@ except ImportError:  # pragma: no cover - older rclpy
     _Executor = SingleThreadedExecutor
 
 EXIT_CONFIG_ERROR = 2
+CATCH_UP_DELAY_S = 0.5
+CATCH_UP_AGAIN_S = 1.0
+"""Wall s a node waits for an input in flight before it catches up again (CatchUp)."""
+"""Wall s a caught-up message waits for the input's own subscription before it is used:
+in flight the state comes every few ms; a stalled lockstep loop waits for ever."""
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 """For wall-clock timers: a node on sim time would not fire a ROS-time timer while sim time
 stands still."""
@@ -50,6 +60,40 @@ class StopRequest:
         self.count += 1
 
 
+class CatchUp:
+    """What a loop input's catch-up subscription holds (GraphNode.subscription).
+
+    It keeps the latest message from a TRANSIENT_LOCAL publisher's history and hands it to
+    the consumer only if the input's own subscription has delivered nothing CATCH_UP_DELAY_S
+    (wall) after it came: a node started after the step lockstep waits on was published gets
+    that step, while a node whose input flows never sees the catch-up (which, with its depth
+    of 1, may skip messages). It waits too until the node's publishers have matched every
+    subscription the graph shows, so that what the node answers reaches the consumers that
+    wait for it. Once the input's own subscription delivers, it is ended. A node that waits
+    in flight (``report_silent_peers``) catches up again: a peer restarted meanwhile answered
+    before this node's volatile subscription had matched it, and only its history has it.
+    """
+
+    def __init__(self, callback: Callable[[Any], None]) -> None:
+        self.callback = callback
+        self.subscription: Any = None
+        self.delivered = False
+        self.held: Any = None
+        self.since = 0.0
+
+    def hold(self, msg: Any) -> None:
+        if not self.delivered:
+            self.held, self.since = msg, time.monotonic()
+
+    def due(self, now: float) -> bool:
+        return self.held is not None and now - self.since >= CATCH_UP_DELAY_S
+
+    def hand_over(self) -> None:
+        if self.held is not None:
+            msg, self.held = self.held, None
+            self.callback(msg)
+
+
 class GraphNode(Node):
     """A node that can end its own spin (``finish``) and flush its publishers on the way out.
 
@@ -58,6 +102,13 @@ class GraphNode(Node):
     """
 
     exit_code: int | None = None
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self._inputs: list[tuple[type, str, Callable[[Any], None], dict]] = []  # catch_up
+        self._catch_of: dict[int, CatchUp] = {}       # input index: its running catch-up
+        self._outputs: list[Any] = []                 # the publishers made by publisher()
+        self.create_timer(0.1, self._end_catch_up, clock=STEADY_CLOCK)
 
     def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
         """``values`` if the message is valid input, the last valid input in place of bad
@@ -77,6 +128,83 @@ class GraphNode(Node):
         for publisher in self.publishers:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
+    def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> Any:
+        """A publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters may change."""
+        publisher = self._overridable('publisher', topic, lambda profile: self.create_publisher(
+            msg_type, topic, profile, qos_overriding_options=OVERRIDES), qos)
+        self._outputs.append(publisher)
+        return publisher
+
+    def outputs_matched(self) -> bool:
+        """Whether every publisher has matched each subscription the graph shows that its
+        QoS can serve."""
+        return all(publisher.get_subscription_count() >= sum(
+            serves(publisher.qos_profile, info.qos_profile)
+            for info in self.get_subscriptions_info_by_topic(publisher.topic_name))
+            for publisher in self._outputs)
+
+    def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
+                     qos: QoSProfile = INPUT_QOS, catch_up: bool = True, **kwargs: Any) -> Any:
+        """A subscription whose QoS ``qos_overrides.<topic>.subscription.*`` may change.
+
+        ``catch_up`` (loop inputs): until this subscription delivers its first message, a
+        second one (CATCH_UP_QOS) takes the latest message a TRANSIENT_LOCAL publisher holds,
+        so a node started after it was published (a restart in flight) still gets the step
+        lockstep waits on (see :class:`CatchUp`).
+        """
+        if not catch_up:
+            return self._overridable('subscription', topic, lambda profile: (
+                self.create_subscription(msg_type, topic, callback, profile,
+                                         qos_overriding_options=OVERRIDES, **kwargs)), qos)
+        index = len(self._inputs)
+        self._inputs.append((msg_type, topic, callback, kwargs))
+        self._start_catch_up(index)
+
+        def regular(msg: Any) -> None:
+            catch = self._catch_of.get(index)
+            if catch is not None:
+                catch.delivered, catch.held = True, None
+            callback(msg)
+        return self.subscription(msg_type, topic, regular, qos, catch_up=False, **kwargs)
+
+    def _start_catch_up(self, index: int) -> None:
+        msg_type, topic, callback, kwargs = self._inputs[index]
+        catch = CatchUp(callback)
+        catch.subscription = self.create_subscription(
+            msg_type, topic, catch.hold, CATCH_UP_QOS, event_callbacks=SubscriptionEventCallbacks(
+                incompatible_qos=lambda _: None, use_default_callbacks=False), **kwargs)
+        self._catch_of[index] = catch
+
+    def catch_up_again(self) -> None:
+        """A catch-up subscription for every input that has none running."""
+        for index in range(len(self._inputs)):
+            if index not in self._catch_of:
+                self._start_catch_up(index)
+
+    def _end_catch_up(self) -> None:
+        now = time.monotonic()
+        due = [catch for catch in self._catch_of.values() if catch.due(now)]
+        if due and self.outputs_matched():
+            for catch in due:
+                catch.hand_over()
+        for index, catch in list(self._catch_of.items()):
+            if catch.delivered:
+                del self._catch_of[index]
+                self.destroy_subscription(catch.subscription)
+
+    def _overridable(self, role: str, topic: str, create: Callable[[QoSProfile], Any],
+                     qos: QoSProfile) -> Any:
+        """``create(a copy of qos)`` (rclpy overrides the profile in place); a bad override
+        is a user mistake: one line naming the parameter."""
+        try:
+            return create(copy.copy(qos))
+        except (RuntimeError, ValueError, InvalidParameterTypeException,
+                InvalidQosOverridesError) as err:
+            name = f'qos_overrides.{self.resolve_topic_name(topic)}.{role}'
+            raise ConfigError(f'{name}: {str(err).splitlines()[0]} (expected history '
+                              f'keep_last/keep_all, depth >= 0, reliability reliable/'
+                              f'best_effort, durability volatile/transient_local)') from None
+
     def report_silent_peers(self, timeout_s: Callable[[], float],
                             awaited: Callable[[], tuple[float, str] | None]) -> None:
         """Name what the node waits for, once every ``timeout_s()`` of wall time it stays missing.
@@ -93,6 +221,8 @@ class GraphNode(Node):
                 return
             since, text = waiting
             now, timeout = time.monotonic(), timeout_s()
+            if now - since >= CATCH_UP_AGAIN_S:
+                self.catch_up_again()
             if now - since >= timeout and now - last_report[0] >= timeout:
                 last_report[0] = now
                 self.get_logger().error(f'{text} (waited {now - since:.0f} s of wall time)')
@@ -105,9 +235,8 @@ class GraphNode(Node):
         Raw subscription: the stamp is read from the bytes and only tick messages are
         deserialized (``ros_conversions.at_ticks``); ticks follow ``self.period_ns`` (ns).
         """
-        self.create_subscription(msg_type, topic,
-                                 at_ticks(msg_type, lambda: self.period_ns, callback),
-                                 INPUT_QOS, raw=True)
+        self.subscription(msg_type, topic, at_ticks(msg_type, lambda: self.period_ns, callback),
+                          INPUT_QOS, raw=True)
 
     def wind_down(self, executor: Executor, stop: StopRequest) -> None:
         """Called once the spin has ended normally; the default does nothing."""
