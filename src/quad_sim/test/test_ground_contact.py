@@ -77,6 +77,21 @@ def test_thrust_above_weight_lifts_it_off(paper_values):
     assert quad.position[2] > 0.1 and quad.velocity[2] > 0.0
 
 
+def test_a_2_kg_vehicle_stays_down_under_the_thrust_that_lifts_1_kg(paper_values):
+    # k_f (2 * 330^2 + 2 * 310^2) = 12.83 N would lift Table 1's 1 kg (9.81 N) but not 2 kg
+    # (m g = 19.62 N); rotors 1, 3 faster than 2, 4 make a yaw torque that a held vehicle
+    # (ground friction) does not follow
+    config = PlantConfig.from_params({**paper_values, 'mass': 2.0})
+    quad = Quadrotor(config)
+    start = quad.quaternion
+    quad.advance(np.array([330.0, 310.0, 330.0, 310.0]), ZERO3, 500 * MS)
+    assert quad.on_ground
+    np.testing.assert_array_equal(quad.position, config.initial_position)
+    np.testing.assert_array_equal(quad.quaternion, start)
+    np.testing.assert_array_equal(quad.velocity, ZERO3)
+    np.testing.assert_array_equal(quad.body_rates, ZERO3)
+
+
 def test_zero_duration_changes_nothing(paper_values):
     quad = Quadrotor(PlantConfig.from_params(paper_values))
     quad.advance(np.full(4, 500.0), ZERO3, 0)

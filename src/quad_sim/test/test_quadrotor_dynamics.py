@@ -94,6 +94,32 @@ def test_free_fall_follows_constant_gravity(paper_values):
     np.testing.assert_array_equal(quad.body_rates, ZERO3)
 
 
+def test_a_2_kg_vehicle_hovers_at_its_weight_and_falls_at_g(paper_values):
+    """Eq. 1 with m = 2 kg (every other test flies Table 1's m = 1 kg, where / m is silent)."""
+    config = aloft(paper_values, mass=2.0)
+    assert (config.gravity, config.thrust_coefficient) == (9.81, 3.13e-5)  # the hand numbers
+    constants = DynamicsConstants.from_config(config)
+    state = initial_state(config)
+    # hover: 4 k_f w^2 = m g = 19.62 N, so w^2 = 19.62 / (4 * 3.13e-5) = 156709.3 (w = 395.9)
+    hover = math.sqrt(19.62 / 1.252e-4)
+    state[ROTOR_SPEEDS] = hover
+    derivative = state_derivative(state, np.full(4, hover), ZERO3, constants)
+    # the thrust sums to m g up to a few ulps of 19.62 N, / m: ~1e-15 m/s^2
+    np.testing.assert_allclose(derivative, 0.0, atol=1e-12)
+    # 9.81 N of thrust (1 kg's weight) and F_G^d = [0.5, -1, 0] N on 2 kg:
+    # r_ddot = ([0.5, -1, 9.81]) / 2 + [0, 0, -9.81] = [0.25, -0.5, -4.905] m/s^2
+    half = math.sqrt(9.81 / 1.252e-4)
+    state[ROTOR_SPEEDS] = half
+    derivative = state_derivative(state, np.full(4, half), np.array([0.5, -1.0, 0.0]), constants)
+    # 1e-12 relative: the four k_f w^2 rounded once each
+    np.testing.assert_allclose(derivative[VELOCITY], [0.25, -0.5, -4.905], rtol=1e-12)
+    # motors off: free fall at g, whatever the mass (RK4 exact for a quadratic, as above)
+    quad = Quadrotor(config)
+    quad.advance(ZERO4, ZERO3, 1_000_000_000)
+    np.testing.assert_allclose(quad.position, [1.0, -2.0, 100.0 - 4.905], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(quad.velocity, [0.0, 0.0, -9.81], rtol=0, atol=1e-9)
+
+
 def test_motor_step_response_is_first_order_lag(paper_values):
     config = aloft(paper_values)
     quad = Quadrotor(config)

@@ -82,6 +82,19 @@ def test_first_takeoff_command_by_hand():
                                rtol=1e-12)
 
 
+def test_control_input_with_asymmetric_disturbance_bounds_by_hand():
+    # Eq. 23 with d_0 != 0. sigma^T A = [I3, (1 + T) I3], so with x = [1, 0, 2, 0.5, 0, -1]:
+    # sigma^T A x = [1 + 0.55, 0, 2 - 1.1] = [1.55, 0, 0.9]; sigma^T x_bar_{k+1} = w = [2, 0, 3];
+    # rhs = s_bar - [1.55, 0, 0.9] + [2, 0, 3] - d_0 = [0.74, 0.02, 1.895]; sigma^T B = 0.105 I3.
+    model = DiscreteModel.zoh(0.1)
+    x = np.array([1.0, 0.0, 2.0, 0.5, 0.0, -1.0])
+    s_bar_next = np.array([0.3, 0.0, -0.2])
+    d_0 = np.array([0.01, -0.02, 0.005])
+    u = control_input(model, x, reference_state([2.0, 0.0, 3.0]), s_bar_next, d_0)
+    # 1e-12: the O(1) terms of the bracket are each rounded once before the division
+    np.testing.assert_allclose(u, np.array([0.74, 0.02, 1.895]) / 0.105, rtol=1e-12)
+
+
 def test_condition_22_verdicts():
     delta = np.array([0.021, 0.021, 0.01575])
     verdicts = check_condition_22(np.array([3.0, 0.0, -0.5]), np.array([60, 60, 60]), delta)

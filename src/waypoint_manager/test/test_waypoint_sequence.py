@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from quad_common.params import ConfigError
-from waypoint_manager.waypoint_sequence import WaypointConfig, WaypointSequencer
+from waypoint_manager.waypoint_sequence import (
+    WaypointConfig, WaypointSequencer, WaypointSequencerBatch, in_detection_sphere)
 
 STILL = np.zeros(3)
 
@@ -28,9 +29,26 @@ def test_switches_on_entering_the_sphere_and_records_k_j():
     seq = sequencer([[0, 0, 3], [3, 0, 3]])
     assert not seq.judge(0, np.array([0.0, 0.0, 2.4]), STILL)  # 0.6 m away
     assert seq.active_index == 0
-    assert seq.judge(7, np.array([0.0, 0.3, 2.6]), STILL)      # exactly 0.5 m: inside
+    assert seq.judge(7, np.array([0.0, 0.3, 2.6]), STILL)      # 0.5 m (0.4999999999999999)
     assert seq.active_index == 1 and seq.detection_ticks == [7]
     np.testing.assert_array_equal(seq.active_waypoint, [3, 0, 3])
+
+
+@pytest.mark.parametrize('offset', [[0.5, 0.0, 0.0], [0.0, -0.5, 0.0], [0.0, 0.0, 0.5]])
+def test_a_point_exactly_lambda_away_is_detected_eq_19_closed_ball(offset):
+    # 3.0 + 0.5 and 3.0 - 0.5 are exact in binary, and so is sqrt(0.5**2) = 0.5 = lambda:
+    # the point lies on the sphere itself, which the closed ball of eq. 19 includes.
+    waypoint = np.array([3.0, 3.0, 3.0])
+    on_sphere = waypoint + np.array(offset)
+    assert float(np.linalg.norm(on_sphere - waypoint)) == 0.5
+    assert in_detection_sphere(on_sphere, waypoint, 0.5)
+    just_outside = np.nextafter(on_sphere, waypoint + 2.0 * np.array(offset))
+    assert not in_detection_sphere(just_outside, waypoint, 0.5)
+    seq = sequencer([waypoint, [6.0, 3.0, 3.0]])
+    assert seq.judge(4, on_sphere, STILL) and seq.detection_ticks == [4]
+    batch = WaypointSequencerBatch(seq.config, 2)
+    detected = batch.judge(4, np.vstack([on_sphere, just_outside]), np.zeros((2, 3)))
+    np.testing.assert_array_equal(detected, [True, False])
 
 
 def test_one_switch_per_tick_even_when_spheres_overlap():
