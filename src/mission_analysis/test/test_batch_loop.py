@@ -130,6 +130,33 @@ def test_the_guidance_hook_takes_a_law_that_returns_only_a_force():
 
 # --- metrics -----------------------------------------------------------------------------
 
+def distance_to_segment(r: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Oracle, independent of ``segment_distance``: the nearer end when the foot of the
+    perpendicular falls outside a..b, else the perpendicular |(r - a) x (b - a)| / |b - a|."""
+    ab, ar = b - a, r - a
+    if ar @ ab <= 0.0:
+        return math.dist(r, a)
+    if (r - b) @ ab >= 0.0:
+        return math.dist(r, b)
+    return float(np.linalg.norm(np.cross(ar, ab)) / np.linalg.norm(ab))
+
+
+@pytest.mark.parametrize('point, expected', [
+    ([1.0, 3.0, 0.0], 3.0),     # beside the segment: the perpendicular
+    ([-3.0, 4.0, 0.0], 5.0),    # before its start: 3-4-5 to (0, 0, 0)
+    ([5.0, 0.0, 4.0], 5.0),     # beyond its end: 3-4-5 to (2, 0, 0)
+    ([2.0, 0.0, 0.0], 0.0),     # its end itself
+])
+def test_segment_distance_by_hand(point, expected):
+    start, end = np.array([0.0, 0.0, 0.0]), np.array([2.0, 0.0, 0.0])
+    point = np.array(point)
+    got = segment_distance(point, start, end - start, 4.0)
+    assert got == expected          # every step is exact in binary for these numbers
+    assert distance_to_segment(point, start, end) == expected
+    batch = segment_distance(np.array([point, point]), start, end - start, 4.0)
+    np.testing.assert_array_equal(batch, [expected, expected])
+
+
 def direct_metrics(mission: MissionConfig, single: ClosedLoop) -> dict:
     """The batch_loop docstring's definitions, evaluated loop by loop on one flight."""
     h = single.history.arrays()
@@ -142,11 +169,8 @@ def direct_metrics(mission: MissionConfig, single: ClosedLoop) -> dict:
     positions = h['step_position']
     cross, nearest = [], []
     for r, j in zip(positions, active):
-        cross.append(segment_distance(r, ends[j], ends[j + 1] - ends[j],
-                                      float((ends[j + 1] - ends[j]) @ (ends[j + 1] - ends[j]))))
-        nearest.append(min(float(segment_distance(r, ends[m], ends[m + 1] - ends[m],
-                                                  float(np.sum((ends[m + 1] - ends[m]) ** 2))))
-                           for m in range(len(w))))
+        cross.append(distance_to_segment(r, ends[j], ends[j + 1]))
+        nearest.append(min(distance_to_segment(r, ends[m], ends[m + 1]) for m in range(len(w))))
     detections = single.sequencer.detection_ticks
     overshoot = []
     for j, k_j in enumerate(detections):
@@ -191,7 +215,8 @@ def test_batch_metrics_equal_a_direct_computation_from_the_single_history(paper_
     for i, seed in enumerate(PAPER_SEEDS):
         expected = direct_metrics(mission, singles[seed])
         for name, value in expected.items():
-            # 1e-12: the same quantities summed in another order (RMS, effort, variation)
+            # 1e-12: the same quantities summed in another order (RMS, effort, variation), the
+            # distances by another formula (the cross-product oracle)
             np.testing.assert_allclose(results[name][i], value, rtol=1e-12, atol=1e-12,
                                        err_msg=f'{name}, seed {seed}')
     assert results['completed'].all()
