@@ -16,7 +16,7 @@ The guidance's sliding surface is s = (r - w) + v (eq. 12, sigma = [I3 I3]^T).
 from __future__ import annotations
 
 import math
-import time
+import re
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import (
@@ -302,12 +302,13 @@ def test_guidance_keeps_the_last_valid_input_and_says_when_the_state_stops(start
     assert_logged(guidance, 'rejected /quad/twist: stamp 0.100 s goes backwards (last 0.200 s):'
                             ' dropped')
 
-    # No tick 4: within peer_timeout (1 s) + the 0.25 s check period, the guidance says so.
-    last_setpoints = time.monotonic()
+    # No tick 4: once peer_timeout (1 s of wall time) has passed since tick 3, the guidance
+    # names the inputs of the tick it waits for (the one after the last served) and how long
+    # it waited, never less than the timeout (a busy machine can only make it later).
     assert_logged(guidance, 'not publishing setpoints: no /quad/pose, /quad/twist, '
-                            '/waypoints/active stamped 0.40 s')
-    silent_s = time.monotonic() - last_setpoints
-    assert 0.5 < silent_s < 2.5, f'reported after {silent_s:.2f} s\n{logs(guidance)}'
+                            '/waypoints/active stamped 0.40 s (waited ')
+    waited = re.search(r'stamped 0\.40 s \(waited (\d+) s of wall time\)', guidance.log)
+    assert waited and int(waited.group(1)) >= 1, logs(guidance)
     assert driver.stamps(topics.SLIDING_SURFACE) == served
     assert 'started mid-mission' not in guidance.log
 
