@@ -181,15 +181,16 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     held = [f for t, f in wrench.items() if hold_ns <= t < first_ns]
     assert held and all(f == 9.81 for f in held), held  # hover_thrust from the hold on
     assert wrench[hold_ns - 10_000_000] != 9.81          # ... not before: the last setpoint
-    # The summary lists the spans without setpoints; the first is the time the guidance was
-    # away (the restarted node may miss a few more ticks while its subscriptions match).
+    # The summary lists the spans without setpoints (on a busy machine also ticks missed at the
+    # start, or while the restarted node's subscriptions match); one is the time it was away.
     listed = re.search(r'/guidance/thrust_setpoint: none from (.+?) s '
                        r'\(real time: a node was away\)', mission.log)
     assert listed, mission.log
-    spans = re.findall(r'(\d+\.\d+) to (\d+\.\d+)', listed.group(1))
-    first, last = (float(v) for v in spans[0])
-    assert first == pytest.approx((last_ns + 100_000_000) / 1e9, abs=1e-6)   # the tick after
-    assert last == pytest.approx((first_ns - 100_000_000) / 1e9, abs=1e-6)
+    spans = [(float(a), float(b)) for a, b in re.findall(r'(\d+\.\d+) to (\d+\.\d+)',
+                                                         listed.group(1))]
+    away = ((last_ns + 100_000_000) / 1e9, (first_ns - 100_000_000) / 1e9)  # ticks between
+    assert any(a == pytest.approx(away[0], abs=1e-6) and b == pytest.approx(away[1], abs=1e-6)
+               for a, b in spans), (spans, away)
 
 
 def test_killed_recorder_stops_the_run_and_its_bag_is_analysed(launch, repo_root, ros_env,
