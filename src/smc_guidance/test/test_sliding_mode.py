@@ -1,5 +1,7 @@
 """Known answers for the SMC law of Section 3 (eqs. 6-23), hand-derived from the paper."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -100,6 +102,9 @@ def test_condition_22_verdicts():
     verdicts = check_condition_22(np.array([3.0, 0.0, -0.5]), np.array([60, 60, 60]), delta)
     # 3 / 0.042 = 71.4 > 60; s0 = 0 is not applicable; 0.5 / 0.0315 = 15.9 < 60.
     assert verdicts == (Condition22.SATISFIED, Condition22.NOT_APPLICABLE, Condition22.VIOLATED)
+    # delta_d = 1 m: 3 / 2 = 1.5 < 60 violates it too (only delta_d = 0 is special)
+    assert check_condition_22(np.array([3.0, 3.0, 3.0]), np.array([60, 60, 60]),
+                              np.ones(3)) == (Condition22.VIOLATED,) * 3
     # No disturbance on an axis: any tau converges.
     assert check_condition_22(np.array([1.0, 1, 1]), np.array([9, 9, 9]),
                               np.zeros(3)) == (Condition22.SATISFIED,) * 3
@@ -144,3 +149,12 @@ def test_new_waypoint_starts_new_reaching_phase():
     guidance.restart()
     again = guidance.update(3, np.zeros(3), np.zeros(3), np.array([3.0, 0.0, 3.0]))
     assert again.new_phase.k_start == 3 and len(guidance.phases) == 3
+
+
+def test_model_and_bounds_are_frozen():
+    model = DiscreteModel.zoh(0.1)
+    bounds = DisturbanceBounds.from_forces(-np.ones(3), np.ones(3), 1.0, model)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        model.sampling_time = 0.2
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        bounds.d_0 = np.ones(3)

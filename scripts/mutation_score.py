@@ -1,0 +1,204 @@
+#!/usr/bin/env python3
+"""Mutation score of the numeric cores (a benchmark that prints figures, not a CI test).
+
+    source scripts/setup_env.sh && python scripts/mutation_score.py [MODULE ...] [--list]
+
+For each module (default: all of MODULES; names as in ``--list``, e.g. ``sliding_mode``) the
+mutation tool cosmic-ray (pinned in requirements-mutation.txt, pip-installed into .venv by
+this script when missing) changes one operator, number, comparison or constant of the source
+at a time and runs that module's package unit tests (``pytest -x src/<package>/test``) on the
+changed copy; a mutant is killed when the tests fail (or run over the time limit: three times
+the unmutated run, at least 20 s). It prints per module the mutants, killed, survived and the
+score killed / (killed + survived), then every survivor (line, operator, diff).
+
+It works on a copy of src/ and config/ in a temporary folder, put first on PYTHONPATH, so the
+worktree and the colcon install are never changed, even when the run is interrupted.
+Operators left out (EXCLUDED_OPERATORS) are ones that turn float arithmetic into an integer-only
+operator (``a * b`` -> ``a >> b``, ``a % b``, ...), which fail with a TypeError on the first
+call; the README's "Mutation score" section gives the last figures and the equivalent mutants.
+A module takes minutes (mutants x test run): time one before running them all.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.metadata
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+REQUIREMENTS = ROOT / 'requirements-mutation.txt'
+PACKAGES = ('quad_common', 'quad_sim', 'smc_guidance', 'waypoint_manager', 'mission_analysis')
+MODULES = {
+    'sliding_mode': 'smc_guidance/smc_guidance/sliding_mode.py',
+    'guidance_law': 'smc_guidance/smc_guidance/guidance_law.py',
+    'thrust_attitude': 'smc_guidance/smc_guidance/thrust_attitude.py',
+    'attitude_pd': 'smc_guidance/smc_guidance/attitude_pd.py',
+    'quadrotor': 'quad_sim/quad_sim/quadrotor.py',
+    'rotor_allocation': 'quad_sim/quad_sim/rotor_allocation.py',
+    'wind': 'quad_sim/quad_sim/wind.py',
+    'waypoint_sequence': 'waypoint_manager/waypoint_manager/waypoint_sequence.py',
+    'path_metrics': 'mission_analysis/mission_analysis/path_metrics.py',
+    'control_metrics': 'mission_analysis/mission_analysis/control_metrics.py',
+    'metrics': 'mission_analysis/mission_analysis/metrics.py',
+}
+"""Module name -> path under src/; the first folder is the package whose unit tests run."""
+
+_ARITHMETIC = '(Add|Sub|Mul|Div|Pow|FloorDiv|Mod)'
+EXCLUDED_OPERATORS = (
+    f'core/ReplaceBinaryOperator_{_ARITHMETIC}_(FloorDiv|Mod|RShift|LShift|BitOr|BitAnd|BitXor)$',
+)
+MIN_TIMEOUT_S = 20.0
+
+
+def _pinned_version() -> str:
+    for line in REQUIREMENTS.read_text().splitlines():
+        if line.startswith('cosmic-ray=='):
+            return line.split('==', 1)[1].strip()
+    raise SystemExit(f'mutation_score: {REQUIREMENTS.name}: expected a cosmic-ray== pin')
+
+
+def _ensure_tool() -> None:
+    """pip-install requirements-mutation.txt into .venv unless the pinned cosmic-ray is there."""
+    if Path(sys.prefix).resolve() != (ROOT / '.venv').resolve():
+        raise SystemExit('mutation_score: run it with .venv\'s Python: '
+                         'source scripts/setup_env.sh first')
+    try:
+        if importlib.metadata.version('cosmic-ray') == _pinned_version():
+            return
+    except importlib.metadata.PackageNotFoundError:
+        pass
+    print(f'mutation_score: installing {REQUIREMENTS.name} into .venv', flush=True)
+    subprocess.run([sys.executable, '-m', 'pip', 'install', '--quiet',
+                    '--disable-pip-version-check', '-r', str(REQUIREMENTS)], check=True)
+
+
+def _copy_tree(work: Path) -> dict[str, str]:
+    """src/ and config/ copied into ``work``; returns the environment that imports the copy."""
+    ignore = shutil.ignore_patterns('__pycache__', '*.egg-info', '.pytest_cache', '.hypothesis')
+    shutil.copytree(ROOT / 'src', work / 'src', ignore=ignore)
+    shutil.copytree(ROOT / 'config', work / 'config', ignore=ignore)
+    env = dict(os.environ)
+    paths = [str(work / 'src' / p) for p in PACKAGES]
+    env['PYTHONPATH'] = os.pathsep.join(paths + [p for p in [env.get('PYTHONPATH')] if p])
+    env['PYTHONDONTWRITEBYTECODE'] = '1'
+    return env
+
+
+def _test_command(package: str) -> list[str]:
+    return [sys.executable, '-m', 'pytest', '-x', '-q', '-p', 'no:cacheprovider',
+            f'src/{package}/test']
+
+
+def _baseline(work: Path, env: dict[str, str], package: str, module: Path) -> float:
+    """Seconds of one unmutated test run; exits if it fails or imports another copy."""
+    where = subprocess.run(
+        [sys.executable, '-c', f'import {package}; print({package}.__file__)'],
+        cwd=work, env=env, capture_output=True, text=True, check=True).stdout.strip()
+    if not Path(where).resolve().is_relative_to(module.parents[1].resolve()):
+        raise SystemExit(f'mutation_score: {package} imports from {where}, not the copy')
+    start = time.monotonic()
+    run = subprocess.run(_test_command(package), cwd=work, env=env, capture_output=True,
+                         text=True)
+    if run.returncode != 0:
+        sys.stdout.write(run.stdout[-3000:])
+        raise SystemExit(f'mutation_score: the unmutated {package} tests fail')
+    return time.monotonic() - start
+
+
+def _config(path: Path, module: Path, package: str, timeout: float) -> None:
+    command = ' '.join(_test_command(package))
+    excluded = ', '.join(f"'{e}'" for e in EXCLUDED_OPERATORS)
+    path.write_text(f"""[cosmic-ray]
+module-path = '{module}'
+timeout = {timeout:.1f}
+excluded-modules = []
+test-command = '{command}'
+
+[cosmic-ray.distributor]
+name = 'local'
+
+[cosmic-ray.filters.operators-filter]
+exclude-operators = [{excluded}]
+""")
+
+
+def _report(name: str, session: Path, seconds: float) -> tuple[int, int]:
+    from cosmic_ray.work_db import WorkDB, use_db
+    from cosmic_ray.work_item import TestOutcome, WorkerOutcome
+
+    killed, survivors = 0, []
+    with use_db(str(session), WorkDB.Mode.open) as db:
+        for item, result in db.completed_work_items:
+            if result.worker_outcome == WorkerOutcome.SKIPPED:
+                continue
+            if result.test_outcome == TestOutcome.SURVIVED:
+                survivors.append((item, result))
+            else:
+                killed += 1
+    total = killed + len(survivors)
+    score = 100.0 * killed / total if total else float('nan')
+    print(f'{name}: {total} mutants, {killed} killed, {len(survivors)} survived, '
+          f'score {score:.1f} % ({seconds:.0f} s)', flush=True)
+    for item, result in sorted(survivors, key=lambda s: s[0].mutations[0].start_pos):
+        for m in item.mutations:
+            changed = [ln for ln in (result.diff or '').splitlines()
+                       if ln[:1] in '+-' and ln[:3] not in ('+++', '---')]
+            print(f'  survived: line {m.start_pos[0]} {m.operator_name} '
+                  f'#{m.occurrence}: {" | ".join(ln.strip() for ln in changed)}')
+    return killed, len(survivors)
+
+
+def _run_module(name: str, work: Path, env: dict[str, str]) -> tuple[int, int]:
+    relative = MODULES[name]
+    package = relative.split('/', 1)[0]
+    module = work / 'src' / relative
+    base = _baseline(work, env, package, module)
+    timeout = max(MIN_TIMEOUT_S, 3.0 * base)
+    config = work / f'{name}.toml'
+    session = work / f'{name}.sqlite'
+    _config(config, module, package, timeout)
+    start = time.monotonic()
+    for command in (['cosmic-ray', 'init', str(config), str(session)],
+                    ['cr-filter-operators', str(session), str(config)],
+                    ['cosmic-ray', 'exec', str(config), str(session)]):
+        subprocess.run(command, cwd=work, env=env, check=True, stdout=subprocess.DEVNULL)
+    return _report(name, session, time.monotonic() - start)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('modules', nargs='*', metavar='MODULE',
+                        help='modules to mutate (default: all, see --list)')
+    parser.add_argument('--list', action='store_true', help='print the module names and exit')
+    args = parser.parse_args()
+    if args.list:
+        for name, path in MODULES.items():
+            print(f'{name}\tsrc/{path}')
+        return 0
+    unknown = [m for m in args.modules if m not in MODULES]
+    if unknown:
+        parser.error(f'unknown module {unknown[0]!r}: expected one of {", ".join(MODULES)}')
+    _ensure_tool()
+    totals = [0, 0]
+    with tempfile.TemporaryDirectory(prefix='mutation_score_') as tmp:
+        work = Path(tmp)
+        env = _copy_tree(work)
+        env['PATH'] = os.pathsep.join([str(Path(sys.executable).parent), env.get('PATH', '')])
+        for name in args.modules or MODULES:
+            killed, survived = _run_module(name, work, env)
+            totals[0] += killed
+            totals[1] += survived
+    total = sum(totals)
+    if total:
+        print(f'all: {total} mutants, {totals[0]} killed, score {100.0 * totals[0] / total:.1f} %')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
