@@ -105,6 +105,9 @@ def test_condition_22_verdicts():
     # tau = 100 >= 3 / 0.042 = 71.4 violates it (though 100 < 3 / 0.021: the 2 counts)
     assert check_condition_22(np.array([3.0, 3.0, 3.0]), np.array([100, 100, 100]),
                               delta)[0] == Condition22.VIOLATED
+    # tau = 60 = 60 / (2 * 0.5) exactly (binary-exact): (22) is strict, so violated
+    assert check_condition_22(np.array([60.0, 60.0, 60.0]), np.array([60, 60, 60]),
+                              np.full(3, 0.5))[0] == Condition22.VIOLATED
     # delta_d = 1 m: 3 / 2 = 1.5 < 60 violates it too (only delta_d = 0 is special)
     assert check_condition_22(np.array([3.0, 3.0, 3.0]), np.array([60, 60, 60]),
                               np.ones(3)) == (Condition22.VIOLATED,) * 3
