@@ -1,5 +1,7 @@
 """Known answers for the SMC law of Section 3 (eqs. 6-23), hand-derived from the paper."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -82,11 +84,33 @@ def test_first_takeoff_command_by_hand():
                                rtol=1e-12)
 
 
+def test_control_input_with_asymmetric_disturbance_bounds_by_hand():
+    # Eq. 23 with d_0 != 0. sigma^T A = [I3, (1 + T) I3], so with x = [1, 0, 2, 0.5, 0, -1]:
+    # sigma^T A x = [1 + 0.55, 0, 2 - 1.1] = [1.55, 0, 0.9]; sigma^T x_bar_{k+1} = w = [2, 0, 3];
+    # rhs = s_bar - [1.55, 0, 0.9] + [2, 0, 3] - d_0 = [0.74, 0.02, 1.895]; sigma^T B = 0.105 I3.
+    model = DiscreteModel.zoh(0.1)
+    x = np.array([1.0, 0.0, 2.0, 0.5, 0.0, -1.0])
+    s_bar_next = np.array([0.3, 0.0, -0.2])
+    d_0 = np.array([0.01, -0.02, 0.005])
+    u = control_input(model, x, reference_state([2.0, 0.0, 3.0]), s_bar_next, d_0)
+    # 1e-12: the O(1) terms of the bracket are each rounded once before the division
+    np.testing.assert_allclose(u, np.array([0.74, 0.02, 1.895]) / 0.105, rtol=1e-12)
+
+
 def test_condition_22_verdicts():
     delta = np.array([0.021, 0.021, 0.01575])
     verdicts = check_condition_22(np.array([3.0, 0.0, -0.5]), np.array([60, 60, 60]), delta)
     # 3 / 0.042 = 71.4 > 60; s0 = 0 is not applicable; 0.5 / 0.0315 = 15.9 < 60.
     assert verdicts == (Condition22.SATISFIED, Condition22.NOT_APPLICABLE, Condition22.VIOLATED)
+    # tau = 100 >= 3 / 0.042 = 71.4 violates it (though 100 < 3 / 0.021: the 2 counts)
+    assert check_condition_22(np.array([3.0, 3.0, 3.0]), np.array([100, 100, 100]),
+                              delta)[0] == Condition22.VIOLATED
+    # tau = 60 = 60 / (2 * 0.5) exactly (binary-exact): (22) is strict, so violated
+    assert check_condition_22(np.array([60.0, 60.0, 60.0]), np.array([60, 60, 60]),
+                              np.full(3, 0.5))[0] == Condition22.VIOLATED
+    # delta_d = 1 m: 3 / 2 = 1.5 < 60 violates it too (only delta_d = 0 is special)
+    assert check_condition_22(np.array([3.0, 3.0, 3.0]), np.array([60, 60, 60]),
+                              np.ones(3)) == (Condition22.VIOLATED,) * 3
     # No disturbance on an axis: any tau converges.
     assert check_condition_22(np.array([1.0, 1, 1]), np.array([9, 9, 9]),
                               np.zeros(3)) == (Condition22.SATISFIED,) * 3
@@ -131,3 +155,12 @@ def test_new_waypoint_starts_new_reaching_phase():
     guidance.restart()
     again = guidance.update(3, np.zeros(3), np.zeros(3), np.array([3.0, 0.0, 3.0]))
     assert again.new_phase.k_start == 3 and len(guidance.phases) == 3
+
+
+def test_model_and_bounds_are_frozen():
+    model = DiscreteModel.zoh(0.1)
+    bounds = DisturbanceBounds.from_forces(-np.ones(3), np.ones(3), 1.0, model)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        model.sampling_time = 0.2
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        bounds.d_0 = np.ones(3)
