@@ -17,7 +17,7 @@ quad_sim_node:
     mass: 1.0                               # kg, m (Table 1)
     inertia: [0.0171, 0.0171, 0.0286]       # kg m^2, diagonal of J (Table 1)
     arm_length: 0.2                         # m, frame radius l, "plus" layout (Table 1)
-    motor_time_constant: 0.01               # s, first-order motor-drive lag (Table 1)
+    motor_time_constant: 0.01               # s, first-order motor-drive lag (Table 1); 0 = no lag (ablation)
     max_rotor_speed: 10000.0                # rpm, omega_max (Table 1)
     thrust_coefficient: 3.13e-5             # N s^2, k_f: rotor thrust k_f omega^2 (Table 1)
     moment_coefficient: 7.5e-7              # N m s^2, k_t: rotor drag moment k_t omega^2 (Table 1)
@@ -30,6 +30,8 @@ quad_sim_node:
     seed: 0                                 # wind random seed (numpy PCG64)
     initial_position: [0.0, 0.0, 0.0]       # m, start at rest at point O (Section 4.2)
     initial_yaw: 0.0                        # rad
+    ideal_attitude: false                   # -, true: body = attitude setpoint, thrust = command at once (Assumption 1; ablation, offline only)
+    ground_contact: true                    # -, false: no ground at z = 0 (ablation)
     realtime_factor: 1.0                    # sim s per wall s, pace of the real-time mode (lockstep false)
     max_duration: 120.0                     # s of sim time; an unfinished mission then fails (exit 1)
     stop_on_mission_complete: true          # stop and exit 0 when /mission/status says complete

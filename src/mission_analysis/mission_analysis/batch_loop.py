@@ -360,7 +360,8 @@ class BatchClosedLoop:
         rotor_command = self.allocation.rotor_speeds(self.thrust, torque)
         self.metrics.step(live, positions, state[:, QUATERNION], self.sequencer.active_index,
                           self.sequencer.detected_count)
-        self.quads.advance(rotor_command, self.wind_force, plant.attitude_step_ns)
+        self.quads.advance(rotor_command, self.wind_force, plant.attitude_step_ns,
+                           self.thrust, self.attitude_setpoint)
         self.end_ns = np.where(live, t_ns, self.end_ns)
         self.finished |= self.sequencer.complete
         self.time_ns = t_ns + plant.attitude_step_ns

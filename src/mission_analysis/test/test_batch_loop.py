@@ -100,6 +100,15 @@ def test_short_batches_under_the_stress_winds_equal_single_runs(model):
     assert not np.array_equal(states[:, 0, :3], states[:, 1, :3])  # two different winds
 
 
+@pytest.mark.parametrize('switches', [
+    {'motor_time_constant': 0.0}, {'ideal_attitude': True}, {'ground_contact': False},
+    {'motor_time_constant': 0.0, 'ideal_attitude': True, 'ground_contact': False}])
+def test_short_batches_with_the_plant_switches_equal_single_runs(switches):
+    mission = mission_with(**switches)
+    batch, states = fly_batch(mission, [5, 6], 8.0)   # take-off and the start of w2
+    assert_rows_equal_single_runs(mission, [5, 6], batch, states, 8.0)
+
+
 def test_a_different_seed_changes_the_flight(paper_batch):
     # the comparison above can fail: rows of other seeds differ from each other
     _, _, states, _ = paper_batch

@@ -91,16 +91,17 @@ class ClosedLoop:
         while self.in_flight and self.in_flight[0][0] <= t_ns:
             self.applied = self.in_flight.popleft()[1]
         if self.applied is None:
-            thrust, torque = 0.0, np.zeros(3)
+            thrust, torque, setpoint = 0.0, np.zeros(3), attitude
         else:
-            torque = self.attitude.torque(attitude, rates, self.applied.attitude)
+            setpoint = self.applied.attitude
+            torque = self.attitude.torque(attitude, rates, setpoint)
             thrust = self.applied.thrust
         rotor_command = self.allocation.rotor_speeds(thrust, torque)
         self.history.add(self.history.step, time_ns=t_ns, position=position, velocity=velocity,
                          quaternion=attitude, body_rates=rates,
                          rotor_speeds=self.quad.rotor_speeds, wind_force=self.wind_force,
                          thrust_command=thrust, torque_command=torque)
-        self.quad.advance(rotor_command, self.wind_force, plant.attitude_step_ns)
+        self.quad.advance(rotor_command, self.wind_force, plant.attitude_step_ns, thrust, setpoint)
         self.time_ns = t_ns + plant.attitude_step_ns
 
     def _record_tick(self, t_ns: int, c: GuidanceCommand) -> None:

@@ -3,6 +3,14 @@
 ``PLANT_PARAMS`` is the schema (one :class:`ParamSpec` per parameter, defaults = the paper's
 values as in ``config/paper_mission.yaml``); :meth:`PlantConfig.from_params` validates a set of
 values against it and checks the rules that involve several parameters, once.
+
+Three switches take a non-ideality of the plant out, for the ablation of Assumption 1
+(``scripts/inner_loop_study.py``); each is off by default (the full plant):
+``motor_time_constant: 0`` (no motor lag: the rotors take their commanded speed at once),
+``ideal_attitude: true`` (the body takes the attitude setpoint at once and the thrust equals
+its command; the plant then needs the setpoint, which only the offline runner and the batch
+loop hand it, so ``quad_sim_node`` refuses it) and ``ground_contact: false`` (free flight
+everywhere, also below z = 0). ``wind_period`` sets how long each wind force is held.
 """
 
 from __future__ import annotations
@@ -27,8 +35,9 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               'Table 1', length=3, minimum=0.0, exclusive_minimum=True),
     ParamSpec('arm_length', 0.2, 'm', 'frame radius l, rotor to centre of mass, "plus" layout',
               'Table 1', minimum=0.0, exclusive_minimum=True),
-    ParamSpec('motor_time_constant', 0.01, 's', 'first-order motor-drive lag tau', 'Table 1',
-              minimum=0.0, exclusive_minimum=True),
+    ParamSpec('motor_time_constant', 0.01, 's',
+              'first-order motor-drive lag tau; 0 = no lag (ablation), else >= the physics step',
+              'Table 1', minimum=0.0),
     ParamSpec('max_rotor_speed', 10000.0, 'rpm', 'motor maximum speed omega_max', 'Table 1',
               minimum=0.0, exclusive_minimum=True),
     ParamSpec('thrust_coefficient', 3.13e-5, 'N s^2', 'k_f: rotor thrust k_f omega^2',
@@ -59,6 +68,12 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
               'start position r_G (world ENU), at rest; z >= 0 (ground at z = 0)',
               'Section 4.2', length=3),
     ParamSpec('initial_yaw', 0.0, 'rad', 'start heading about world z', 'ours'),
+    ParamSpec('ideal_attitude', False, '',
+              'true: the body takes the attitude setpoint at once and the thrust equals its '
+              'command (Assumption 1; ablation, offline only: quad_sim_node refuses it)',
+              'ours', kind=bool),
+    ParamSpec('ground_contact', True, '',
+              'false: no ground at z = 0, free flight everywhere (ablation)', 'ours', kind=bool),
     ATTITUDE_RATE,
     GRAVITY,
 )
@@ -73,7 +88,7 @@ class PlantConfig:
     mass: float                     # kg
     inertia: Vector3                # kg m^2, diagonal of J
     arm_length: float               # m
-    motor_time_constant: float      # s
+    motor_time_constant: float      # s, 0 = no motor lag
     max_rotor_speed: float          # rad/s (the parameter is in rpm)
     thrust_coefficient: float       # N s^2
     moment_coefficient: float       # N m s^2
@@ -88,6 +103,8 @@ class PlantConfig:
     initial_position: Vector3       # m
     initial_yaw: float              # rad
     wind_model: str = 'gaussian'    # one of quad_sim.wind.WIND_MODELS
+    ideal_attitude: bool = False    # the body takes the setpoint at once, thrust = command
+    ground_contact: bool = True     # False: free flight below z = 0 too
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], owner: str = 'quad_sim_node') -> PlantConfig:
@@ -109,6 +126,11 @@ class PlantConfig:
                               f'({max_thrust:g} N) > m g ({weight:g} N) so the vehicle can '
                               f'hover, got {p["max_rotor_speed"]!r} rpm')
         physics_step_ns = seconds_to_ns(1.0 / p['physics_rate'])
+        tau = p['motor_time_constant']
+        if tau > 0.0 and tau * 1e9 < physics_step_ns - 0.5:   # below the step, to the ns
+            # explicit RK4 on w_dot = -w / tau is stable only for step / tau < 2.79
+            raise ConfigError(f'{owner}.motor_time_constant: expected 0 (no lag) or at least '
+                              f'the physics step ({physics_step_ns * 1e-9:g} s), got {tau!r} s')
         attitude_step_ns = seconds_to_ns(1.0 / p['attitude_rate'])
         wind_period_ns = seconds_to_ns(p['wind_period'])
         require_multiple(f'{owner}.attitude_rate period', attitude_step_ns,
@@ -125,7 +147,8 @@ class PlantConfig:
             wind_force_max=tuple(p['wind_force_max']),
             wind_covariance=tuple(p['wind_covariance']), seed=p['seed'],
             initial_position=tuple(p['initial_position']), initial_yaw=p['initial_yaw'],
-            wind_model=p['wind_model'])
+            wind_model=p['wind_model'], ideal_attitude=p['ideal_attitude'],
+            ground_contact=p['ground_contact'])
 
 
 def _check_wind_bounds(low: list[float], high: list[float], owner: str) -> None:

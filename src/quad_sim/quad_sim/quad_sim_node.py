@@ -30,6 +30,7 @@ from std_msgs.msg import Bool, Header
 
 from quad_common import topics
 from quad_common.input_gate import InputGate
+from quad_common.params import ConfigError
 from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
@@ -47,7 +48,12 @@ LIVE_PARAMS = frozenset({'max_duration', 'peer_timeout', 'peer_grace_period'})
 
 
 def build_config(values: Mapping[str, Any]) -> tuple[PlantConfig, SimRunConfig]:
-    return PlantConfig.from_params(values, NODE_NAME), SimRunConfig.from_params(values, NODE_NAME)
+    plant = PlantConfig.from_params(values, NODE_NAME)
+    if plant.ideal_attitude:
+        raise ConfigError(f'{NODE_NAME}.ideal_attitude: expected false: the plant of the node '
+                          'graph gets wrenches, not the attitude setpoint the ideal response '
+                          'follows (use it with offline_runner or monte_carlo)')
+    return plant, SimRunConfig.from_params(values, NODE_NAME)
 
 
 class QuadSimNode(GraphNode):

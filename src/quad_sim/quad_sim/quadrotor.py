@@ -19,6 +19,14 @@ velocity (it neither sinks nor bounces); while it rests there (z == 0) and the n
 force ``T R_zz + F_z^d - m g`` does not lift it, the ground holds it still (static friction,
 no sliding, no tipping) and only the motors evolve. Free flight is plain RK4.
 
+The plant's switches (:mod:`quad_sim.plant_params`, all off by default) take a non-ideality
+out: ``motor_time_constant = 0`` sets the rotor speeds to their (clipped) command at the start
+of every physics step and holds them (no lag); ``ideal_attitude`` sets the attitude to the
+setpoint and the body rates to zero at the start of every step and replaces
+``T = sum k_f w_i^2`` by the thrust command, with no torque (so ``R(q) [0, 0, T]`` is the
+guidance's F_bar: Assumption 1); ``ground_contact = False`` leaves out the ground (free
+flight at any height).
+
 Batches: :func:`state_derivative`, :func:`rk4_step` and :func:`physics_step` take one state
 ``(17,)`` or N of them ``(N, 17)`` (commands ``(N, 4)``, wind ``(N, 3)``); :class:`Quadrotor`
 is one plant, :class:`QuadrotorBatch` N plants of one configuration stepped together (the
@@ -49,14 +57,16 @@ _Z, _VZ = 2, 5
 
 @dataclass(frozen=True, eq=False)
 class DynamicsConstants:
-    """Constants of :func:`state_derivative`, precomputed once from a :class:`PlantConfig`."""
+    """Constants of :func:`physics_step`, precomputed once from a :class:`PlantConfig`."""
 
     mass: float                                 # kg
     gravity: float                              # m/s^2
     inertia: tuple[float, float, float]         # kg m^2, diagonal of J
     inverse_inertia: tuple[float, float, float]  # 1/(kg m^2), diagonal of J^-1
-    inverse_motor_time_constant: float          # 1/s
+    inverse_motor_time_constant: float          # 1/s, 0 when there is no motor lag
     allocation_matrix: np.ndarray               # squared rotor speeds -> [T (N), tau (N m)]
+    instant_motors: bool = False                # no motor lag: rotor speed = command
+    ground_contact: bool = True                 # the ground at z = 0 holds the vehicle
     allocation_rows: tuple = field(init=False)  # the same matrix as rows of floats
 
     def __post_init__(self) -> None:
@@ -65,25 +75,33 @@ class DynamicsConstants:
 
     @classmethod
     def from_config(cls, config: PlantConfig) -> DynamicsConstants:
-        """Precompute ``J``, ``J^-1``, ``1/tau`` and the allocation matrix."""
+        """Precompute ``J``, ``J^-1``, ``1/tau`` (0: no lag) and the allocation matrix."""
+        tau = config.motor_time_constant
+        instant = tau == 0.0
         return cls(mass=config.mass, gravity=config.gravity, inertia=config.inertia,
                    inverse_inertia=tuple(1.0 / j for j in config.inertia),
-                   inverse_motor_time_constant=1.0 / config.motor_time_constant,
-                   allocation_matrix=RotorAllocation(config).matrix)
+                   inverse_motor_time_constant=0.0 if instant else 1.0 / tau,
+                   allocation_matrix=RotorAllocation(config).matrix, instant_motors=instant,
+                   ground_contact=config.ground_contact)
 
 
 def state_derivative(state: np.ndarray, rotor_speed_command: np.ndarray,
-                     wind_force: np.ndarray, constants: DynamicsConstants) -> np.ndarray:
+                     wind_force: np.ndarray, constants: DynamicsConstants,
+                     thrust_command: np.ndarray | float | None = None) -> np.ndarray:
     """Time derivative of ``state`` (17) in free flight: eqs. 1-2, Euler, kinematics, motors.
 
     ``rotor_speed_command`` in rad/s (4), ``wind_force`` ``F_G^d`` in N (3, world). A batch:
-    ``state`` (N, 17), commands (N, 4), wind (N, 3) give (N, 17).
+    ``state`` (N, 17), commands (N, 4), wind (N, 3) give (N, 17). ``thrust_command`` (N, or
+    (N,)): the ideal attitude response's thrust, replacing the rotors' with no torque.
     """
     (_, _, _, vx, vy, vz, qx, qy, qz, qw, wx, wy, wz, r1, r2, r3, r4) = split_last(state)
     c1, c2, c3, c4 = split_last(rotor_speed_command)
     fx, fy, fz = split_last(wind_force)
-    thrust, tau_x, tau_y, tau_z = wrench_parts(constants.allocation_rows,
-                                               (r1 * r1, r2 * r2, r3 * r3, r4 * r4))
+    if thrust_command is None:
+        thrust, tau_x, tau_y, tau_z = wrench_parts(constants.allocation_rows,
+                                                   (r1 * r1, r2 * r2, r3 * r3, r4 * r4))
+    else:
+        thrust, tau_x, tau_y, tau_z = thrust_command, 0.0, 0.0, 0.0
     q = (qx, qy, qz, qw)
     bz_x, bz_y, bz_z = body_z_axis_parts(qx, qy, qz, qw)
     q_dot = quat_product_parts(q, (0.5 * wx, 0.5 * wy, 0.5 * wz, 0.0))
@@ -108,15 +126,17 @@ def state_derivative(state: np.ndarray, rotor_speed_command: np.ndarray,
 
 
 def rk4_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force: np.ndarray,
-             constants: DynamicsConstants, step: float) -> np.ndarray:
+             constants: DynamicsConstants, step: float,
+             thrust_command: np.ndarray | float | None = None) -> np.ndarray:
     """One classic 4th-order Runge-Kutta step of ``step`` seconds; ``q`` renormalised after.
 
     One state (17) or a batch (N, 17), as :func:`state_derivative`.
     """
-    k1 = state_derivative(state, rotor_speed_command, wind_force, constants)
-    k2 = state_derivative(state + (0.5 * step) * k1, rotor_speed_command, wind_force, constants)
-    k3 = state_derivative(state + (0.5 * step) * k2, rotor_speed_command, wind_force, constants)
-    k4 = state_derivative(state + step * k3, rotor_speed_command, wind_force, constants)
+    u, f, c, t = rotor_speed_command, wind_force, constants, thrust_command
+    k1 = state_derivative(state, u, f, c, t)
+    k2 = state_derivative(state + (0.5 * step) * k1, u, f, c, t)
+    k3 = state_derivative(state + (0.5 * step) * k2, u, f, c, t)
+    k4 = state_derivative(state + step * k3, u, f, c, t)
     increment = k2 + k3            # state + (step / 6) (k1 + 2 (k2 + k3) + k4), in place
     increment *= 2.0
     increment += k1
@@ -127,28 +147,46 @@ def rk4_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force: np.
     return result
 
 
-def lifts_off(state: np.ndarray, wind_force: np.ndarray,
-              constants: DynamicsConstants) -> np.ndarray:
-    """Whether the net vertical force ``T R_zz + F_z^d - m g`` (N) is upward (per state)."""
+def lifts_off(state: np.ndarray, wind_force: np.ndarray, constants: DynamicsConstants,
+              thrust_command: np.ndarray | float | None = None) -> np.ndarray:
+    """Whether the net vertical force ``T R_zz + F_z^d - m g`` (N) is upward (per state).
+
+    ``T`` is the rotors' thrust, or ``thrust_command`` (N) with the ideal attitude response.
+    """
     (_, _, _, _, _, _, x, y, z, w, _, _, _, r1, r2, r3, r4) = split_last(state)
-    thrust = wrench_parts(constants.allocation_rows[:1], (r1 * r1, r2 * r2, r3 * r3, r4 * r4))[0]
+    thrust = (wrench_parts(constants.allocation_rows[:1], (r1 * r1, r2 * r2, r3 * r3, r4 * r4))[0]
+              if thrust_command is None else thrust_command)
     vertical_thrust = thrust * body_z_axis_parts(x, y, z, w)[2]
     return np.asarray(vertical_thrust + split_last(wind_force)[2]
                       - constants.mass * constants.gravity > 0.0)
 
 
 def physics_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force: np.ndarray,
-                 constants: DynamicsConstants, step: float) -> np.ndarray:
+                 constants: DynamicsConstants, step: float,
+                 ideal_setpoint: tuple[np.ndarray | float, np.ndarray] | None = None
+                 ) -> np.ndarray:
     """One physics step with the ground at z = 0 (module docstring); one state or a batch.
 
     A state resting on the ground (z == 0) that the net vertical force does not lift keeps
     its pose with no velocity and no body rates, only its motors evolve; a state that the
     step takes below the ground is put back on it with no downward velocity.
+    ``ideal_setpoint`` = (thrust N (or (N,)), attitude [x, y, z, w] (4 or (N, 4))): the ideal
+    attitude response (module docstring); None: the rotors act.
     """
-    free = rk4_step(state, rotor_speed_command, wind_force, constants, step)
+    thrust = None
+    if constants.instant_motors or ideal_setpoint is not None:
+        state = state.copy(order='K')
+        if constants.instant_motors:
+            state[..., ROTOR_SPEEDS] = rotor_speed_command
+        if ideal_setpoint is not None:
+            thrust, state[..., QUATERNION] = ideal_setpoint
+            state[..., BODY_RATES] = 0.0
+    free = rk4_step(state, rotor_speed_command, wind_force, constants, step, thrust)
+    if not constants.ground_contact:
+        return free
     resting = state[..., _Z] == 0.0
     if resting.any():
-        held = resting & ~lifts_off(state, wind_force, constants)
+        held = resting & ~lifts_off(state, wind_force, constants, thrust)
         if held.any():
             kept = state.copy()
             kept[..., VELOCITY] = 0.0
@@ -178,27 +216,29 @@ class Quadrotor:
         self._step_ns = config.physics_step_ns
         self._step_s = config.physics_step_ns * 1e-9
         self._max_rotor_speed = config.max_rotor_speed
+        self._ideal_attitude = config.ideal_attitude
         self._state = initial_state(config)
 
     def advance(self, rotor_speed_command: np.ndarray, wind_force: np.ndarray,
-                duration_ns: int) -> None:
-        """Integrate ``duration_ns`` (a whole number of physics steps) with both inputs held.
+                duration_ns: int, thrust_command: float | None = None,
+                attitude_setpoint: np.ndarray | None = None) -> None:
+        """Integrate ``duration_ns`` (a whole number of physics steps) with the inputs held.
 
         ``rotor_speed_command`` (rad/s, 4) is clipped to the motors' ``[0, w_max]``;
-        ``wind_force`` is ``F_G^d`` (N, 3, world). Raises ``ValueError`` on bad inputs.
+        ``wind_force`` is ``F_G^d`` (N, 3, world). ``thrust_command`` (N) and
+        ``attitude_setpoint`` ([x, y, z, w]) are what an ``ideal_attitude`` plant follows
+        (required there, not used otherwise). Raises ``ValueError`` on bad inputs.
         """
         command = _finite_vector(rotor_speed_command, 4, 'rotor_speed_command')
         command = np.clip(command, 0.0, self._max_rotor_speed)
         wind = _finite_vector(wind_force, 3, 'wind_force')
-        if (isinstance(duration_ns, bool) or not isinstance(duration_ns, (int, np.integer))
-                or duration_ns < 0 or duration_ns % self._step_ns):
-            raise ValueError(f'duration_ns: expected a non-negative whole multiple of the '
-                             f'physics step ({self._step_ns} ns), got {duration_ns!r}')
+        _check_duration(duration_ns, self._step_ns)
+        setpoint = None
+        if self._ideal_attitude:
+            setpoint = _ideal_setpoint(thrust_command, attitude_setpoint, None)
         for _ in range(int(duration_ns) // self._step_ns):
-            self._state = self._step(self._state, command, wind)
-
-    def _step(self, state: np.ndarray, command: np.ndarray, wind: np.ndarray) -> np.ndarray:
-        return physics_step(state, command, wind, self._constants, self._step_s)
+            self._state = physics_step(self._state, command, wind, self._constants,
+                                       self._step_s, setpoint)
 
     @property
     def position(self) -> np.ndarray:
@@ -244,6 +284,7 @@ class QuadrotorBatch:
         self._step_ns = config.physics_step_ns
         self._step_s = config.physics_step_ns * 1e-9
         self._max_rotor_speed = config.max_rotor_speed
+        self._ideal_attitude = config.ideal_attitude
         self._state = np.asfortranarray(np.tile(initial_state(config), (int(n), 1)))
 
     @property
@@ -259,23 +300,26 @@ class QuadrotorBatch:
         self._state = np.asfortranarray(self._state[rows])
 
     def advance(self, rotor_speed_commands: np.ndarray, wind_forces: np.ndarray,
-                duration_ns: int) -> None:
+                duration_ns: int, thrust_commands: np.ndarray | None = None,
+                attitude_setpoints: np.ndarray | None = None) -> None:
         """Integrate each plant ``duration_ns`` with its inputs held, as :meth:`Quadrotor.advance`.
 
         ``rotor_speed_commands`` (rad/s, (N, 4)) are clipped to ``[0, w_max]``;
-        ``wind_forces`` are ``F_G^d`` (N, (N, 3), world). Raises ``ValueError`` on bad inputs.
+        ``wind_forces`` are ``F_G^d`` (N, (N, 3), world); ``thrust_commands`` (N, (N,)) and
+        ``attitude_setpoints`` ((N, 4)) as in :meth:`Quadrotor.advance`. Raises
+        ``ValueError`` on bad inputs.
         """
         n = self.size
         command = _finite_vector(rotor_speed_commands, 4, 'rotor_speed_commands', n)
         command = np.asfortranarray(np.clip(command, 0.0, self._max_rotor_speed))
         wind = np.asfortranarray(_finite_vector(wind_forces, 3, 'wind_forces', n))
-        if (isinstance(duration_ns, bool) or not isinstance(duration_ns, (int, np.integer))
-                or duration_ns < 0 or duration_ns % self._step_ns):
-            raise ValueError(f'duration_ns: expected a non-negative whole multiple of the '
-                             f'physics step ({self._step_ns} ns), got {duration_ns!r}')
+        _check_duration(duration_ns, self._step_ns)
+        setpoint = None
+        if self._ideal_attitude:
+            setpoint = _ideal_setpoint(thrust_commands, attitude_setpoints, n)
         state, constants, step_s = self._state, self._constants, self._step_s
         for _ in range(int(duration_ns) // self._step_ns):
-            state = physics_step(state, command, wind, constants, step_s)
+            state = physics_step(state, command, wind, constants, step_s, setpoint)
         self._state = state
 
     @property
@@ -307,6 +351,27 @@ class QuadrotorBatch:
     def rotor_speeds(self) -> np.ndarray:
         """Rotor speeds (rad/s), (N, 4), a copy."""
         return np.array(self._state[:, ROTOR_SPEEDS])
+
+
+def _check_duration(duration_ns: int, step_ns: int) -> None:
+    if (isinstance(duration_ns, bool) or not isinstance(duration_ns, (int, np.integer))
+            or duration_ns < 0 or duration_ns % step_ns):
+        raise ValueError(f'duration_ns: expected a non-negative whole multiple of the '
+                         f'physics step ({step_ns} ns), got {duration_ns!r}')
+
+
+def _ideal_setpoint(thrust: np.ndarray | float | None, attitude: np.ndarray | None,
+                    batch: int | None) -> tuple[np.ndarray | float, np.ndarray]:
+    """The (thrust N, attitude [x, y, z, w]) an ideal_attitude plant follows, checked."""
+    if thrust is None or attitude is None:
+        raise ValueError('thrust_command, attitude_setpoint: required by an ideal_attitude '
+                         'plant (the body follows the setpoint), got None')
+    value = np.asarray(thrust, dtype=float)
+    if value.shape != (() if batch is None else (batch,)) or not np.isfinite(value).all():
+        what = 'a finite number' if batch is None else f'{batch} finite numbers'
+        raise ValueError(f'thrust_command: expected {what} (N), got {thrust!r}')
+    return (float(value) if batch is None else value,
+            _finite_vector(attitude, 4, 'attitude_setpoint', batch))
 
 
 def _finite_vector(value: np.ndarray, size: int, name: str, batch: int | None = None

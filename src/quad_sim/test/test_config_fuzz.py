@@ -166,6 +166,9 @@ def valid_configs(draw) -> dict[str, dict[str, Any]]:
         # the PID's velocity loop is unstable for gains >= 2/T (with room for rounding)
         (GUIDANCE_NODE, 'pid_xy_vel_p'): {'maximum': 1.99 / period},
         (GUIDANCE_NODE, 'pid_z_vel_p'): {'maximum': 1.99 / period},
+        # the RK4 motor lag needs tau >= the physics step (tau = 0, no lag, is left out here)
+        (PLANT_NODE, 'motor_time_constant'): {'minimum': steps['physics'] / 1e9,
+                                              'exclusive_minimum': False},
     }
     strategies = {**VALID, **{key: valid_values(narrowed(spec_of(*key), **fields))
                               for key, fields in narrower.items()}}

@@ -20,7 +20,8 @@ def test_schema_covers_the_yaml_section_and_defaults_are_its_values(paper_values
     assert SHARED <= names
     for spec in PLANT_PARAMS:
         assert spec.default == paper_values[spec.name], spec.name
-        assert spec.unit or spec.name in ('seed', 'wind_model'), spec.name  # no unit: a name
+        # no unit: a switch or a name
+        assert spec.unit or spec.kind is bool or spec.name in ('seed', 'wind_model'), spec.name
         assert spec.description and spec.source, spec.name
 
 
@@ -68,7 +69,10 @@ def test_defaults_alone_equal_the_yaml(paper_config):
     ({'wind_force_max': [0.2, 0.2]}, 'wind_force_max'),
     ({'wind_covariance': [0.01, -0.01, 0.005625]}, 'wind_covariance'),
     ({'wind_covariance': [0.01, math.nan, 0.005625]}, 'wind_covariance'),
-    ({'motor_time_constant': 0.0}, 'motor_time_constant'),
+    ({'motor_time_constant': -0.01}, 'motor_time_constant'),
+    ({'motor_time_constant': 0.0005}, 'motor_time_constant'),  # below the 1 ms physics step
+    ({'ideal_attitude': 1}, 'ideal_attitude'),
+    ({'ground_contact': 'off'}, 'ground_contact'),
     ({'thrust_coefficient': 0.0}, 'thrust_coefficient'),
     ({'moment_coefficient': -7.5e-7}, 'moment_coefficient'),
     ({'arm_length': 0.0}, 'arm_length'),
