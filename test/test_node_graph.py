@@ -17,12 +17,13 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from quad_common import topics
+from quad_common.shared_params import ATTITUDE_RATE
 from quad_sim.bag_reading import read_topics
 
 SEED = '3'
 PAPER_WAYPOINTS = np.array([[0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]], float)
 DETECTION_RADIUS = 0.5      # m, Table 2
-STATE_STEP_NS = 10_000_000  # 100 Hz attitude loop / published state
+STATE_STEP_NS = round(1e9 / ATTITUDE_RATE.default)  # attitude loop, state: the paper config
 EXPECTED_FRAMES = {
     topics.POSE: topics.WORLD_FRAME, topics.TWIST: topics.WORLD_FRAME,
     topics.WIND: topics.WORLD_FRAME, topics.ACTIVE_WAYPOINT: topics.WORLD_FRAME,

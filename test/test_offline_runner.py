@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from quad_common.shared_params import ATTITUDE_RATE
+
 PAPER_WAYPOINTS = np.array([[0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]], float)
 DETECTION_RADIUS = 0.5  # m, Table 2
 
@@ -45,7 +47,8 @@ def test_history_matches_the_summary(paper_flight):
     history = np.load(out / 'history.npz')
     summary = json.loads((out / 'summary.json').read_text())
     steps = history['step_time_ns']
-    np.testing.assert_array_equal(np.diff(steps), 10_000_000)  # 100 Hz attitude loop, no gaps
+    # the attitude loop at the paper config's attitude_rate, no gaps
+    np.testing.assert_array_equal(np.diff(steps), round(1e9 / ATTITUDE_RATE.default))
     ticks = history['tick_time_ns']
     np.testing.assert_array_equal(np.diff(ticks), 100_000_000)  # T = 0.1 s
     active = history['tick_active_index']

@@ -13,10 +13,11 @@ from std_msgs.msg import Header
 
 from quad_common import topics
 from quad_common.ros_conversions import ros_time
+from quad_common.shared_params import ATTITUDE_RATE
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
 
-STEP_NS = 10_000_000     # state stream at 100 Hz (attitude_rate)
+STEP_NS = round(1e9 / ATTITUDE_RATE.default)  # state stream: the paper config's attitude_rate
 START_TIMEOUT_S = 20.0   # process start + discovery
 REPLY_TIMEOUT_S = 10.0   # one state through the simulator
 GRACE_S = 10.0   # wall s: longer than start-up and discovery on a loaded 2-core machine

@@ -7,11 +7,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from quad_common.shared_params import ATTITUDE_RATE
 from quad_sim.closed_loop import ClosedLoop
 from quad_sim.mission_config import MissionConfig
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
-STEPS_PER_TICK = 10   # T = 0.1 s over attitude steps of 10 ms (paper config)
+STEPS_PER_TICK = round(0.1 * ATTITUDE_RATE.default)   # T = 0.1 s over the paper config's steps
 
 
 def fly(delay_steps: int, steps: int) -> dict:
