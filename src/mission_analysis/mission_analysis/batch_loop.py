@@ -7,7 +7,7 @@ batched forms of the same cores (:class:`quad_sim.quadrotor.QuadrotorBatch`,
 :class:`smc_guidance.guidance_law.SmcGuidanceBatch`, and the broadcasting
 :class:`~smc_guidance.attitude_pd.AttitudePD` and
 :class:`~quad_sim.rotor_allocation.RotorAllocation`) in ClosedLoop's order and at its rates
-(1 kHz RK4 plant, 100 Hz attitude steps, guidance ticks every T). At attitude step n,
+(1 kHz RK4 plant, attitude steps at ``attitude_rate``, guidance ticks every T). At attitude step n,
 t_n = n * attitude_step (integer ns):
 
 1. every mission's state at t_n is its measurement; when t_n is a whole multiple of the

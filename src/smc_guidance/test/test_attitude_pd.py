@@ -87,3 +87,64 @@ def test_failsafe_parameters():
     with pytest.raises(ConfigError, match=r'^attitude_pd_node.setpoint_timeout: expected > '
                                           r'sampling_time \(0.1 s'):
         AttitudeNodeConfig.from_params({'setpoint_timeout': 0.1})
+
+
+MOTOR_TIME_CONSTANT = 0.01  # s, Table 1
+
+
+def sampled_step_torques(rate: float, step: float = 0.02, duration: float = 1.0) -> np.ndarray:
+    """Torque commands (N m, body x) of the PD sampled at ``rate`` (Hz, zero-order hold) after
+    a ``step`` (rad) roll setpoint, on one body axis with the motor lag.
+
+    Plant: J theta'' = tau, tau' = (tau_c - tau) / t_m: the rotors' first-order lag (Table 1,
+    t_m = 0.01 s) linearised about hover, where the torque is proportional to the rotor-speed
+    difference. Discretised exactly over the hold h (a = 1 / t_m, e = exp(-a h)):
+    theta+ = theta + h omega + (h / a - (1 - e) / a^2) tau / J
+             + (h^2 / 2 - h / a + (1 - e) / a^2) tau_c / J,
+    omega+ = omega + (1 - e) / a tau / J + (h - (1 - e) / a) tau_c / J,
+    tau+ = e tau + (1 - e) tau_c.
+    """
+    pd = AttitudePD(AttitudeConfig.from_params({'attitude_rate': rate}))
+    h, a = 1.0 / rate, 1.0 / MOTOR_TIME_CONSTANT
+    e = np.exp(-a * h)
+    theta = omega = tau = 0.0
+    setpoint = axis_angle([1.0, 0.0, 0.0], step)
+    torques = []
+    for _ in range(int(round(duration * rate))):
+        tau_c = pd.torque(axis_angle([1.0, 0.0, 0.0], theta), np.array([omega, 0.0, 0.0]),
+                          setpoint)[0]
+        torques.append(tau_c)
+        theta, omega, tau = (
+            theta + h * omega + ((h / a - (1 - e) / a ** 2) * tau
+                                 + (h * h / 2 - h / a + (1 - e) / a ** 2) * tau_c) / J_XX,
+            omega + ((1 - e) / a * tau + (h - (1 - e) / a) * tau_c) / J_XX,
+            e * tau + (1 - e) * tau_c)
+    return np.array(torques)
+
+
+def significant_sign_changes(torques: np.ndarray) -> int:
+    """Sign changes of the torque among the commands above 1 % of the first (smaller ones
+    are the settled tail, where rounding flips signs)."""
+    large = torques[np.abs(torques) > 0.01 * abs(torques[0])]
+    return int(np.sum(large[1:] * large[:-1] < 0.0))
+
+
+def rate_loop_pole(rate: float) -> float:
+    """The sampled body-rate loop J (omega+ - omega) / h = -K_d omega: pole 1 - K_d h / J."""
+    return 1.0 - PAPER.kd / rate / J_XX
+
+
+def test_the_sampled_pd_at_the_default_rate_does_not_chatter_after_a_setpoint_step():
+    rate = PAPER.attitude_rate
+    # near continuous time (1, 2 and 10 kHz) the PD with the motor lag changes sign 3 times
+    assert significant_sign_changes(sampled_step_torques(rate)) <= 4   # "a few": one more
+    assert 0.0 < rate_loop_pole(rate) < 1.0   # no alternating overshoot of the rate loop
+
+
+def test_at_100_hz_the_sampled_pd_chatters():
+    # regression of the old default: K_d h / J = 2 * 0.01 / 0.0171 = 1.17 > 1, the rate loop's
+    # pole is -0.17 (it overshoots every step); with the motor lag the step response rings
+    # at about 15 Hz for half a second
+    assert rate_loop_pole(100.0) == pytest.approx(1.0 - 0.02 / 0.0171, rel=1e-12)
+    assert rate_loop_pole(100.0) < 0.0
+    assert significant_sign_changes(sampled_step_torques(100.0)) > 10
