@@ -142,7 +142,8 @@ def test_graph_matches_the_offline_runner(flights, first_bag):
     np.testing.assert_allclose(positions, history['step_position'], rtol=0, atol=1e-9)
     wind = np.array([[r.message.vector.x, r.message.vector.y, r.message.vector.z]
                      for r in first_bag[topics.WIND]])
-    np.testing.assert_allclose(wind, history['step_wind_force'][::10], rtol=0, atol=0)
+    per_wind = round(0.1 * ATTITUDE_RATE.default)  # attitude steps per wind period (T)
+    np.testing.assert_allclose(wind, history['step_wind_force'][::per_wind], rtol=0, atol=0)
 
 
 def test_rosbags_reads_every_message(flights, first_bag):
