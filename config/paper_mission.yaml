@@ -7,7 +7,7 @@
   ros__parameters:
     use_sim_time: true
     sampling_time: 0.1          # s, guidance period T (Table 2)
-    attitude_rate: 100.0        # Hz, attitude PD loop and published-state rate (ours; T must be a whole number of its steps)
+    attitude_rate: 500.0        # Hz, attitude PD loop and published-state rate (ours: the lowest whole divisor of physics_rate whose 1000-mission band and TV(u) medians are within 3 points / 5 % of 1 kHz, scripts/inner_loop_study.py; T a whole number of its steps)
     gravity: 9.81               # m/s^2, magnitude g of g_G = [0, 0, -g] (eq. 1)
     lockstep: true              # true: every node waits for the input stamped with the step it serves (deterministic)
     peer_timeout: 3.0           # s of wall time an awaited input may be missing before the silent node is named
@@ -17,7 +17,7 @@ quad_sim_node:
     mass: 1.0                               # kg, m (Table 1)
     inertia: [0.0171, 0.0171, 0.0286]       # kg m^2, diagonal of J (Table 1)
     arm_length: 0.2                         # m, frame radius l, "plus" layout (Table 1)
-    motor_time_constant: 0.01               # s, first-order motor-drive lag (Table 1)
+    motor_time_constant: 0.01               # s, first-order motor-drive lag (Table 1); 0 = no lag (ablation)
     max_rotor_speed: 10000.0                # rpm, omega_max (Table 1)
     thrust_coefficient: 3.13e-5             # N s^2, k_f: rotor thrust k_f omega^2 (Table 1)
     moment_coefficient: 7.5e-7              # N m s^2, k_t: rotor drag moment k_t omega^2 (Table 1)
@@ -30,6 +30,8 @@ quad_sim_node:
     seed: 0                                 # wind random seed (numpy PCG64)
     initial_position: [0.0, 0.0, 0.0]       # m, start at rest at point O (Section 4.2)
     initial_yaw: 0.0                        # rad
+    ideal_attitude: false                   # -, true: body = attitude setpoint, thrust = command at once (Assumption 1; ablation, offline only)
+    ground_contact: true                    # -, false: no ground at z = 0 (ablation)
     realtime_factor: 1.0                    # sim s per wall s, pace of the real-time mode (lockstep false)
     max_duration: 120.0                     # s of sim time; an unfinished mission then fails (exit 1)
     stop_on_mission_complete: true          # stop and exit 0 when /mission/status says complete

@@ -17,12 +17,13 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from quad_common import topics
+from quad_common.shared_params import ATTITUDE_RATE
 from mcap_bag.bag_reading import read_topics
 
 SEED = '3'
 PAPER_WAYPOINTS = np.array([[0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]], float)
 DETECTION_RADIUS = 0.5      # m, Table 2
-STATE_STEP_NS = 10_000_000  # 100 Hz attitude loop / published state
+STATE_STEP_NS = round(1e9 / ATTITUDE_RATE.default)  # attitude loop, state: the paper config
 EXPECTED_FRAMES = {
     topics.POSE: topics.WORLD_FRAME, topics.TWIST: topics.WORLD_FRAME,
     topics.WIND: topics.WORLD_FRAME, topics.ACTIVE_WAYPOINT: topics.WORLD_FRAME,
@@ -141,7 +142,8 @@ def test_graph_matches_the_offline_runner(flights, first_bag):
     np.testing.assert_allclose(positions, history['step_position'], rtol=0, atol=1e-9)
     wind = np.array([[r.message.vector.x, r.message.vector.y, r.message.vector.z]
                      for r in first_bag[topics.WIND]])
-    np.testing.assert_allclose(wind, history['step_wind_force'][::10], rtol=0, atol=0)
+    per_wind = round(0.1 * ATTITUDE_RATE.default)  # attitude steps per wind period (T)
+    np.testing.assert_allclose(wind, history['step_wind_force'][::per_wind], rtol=0, atol=0)
 
 
 def test_rosbags_reads_every_message(flights, first_bag):

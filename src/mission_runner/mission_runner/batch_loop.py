@@ -7,7 +7,7 @@ batched forms of the same cores (:class:`quad_sim.quadrotor.QuadrotorBatch`,
 :class:`smc_guidance.guidance_law.SmcGuidanceBatch`, and the broadcasting
 :class:`~smc_guidance.attitude_pd.AttitudePD` and
 :class:`~quad_sim.rotor_allocation.RotorAllocation`) in ClosedLoop's order and at its rates
-(1 kHz RK4 plant, 100 Hz attitude steps, guidance ticks every T). At attitude step n,
+(1 kHz RK4 plant, attitude steps at ``attitude_rate``, guidance ticks every T). At attitude step n,
 t_n = n * attitude_step (integer ns):
 
 1. every mission's state at t_n is its measurement; when t_n is a whole multiple of the
@@ -360,7 +360,8 @@ class BatchClosedLoop:
         rotor_command = self.allocation.rotor_speeds(self.thrust, torque)
         self.metrics.step(live, positions, state[:, QUATERNION], self.sequencer.active_index,
                           self.sequencer.detected_count)
-        self.quads.advance(rotor_command, self.wind_force, plant.attitude_step_ns)
+        self.quads.advance(rotor_command, self.wind_force, plant.attitude_step_ns,
+                           self.thrust, self.attitude_setpoint)
         self.end_ns = np.where(live, t_ns, self.end_ns)
         self.finished |= self.sequencer.complete
         self.time_ns = t_ns + plant.attitude_step_ns
