@@ -33,6 +33,8 @@ OTHER_TYPES = [
     'builtin_interfaces/msg/Time',
 ]
 CONTRACT_TYPES = sorted(set(topics.TOPIC_TYPES.values()))
+UNSTAMPED_CONTRACT_TYPES = ['visualization_msgs/msg/MarkerArray']   # the recorder logs it at /clock
+STAMPED_CONTRACT_TYPES = [t for t in CONTRACT_TYPES if t not in UNSTAMPED_CONTRACT_TYPES]
 
 
 def stamped(type_name: str, ns: int = STAMP_NS):
@@ -209,18 +211,19 @@ def test_unknown_types_give_one_line_errors():
         fmt.message_class('no_such_pkg/msg/Thing')
 
 
-@pytest.mark.parametrize('type_name', CONTRACT_TYPES)
-def test_every_contract_type_leads_with_a_stamp(type_name):
+@pytest.mark.parametrize('type_name', STAMPED_CONTRACT_TYPES)
+def test_every_stamped_contract_type_leads_with_a_stamp(type_name):
     assert fmt.has_leading_stamp(type_name)
 
 
 @pytest.mark.parametrize('type_name', ['geometry_msgs/msg/Pose', 'std_msgs/msg/String',
-                                       'diagnostic_msgs/msg/DiagnosticStatus'])
+                                       'diagnostic_msgs/msg/DiagnosticStatus']
+                         + UNSTAMPED_CONTRACT_TYPES)
 def test_types_without_a_leading_stamp(type_name):
     assert not fmt.has_leading_stamp(type_name)
 
 
-@pytest.mark.parametrize('type_name', CONTRACT_TYPES)
+@pytest.mark.parametrize('type_name', STAMPED_CONTRACT_TYPES)
 @pytest.mark.parametrize('ns', [0, STAMP_NS, 2**31 * 10**9 - 1])
 def test_stamp_from_rclpy_serialized_bytes(type_name, ns):
     assert stamp_ns_from_cdr(serialize_message(stamped(type_name, ns))) == ns
