@@ -33,7 +33,7 @@ OTHER_TYPES = [
     'builtin_interfaces/msg/Time',
 ]
 CONTRACT_TYPES = sorted(set(topics.TOPIC_TYPES.values()))
-UNSTAMPED_CONTRACT_TYPES = ['visualization_msgs/msg/MarkerArray']   # the recorder logs it at /clock
+UNSTAMPED_CONTRACT_TYPES = ['visualization_msgs/msg/MarkerArray']   # logged at the latest /clock
 STAMPED_CONTRACT_TYPES = [t for t in CONTRACT_TYPES if t not in UNSTAMPED_CONTRACT_TYPES]
 
 
