@@ -41,10 +41,10 @@ except ImportError:  # pragma: no cover - older rclpy
 
 EXIT_CONFIG_ERROR = 2
 CATCH_UP_DELAY_S = 0.5
-CATCH_UP_AGAIN_S = 1.0
-"""Wall s a node waits for an input in flight before it catches up again (CatchUp)."""
 """Wall s a caught-up message waits for the input's own subscription before it is used:
 in flight the state comes every few ms; a stalled lockstep loop waits for ever."""
+CATCH_UP_AGAIN_S = 1.0
+"""Wall s a node waits for an input in flight before it catches up again (CatchUp)."""
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 """For wall-clock timers: a node on sim time would not fire a ROS-time timer while sim time
 stands still."""
