@@ -338,6 +338,43 @@ def test_recorder_records_a_topic_outside_the_contract(ros_executable, ros_env, 
     assert 'no messages on /quad/pose' in recorder.log
 
 
+def test_recorder_gets_what_a_publisher_sent_before_the_recorder_matched_it(
+        ros_executable, ros_env, tmp_path, monkeypatch):
+    """A node restarted in flight answers at once; the recorder may match its publishers a
+    second later. Poses sent by a transient-local publisher (ours) before any match come from
+    its history; a volatile publisher (rclpy's default, an external plant) is recorded too,
+    from the match on."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', ros_env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
+    recorder = start_recorder(ros_executable, ros_env, tmp_path / 'late',
+                              f'topics:=[{topics.POSE}, {topics.ACTIVE_WAYPOINT}]')
+    context = Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    count = 30   # < STREAM_HISTORY (100): all of them are in the publisher's history
+    try:
+        node = rclpy.create_node('restarted_publisher', context=context)
+        pose = node.create_publisher(bag_format.message_class(topics.TOPIC_TYPES[topics.POSE]),
+                                     topics.POSE, STREAM_QOS)
+        for i in range(count):   # at once: nothing is matched yet
+            pose.publish(make_message(topics.POSE, i, stamp_ns(i)))
+        active = node.create_publisher(
+            bag_format.message_class(topics.TOPIC_TYPES[topics.ACTIVE_WAYPOINT]),
+            topics.ACTIVE_WAYPOINT, 10)
+        deadline = time.monotonic() + 20
+        while min(pose.get_subscription_count(), active.get_subscription_count()) < 1:
+            assert time.monotonic() < deadline, logs(recorder)
+            time.sleep(0.02)
+        active.publish(make_message(topics.ACTIVE_WAYPOINT, 0, stamp_ns(0)))
+        assert pose.wait_for_all_acked(Duration(seconds=20))
+        assert active.wait_for_all_acked(Duration(seconds=20))
+    finally:
+        rclpy.try_shutdown(context=context)
+    assert recorder.interrupt(timeout=20) == 0, logs(recorder)
+    recorded = read_mcap(tmp_path / 'late' / 'late_0.mcap')
+    assert [log for log, _, _ in recorded.get(topics.POSE, [])] == [
+        stamp_ns(i) for i in range(count)], logs(recorder)
+    assert [log for log, _, _ in recorded.get(topics.ACTIVE_WAYPOINT, [])] == [stamp_ns(0)]
+
+
 def test_unstamped_message_gets_the_latest_recorded_clock(ros_executable, ros_env, tmp_path,
                                                           monkeypatch):
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', ros_env['ROS_AUTOMATIC_DISCOVERY_RANGE'])

@@ -20,11 +20,14 @@ from typing import Any, Mapping
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile
 
 from quad_common.ros_conversions import stamp_ns
-from quad_common.ros_qos import RECORDER_QOS, STREAM_QOS
+from quad_common.ros_qos import STREAM_QOS
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
+COLLECT_QOS = QoSProfile(depth=10000)
+"""Reliable, volatile (rclpy's defaults), a queue deep enough that a test never drops."""
 
 
 class TopicDriver:
@@ -51,7 +54,7 @@ class TopicDriver:
         self.changed = threading.Condition()
         self.subscriptions = {
             topic: self.node.create_subscription(
-                cls, topic, lambda msg, t=topic: self._add(t, msg), RECORDER_QOS, raw=raw)
+                cls, topic, lambda msg, t=topic: self._add(t, msg), COLLECT_QOS, raw=raw)
             for topic, cls in collects.items()}
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)

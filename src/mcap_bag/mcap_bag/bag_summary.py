@@ -1,8 +1,8 @@
 """``python -m mcap_bag.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
 
 Prints, from sim time only: the message count of every topic, whether ``/quad/pose`` has a
-gap or another stream lacks a message (one per state, or per tick as counted by
-``/mission/status``), or the bag is cut (its recorder killed: counted as far as readable,
+gap or another stream lacks a message (one per state, or one per guidance tick from the first
+to the last ``/mission/status``, ``/mission/status`` itself too), or the bag is cut (its recorder killed: counted as far as readable,
 with what was lost); exit 1 if so: a lost message is never silent. Also when each waypoint
 became active, when the mission completed and the final position. ``--wall-seconds`` adds
 the real-time factor of the run. ``--realtime`` (a real-time run, where a node that was away
@@ -25,8 +25,18 @@ from mcap_bag.bag_reading import read_topics, stamp_s
 
 
 PER_STATE = (topics.CLOCK, topics.TWIST, topics.WRENCH_COMMAND)
-PER_TICK = (topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
-            topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
+PER_TICK = (topics.MISSION_STATUS, topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPOINT,
+            topics.THRUST_SETPOINT, topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
+
+
+def tick_grid(status_stamps: np.ndarray) -> np.ndarray:
+    """The guidance ticks (ns) from the first to the last ``/mission/status``, one sampling
+    period T apart (T: the median spacing of the status stamps), so that a status lost
+    on the way is a missing tick, not a shorter mission."""
+    if status_stamps.size < 2:
+        return status_stamps
+    period = int(np.median(np.diff(status_stamps)))
+    return np.arange(status_stamps[0], status_stamps[-1] + 1, period, dtype=np.int64)
 
 
 def missing_spans(expected: np.ndarray, present: np.ndarray, step: int) -> list[tuple[int, int]]:
@@ -65,14 +75,16 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     span = (stamps[-1] - stamps[0]) * 1e-9
     print(f'  {topics.POSE}: {len(poses)} states over {span:.2f} s of sim time, '
           f"{'no gaps' if gaps == 0 else f'{gaps} GAPS'} (step {step / 1e6:g} ms)")
-    ticks = len(recorded.get(topics.MISSION_STATUS, []))
+    ticks = tick_grid(np.unique(np.array(
+        [r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])], dtype=np.int64)))
     expected = {topic: len(poses) for topic in PER_STATE}
-    expected.update({topic: ticks for topic in PER_TICK})
+    expected.update({topic: ticks.size for topic in PER_TICK})
     short = {topic: (counts.get(topic, 0), n) for topic, n in expected.items()
              if counts.get(topic, 0) != n}
     over = [topic for topic, (got, n) in short.items() if got > n]
     needed = tuple(short) if realtime else tuple(over)   # read each stream's stamps once
-    held = read_topics(bag, needed) if needed else {}
+    held = read_topics(bag, tuple(t for t in needed if t not in recorded)) if needed else {}
+    held.update({t: recorded[t] for t in needed if t in recorded})
     for topic in over:
         records = held.get(topic, [])
         distinct = len({r.log_time_ns for r in records})
@@ -84,10 +96,8 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
         print(f'  {topic}: {got} messages, expected {n} (one per '
               f"{'state' if topic in PER_STATE else 'tick'}): MISSING MESSAGES")
     if realtime and short:
-        reference = {topics.POSE: stamps, topics.MISSION_STATUS: np.array(
-            [r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])], dtype=np.int64)}
         for topic in sorted(short):
-            base = reference[topics.POSE if topic in PER_STATE else topics.MISSION_STATUS]
+            base = stamps if topic in PER_STATE else ticks
             present = np.array([r.log_time_ns for r in held.get(topic, [])], dtype=np.int64)
             spans = missing_spans(base, present, int(np.median(np.diff(base))))
             print(f'  {topic}: none from ' + ', '.join(

@@ -3,10 +3,13 @@
 ``ros2 run mcap_bag mcap_recorder --ros-args -p bag_dir:=runs/flight1`` records every topic of
 the contract (:data:`quad_common.topics.TOPIC_TYPES`) as serialized bytes (no deserialization)
 into ``runs/flight1/flight1_0.mcap`` with ``metadata.yaml`` beside it; ``-p topics:="[...]"``
-picks topics (a name outside the contract is subscribed once the graph shows its type, with
-the QoS its publishers offer, as rosbag2 adapts). Contract streams are subscribed RELIABLE +
-VOLATILE (any publisher matches), latched topics TRANSIENT_LOCAL (the value published before
-the recorder came); ``qos_overrides./<topic>.subscription.*`` changes either. The
+picks topics (a name outside the contract may be any type). Each topic is subscribed once the
+graph shows a publisher of it (of the contract's type for a contract topic), with the QoS its
+publishers offer, as rosbag2 adapts: TRANSIENT_LOCAL when every publisher offers it (ours do),
+so what a publisher sent before the recorder matched it (a node restarted in flight answers
+at once, and the recorder may discover it a second later) comes from the publisher's history;
+VOLATILE for a volatile publisher (an external plant), BEST_EFFORT when any publisher is
+best-effort. ``qos_overrides./<topic>.subscription.*`` changes what it asks for. The
 log time of a message is its header stamp in sim time (:func:`quad_common.cdr.stamp_ns_from_cdr`);
 for a type without a leading stamp, the latest recorded /clock (or the node's clock).
 
@@ -37,7 +40,6 @@ from pathlib import Path
 from typing import Any, Callable
 
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
-from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import Executor
@@ -50,8 +52,7 @@ from quad_common import topics
 from quad_common.cdr import stamp_ns_from_cdr
 from quad_common.params import ConfigError
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, StopRequest, run_node
-from quad_common.ros_qos import (
-    LATCHED_QOS, RECORDER_LATCHED_QOS, RECORDER_QOS, offered_profile)
+from quad_common.ros_qos import LATCHED_QOS, offered_profile
 from mcap_bag import bag_format as fmt
 from mcap_bag.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY, BagWriteError,
                                  BagWriter)
@@ -59,7 +60,7 @@ from mcap_bag.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY,
 PROG = 'mcap_recorder'
 DRAIN_QUIET_S = 0.3       # wall s without a message that ends the drain
 DRAIN_MAX_S = 5.0         # wall s after which the drain ends even if messages keep coming
-DISCOVERY_PERIOD_S = 0.5  # wall s between graph checks for topics outside the contract
+DISCOVERY_PERIOD_S = 0.1  # wall s between graph checks for the topics not subscribed yet
 READY_CHECK_S = 0.05      # wall s between checks that every topic has a matched publisher
 OFFERED_WAIT_S = 1.0     # wall s the graph may lag a topic's first message
 MIN_CHUNK_SIZE = 1024
@@ -83,16 +84,13 @@ class McapRecorder(GraphNode):
             # Our default is sim time; an explicit -p use_sim_time:=false still wins.
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         bag_dir, topic_names, chunk_size = self._declare_parameters()
-        plan, self._pending = [], []      # (expanded name, type, class); names to discover
+        self._pending = list(topic_names)    # (expanded) names not subscribed yet
         for name in topic_names:
-            type_name = topics.TOPIC_TYPES.get(name)
-            if type_name is None:
-                self._pending.append(name)
-                continue
-            try:
-                plan.append((name, type_name, fmt.message_class(type_name)))
-            except fmt.BagFormatError as err:
-                raise ConfigError(f'topics: {name}: {err}') from None
+            if name in topics.TOPIC_TYPES:
+                try:
+                    fmt.message_class(topics.TOPIC_TYPES[name])
+                except fmt.BagFormatError as err:
+                    raise ConfigError(f'topics: {name}: {err}') from None
         self.writer = BagWriter(bag_dir, chunk_size, custom_data={
             'recorder': LIBRARY,
             'log_time': 'header stamp of each message (sim time, ns); '
@@ -107,22 +105,18 @@ class McapRecorder(GraphNode):
         self._latest_clock_ns: int | None = None
         self._warned_incompatible: set[str] = set()
         self._subscribed: list[str] = []
-        for name, type_name, msg_class in plan:
-            self._subscribe(name, type_name, msg_class, RECORDER_LATCHED_QOS
-                            if name in topics.LATCHED_TOPICS else RECORDER_QOS)
         # On the steady clock: with use_sim_time, a sim-time timer would wait for the sim.
-        self._discovery_timer = (self.create_timer(DISCOVERY_PERIOD_S, self._discover,
-                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
-                                 if self._pending else None)
+        self._discovery_timer = self.create_timer(DISCOVERY_PERIOD_S, self._discover,
+                                                  clock=STEADY_CLOCK)
         self.ready_pub = self.publisher(Bool, topics.RECORDER_READY, LATCHED_QOS)
         self.ready_pub.publish(Bool(data=False))
         self._ready_timer = self.create_timer(READY_CHECK_S, self._announce_ready,
                                               clock=STEADY_CLOCK)
-        waiting = f'; waiting for the types of {", ".join(self._pending)}' if self._pending else ''
         self.get_logger().info(
             f'recording {len(topic_names)} topics to {self.writer.bag_dir.resolve()} '
             f'({self.writer.file_name}, {CHUNK_COMPRESSION} chunks of {chunk_size} B: a crash '
-            f'loses at most the open chunk){waiting}')
+            f'loses at most the open chunk); each is subscribed once it has a publisher')
+        self._discover()
 
     def _declare_parameters(self) -> tuple[Path, list[str], int]:
         try:
@@ -236,22 +230,27 @@ class McapRecorder(GraphNode):
             f'what the recorder asks for)')
 
     def _discover(self) -> None:
-        graph = dict(self.get_topic_names_and_types())
+        """Subscribe to each pending topic the graph shows a publisher of, with the QoS its
+        publishers offer (``offered_profile``); a contract topic only to publishers of its
+        contract type (a topic outside it takes the type the graph shows)."""
         for name in list(self._pending):
-            types = graph.get(self.resolve_topic_name(name))
-            if not types:
+            resolved = self.resolve_topic_name(name)
+            infos = self.get_publishers_info_by_topic(resolved)
+            type_name = topics.TOPIC_TYPES.get(name) or next(
+                (info.topic_type for info in infos), None)
+            offered = [info.qos_profile for info in infos if info.topic_type == type_name]
+            if not offered:
                 continue
             self._pending.remove(name)
-            offered = [info.qos_profile for info in self.get_publishers_info_by_topic(
-                self.resolve_topic_name(name))]
             try:
-                self._subscribe(name, types[0], fmt.message_class(types[0]),
+                self._subscribe(name, type_name, fmt.message_class(type_name),
                                 offered_profile(offered))
             except fmt.BagFormatError as err:
                 self.get_logger().error(f'{name}: not recorded: {err}')
                 continue
-            self.get_logger().info(f'{name}: found type {types[0]}, recording it')
-        if not self._pending and self._discovery_timer is not None:
+            if name not in topics.TOPIC_TYPES:
+                self.get_logger().info(f'{name}: found type {type_name}, recording it')
+        if not self._pending:
             self._discovery_timer.cancel()
 
     def wind_down(self, executor: Executor, stop: StopRequest) -> None:

@@ -7,6 +7,7 @@ are still readable.
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 from rosbags.interfaces import QosDurability, QosReliability
@@ -227,3 +228,68 @@ def test_bag_summary_tells_a_repeated_stamp_from_a_lost_message(tmp_path, capsys
     assert bag_summary.main([str(tmp_path / 'drop')]) == 1
     assert ('/attitude/wrench_command: 49 messages, expected 50 (one per state): MISSING '
             'MESSAGES') in capsys.readouterr().out
+
+
+def test_tick_grid_spans_first_to_last_status_one_period_apart():
+    # Statuses at 0, 0.1, 0.2 and 0.5 s (0.3 and 0.4 lost): median spacing 0.1 s.
+    stamps = np.array([0, 100, 200, 500], dtype=np.int64) * 1_000_000
+    assert bag_summary.tick_grid(stamps).tolist() == [t * 100_000_000 for t in range(6)]
+    assert bag_summary.tick_grid(stamps[:1]).tolist() == [0]
+
+
+def stamped_bytes(type_name: str, stamp_ns: int) -> bytes:
+    """A ``type_name`` message stamped ``stamp_ns`` (its header, or a Clock's clock)."""
+    msg = fmt.message_class(type_name)()
+    stamp = msg.clock if type_name == 'rosgraph_msgs/msg/Clock' else msg.header.stamp
+    stamp.sec, stamp.nanosec = divmod(stamp_ns, 10**9)
+    return serialize_message(msg)
+
+
+def tick_bag(bag_dir, ticks: int, lost: dict[str, set[int]]) -> None:
+    """``ticks`` guidance ticks of 10 states each (0.1 s, 10 ms apart), every stream of the
+    contract written, except the messages of ``lost`` ({topic: tick indices})."""
+    per_state = {topic: topics.TOPIC_TYPES[topic]
+                 for topic in (topics.POSE, *bag_summary.PER_STATE)}
+    per_tick = {topic: topics.TOPIC_TYPES[topic] for topic in bag_summary.PER_TICK}
+    writer = BagWriter(bag_dir, chunk_size=4096)
+    writer.open()
+    for topic in (*per_state, *per_tick):
+        writer.add_topic(topic, topics.TOPIC_TYPES[topic], [QOS])
+    for k in range(ticks * 10):
+        t = k * STEP_NS
+        for topic, type_name in per_state.items():
+            writer.write(topic, stamped_bytes(type_name, t), t)
+        if k % 10 == 0:
+            for topic, type_name in per_tick.items():
+                if k // 10 not in lost.get(topic, ()):
+                    writer.write(topic, stamped_bytes(type_name, t), t)
+    writer.close()
+
+
+def test_bag_summary_counts_a_lost_status_as_a_missing_tick(tmp_path, capsys):
+    """Statuses and active waypoints lost for ticks 3-5 (a restarted waypoint manager the
+    recorder matched late): those two streams are short, the setpoints are not."""
+    lost = {topics.MISSION_STATUS: {3, 4, 5}, topics.ACTIVE_WAYPOINT: {3, 4, 5}}
+    tick_bag(tmp_path / 'lost', 10, lost)
+    assert bag_summary.main([str(tmp_path / 'lost')]) == 1
+    out = capsys.readouterr().out
+    for topic in lost:
+        assert f'{topic}: 7 messages, expected 10 (one per tick): MISSING MESSAGES' in out
+    assert out.count('MISSING') == 2, out
+    tick_bag(tmp_path / 'whole', 10, {})
+    assert bag_summary.main([str(tmp_path / 'whole')]) == 0
+    assert 'MISSING' not in capsys.readouterr().out
+
+
+def test_real_time_summary_lists_the_setpoint_gap_on_the_tick_grid(tmp_path, capsys):
+    """Setpoints absent for ticks 2-6 (a guidance away) and the status of tick 4 lost too: the
+    gap is listed as one span, 0.2 to 0.6 s, not split where the status is missing."""
+    away = {2, 3, 4, 5, 6}
+    lost = {topic: away for topic in bag_summary.PER_TICK[2:]}
+    lost[topics.MISSION_STATUS] = {4}
+    tick_bag(tmp_path / 'rt', 10, lost)
+    assert bag_summary.main([str(tmp_path / 'rt'), '--realtime']) == 0
+    out = capsys.readouterr().out
+    assert ('/guidance/thrust_setpoint: none from 0.20 to 0.60 s (real time: a node was '
+            'away)') in out
+    assert '/mission/status: none from 0.40 to 0.40 s (real time: a node was away)' in out

@@ -55,16 +55,6 @@ publisher's history (it does not match a volatile publisher, and says nothing ab
 RECORDER_DEPTH = 10000
 """The recorder's queue: a busy moment never drops a message."""
 
-RECORDER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORDER_DEPTH,
-                          reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-"""Subscriptions of the recorder to streams: any publisher matches."""
-
-RECORDER_LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=RECORDER_DEPTH,
-                                  reliability=ReliabilityPolicy.RELIABLE,
-                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Subscriptions of the recorder to latched topics: it gets the value published before."""
-
 OVERRIDES = QoSOverridingOptions(policy_kinds=(
     QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH, QoSPolicyKind.RELIABILITY,
     QoSPolicyKind.DURABILITY))
