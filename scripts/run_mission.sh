@@ -16,7 +16,8 @@
 # metrics.json, report.md; mission_progress.yaml (what a restarted waypoint manager resumes).
 # A node of the loop that dies (waypoint manager, guidance, PD) may be started again, by hand,
 # with the command printed: the run waits peer_grace_period s for it, then stops everything.
-# Exit status: 0 only when the mission completed; 1 when it did not (or the recorder died);
+# Exit status: 0 only when the mission completed and its bag is whole; 1 when it did not (or
+# the recorder died, or the bag lacks a message: bag_summary);
 # 2 for bad input; 3 when a node stayed missing longer than peer_grace_period.
 set -uo pipefail
 
@@ -37,7 +38,7 @@ while [ "$#" -gt 0 ]; do
         --seed) need_value "$@"; seed=$2; shift 2 ;;
         --out) need_value "$@"; out=$2; shift 2 ;;
         --realtime) need_value "$@"; realtime=$2; shift 2 ;;
-        -h | --help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h | --help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime)" ;;
     esac
 done
@@ -250,13 +251,16 @@ elif [ "${#lost[@]}" -gt 0 ]; then
 fi
 
 echo "$prog: bag $out/bag, logs $out/logs"
+bag_whole=1
 python -m mcap_bag.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" \
-    ${realtime:+--realtime} ||
-    [ "$sim_status" -ne 0 ] || sim_status=1
+    ${realtime:+--realtime} || bag_whole=''
 # Figures, metrics.json and report.md into the run folder (also for an unfinished mission).
 "$root/install/mission_analysis/lib/mission_analysis/analyze" "$out/bag" --out "$out" \
     --config "$out/config.yaml" || echo "$prog: the analysis failed (see above)" >&2
-if [ "$sim_status" -eq 0 ]; then
+if [ "$sim_status" -eq 0 ] && [ -z "$bag_whole" ]; then
+    echo "$prog: mission completed, but the bag is NOT whole (see its summary above): exit 1" >&2
+    sim_status=1
+elif [ "$sim_status" -eq 0 ]; then
     echo "$prog: mission COMPLETED"
 else
     echo "$prog: mission NOT completed (quad_sim_node exit $sim_status, see $out/logs)" >&2
