@@ -170,9 +170,14 @@ class GraphNode(Node):
     def _start_catch_up(self, index: int) -> None:
         msg_type, topic, callback, kwargs = self._inputs[index]
         catch = CatchUp(callback)
+        # No event handler at all (rclpy's default one would warn of every volatile publisher,
+        # which cannot serve the transient-local request). A handler of a subscription
+        # destroyed while its event is queued makes the events executor raise InvalidHandle
+        # out of spin_once, which ended a waypoint manager at start-up: 31 times in 4966
+        # create-destroy cycles against a volatile publisher with the handler, 0 without.
         catch.subscription = self.create_subscription(
             msg_type, topic, catch.hold, CATCH_UP_QOS, event_callbacks=SubscriptionEventCallbacks(
-                incompatible_qos=lambda _: None, use_default_callbacks=False), **kwargs)
+                use_default_callbacks=False), **kwargs)
         self._catch_of[index] = catch
 
     def catch_up_again(self) -> None:
