@@ -1,13 +1,14 @@
 """``python -m mcap_bag.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
 
 Prints, from sim time only: the message count of every topic, whether ``/quad/pose`` has a
-gap or another stream lacks a message (one per state, or one per guidance tick from the first
-to the last ``/mission/status``, ``/mission/status`` itself too), or the bag is cut (its
-recorder killed: counted as far as readable, with what was lost); exit 1 if so: a lost message is never silent. Also when each waypoint
-became active, when the mission completed and the final position. ``--wall-seconds`` adds
-the real-time factor of the run. ``--realtime`` (a real-time run, where a node that was away
-for a while honestly leaves its ticks empty): a short stream is listed with the sim-time
-spans it lacks, and fails the summary only if ``/quad/pose`` itself has gaps.
+gap or another stream lacks a message (one per state, or one per guidance tick from the
+first to the last ``/mission/status``, ``/mission/status`` itself too), or the bag is cut
+(its recorder killed: counted as far as readable, with what was lost); exit 1 if so: a lost
+message is never silent. Also when each waypoint became active, when the mission completed
+and the final position. ``--wall-seconds`` adds the real-time factor of the run.
+``--realtime`` (a real-time run, where a node that was away for a while honestly leaves its
+ticks empty): a short stream is listed with the sim-time spans it lacks, and fails the
+summary only if ``/quad/pose`` itself has gaps.
 """
 
 from __future__ import annotations
