@@ -33,7 +33,8 @@ def main() -> int:
     if args.runs < 1 or args.workers < 1 or args.seed < 0:
         parser.error('expected --runs >= 1, --workers >= 1 and --seed >= 0')
     try:
-        from mission_runner.monte_carlo import Study, machine, simulate
+        from mission_runner.monte_carlo import Study, simulate
+        from quad_common.run_output import describe_machine
         from mission_runner.closed_loop import ClosedLoop
         from mission_runner.mission_config import MissionConfig
     except ImportError as err:
@@ -67,7 +68,7 @@ def main() -> int:
           f'speed-up {single_wall * args.runs / wall:.1f}x')
     print(f"  success rate   {100.0 * results['completed'].mean():.1f} % "
           f"({int(results['completed'].sum())} of {args.runs})")
-    print(f'  machine        {machine()}, load average {os.getloadavg()[0]:.2f} now')
+    print(f'  machine        {describe_machine()}, load average {os.getloadavg()[0]:.2f} now')
     return 0
 
 

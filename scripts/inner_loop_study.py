@@ -7,7 +7,7 @@
 
 Both fly the paper mission (``config/paper_mission.yaml``, or ``--config``) over the wind
 seeds 0 .. N-1 (default N = 1000) on the vectorised closed loop of ``monte_carlo``
-(``mission_analysis.batch_loop``; each mission equals the offline runner's flight of its seed),
+(``mission_runner.batch_loop``; each mission equals the offline runner's flight of its seed),
 one process per worker, and print a markdown table; ``--out`` (default
 ``runs/inner_loop_<mode>_<time>/``) receives the table (``<mode>.md``), every configuration's
 per-mission values (``<mode>.json``), the configs flown and, for ``rates``, the plot of band
@@ -30,7 +30,7 @@ redraws it every attitude step instead, to show what a wind varying inside a tic
 everything off at once (with the wind held over T, and redrawn every attitude step). With
 everything off the plant is the design model: the band must hold on every counted tick.
 
-Per mission (definitions of band, band ratio and TV(u): ``mission_analysis.batch_loop``), plus
+Per mission (definitions of band, band ratio and TV(u): ``mission_runner.batch_loop``), plus
 two measured on the attitude steps where the vehicle is airborne (z > 0, or any z without
 ground contact) until the mission ends:
 - torque sign-change rate per body axis: the fraction of consecutive airborne steps whose
@@ -122,8 +122,8 @@ class InnerLoopProbe:
 def fly(config: str, wind_scale: float, seeds: list[int], max_duration: float
         ) -> dict[str, np.ndarray]:
     """One worker: ``seeds`` of ``config`` as one batch; per-mission metrics (seed order)."""
-    from mission_analysis.batch_loop import BatchClosedLoop
-    from mission_analysis.monte_carlo import Study
+    from mission_runner.batch_loop import BatchClosedLoop
+    from mission_runner.monte_carlo import Study
     mission = Study(Path(config), wind_scale=wind_scale).mission()
     loop = BatchClosedLoop(mission, seeds)
     probe = InnerLoopProbe(loop, mission.plant.ground_contact)
@@ -171,7 +171,7 @@ def write_config(base: Path, out_dir: Path, name: str, rate: float,
 
     ``wind_period: 'attitude step'`` means one attitude step. Validated by loading it.
     """
-    from quad_sim.mission_config import MissionConfig
+    from mission_runner.mission_config import MissionConfig
     sections = yaml.safe_load(base.read_text())
     sections['/**']['ros__parameters']['attitude_rate'] = float(rate)
     values = dict(plant)
@@ -358,7 +358,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from quad_common.params import ConfigError
         from quad_common.run_output import describe_machine, run_output_dir
-        from quad_sim.mission_config import MissionConfig
+        from mission_runner.mission_config import MissionConfig
     except ImportError as err:
         sys.exit(f'{PROG}: {err}: run it in `source scripts/setup_env.sh`')
     started = time.perf_counter()
