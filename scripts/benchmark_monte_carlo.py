@@ -54,7 +54,7 @@ def main() -> int:
 
     single = ClosedLoop(MissionConfig.from_file(CONFIG, seeds[0]))
     single_started = time.perf_counter()
-    single.run(study.max_duration)
+    single.run(study.duration_s())
     single_wall = time.perf_counter() - single_started
     single_sim = single.time_ns / 1e9
 

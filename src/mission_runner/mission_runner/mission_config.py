@@ -24,6 +24,13 @@ GUIDANCE_NODE = 'smc_guidance_node'
 ATTITUDE_NODE = 'attitude_pd_node'
 
 
+def config_max_duration_s(path: str | Path) -> float:
+    """``quad_sim_node.max_duration`` of the parameter file ``path`` (s of sim time): where
+    the graph stops an unfinished mission, and so the default of the offline tools."""
+    values = node_values(load_params_file(path), PLANT_NODE)
+    return SimRunConfig.from_params(values, PLANT_NODE).max_duration_ns / 1e9
+
+
 @dataclass(frozen=True)
 class MissionConfig:
     """Validated configuration of the four nodes, plus the guidance period in ns."""

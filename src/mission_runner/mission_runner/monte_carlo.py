@@ -47,7 +47,8 @@ import numpy as np
 
 from quad_common.params import ConfigError, load_params_file, node_values
 from quad_common.run_output import describe_machine, run_output_dir
-from mission_runner.mission_config import GUIDANCE_NODE, MissionConfig
+from mission_runner.mission_config import (
+    GUIDANCE_NODE, MissionConfig, config_max_duration_s)
 from quad_sim.wind import WIND_MODELS
 from mission_runner.batch_loop import (
     AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS, BatchClosedLoop)
@@ -82,8 +83,14 @@ class Study:
     config: Path
     wind_model: str | None = None    # None: the config's
     wind_scale: float = 1.0
-    max_duration: float = 120.0      # s of sim time
+    max_duration: float | None = None   # s of sim time; None: the config's max_duration
     controller: str | None = None    # None: the config's smc_guidance_node.controller
+
+    def duration_s(self) -> float:
+        """Sim time (s) after which an unfinished mission counts as failed."""
+        if self.max_duration is not None:
+            return self.max_duration
+        return config_max_duration_s(self.config)
 
     def mission(self) -> MissionConfig:
         """The mission with the plant's wind model and scale applied (raises ConfigError)."""
@@ -121,7 +128,7 @@ def fly(study: Study, seeds: list[int]) -> dict[str, np.ndarray]:
     """Fly ``seeds`` as one batch in this process; per-mission metrics (seed order)."""
     mission = study.mission()
     loop = BatchClosedLoop(mission, seeds, study.guidance(mission, len(seeds)))
-    loop.run(study.max_duration)
+    loop.run(study.duration_s())
     return loop.results()
 
 
@@ -182,7 +189,7 @@ def report(study: Study, seeds: list[int], workers: int, results: dict[str, np.n
         'plant_wind_force_max_n': list(mission.plant.wind_force_max),
         'design_disturbance_force_min_n': mission.guidance.disturbance_force_min.tolist(),
         'design_disturbance_force_max_n': mission.guidance.disturbance_force_max.tolist(),
-        'max_duration_s': study.max_duration,
+        'max_duration_s': study.duration_s(),
         'sampling_time_s': mission.guidance.sampling_time,
         'runs': len(seeds),
         'seeds': [seeds[0], seeds[-1]],
@@ -334,8 +341,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="factor on the plant's wind bounds and standard deviation")
     parser.add_argument('--wind-model', choices=WIND_MODELS, default=None,
                         help="plant wind model (default: the config's wind_model)")
-    parser.add_argument('--max-duration', type=float, default=120.0,
-                        help='sim time (s) after which an unfinished mission counts as failed')
+    parser.add_argument('--max-duration', type=float, default=None,
+                        help='sim time (s) after which an unfinished mission counts as failed '
+                             "(default: the config's quad_sim_node.max_duration, as in the graph)")
     parser.add_argument('--controller', choices=CONTROLLERS, default=None,
                         help='guidance law: smc (the paper) or pid (the cascaded baseline); '
                              "default: the config's smc_guidance_node.controller")
@@ -348,7 +356,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error(f'--workers: expected an integer >= 1, got {args.workers}')
     if not math.isfinite(args.wind_scale) or args.wind_scale <= 0.0:
         parser.error(f'--wind-scale: expected a positive number, got {args.wind_scale}')
-    if not math.isfinite(args.max_duration) or args.max_duration <= 0.0:
+    if args.max_duration is not None and (not math.isfinite(args.max_duration)
+                                          or args.max_duration <= 0.0):
         parser.error(f'--max-duration: expected a positive number of seconds, '
                      f'got {args.max_duration}')
     return args

@@ -16,11 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_common.params import ConfigError, load_params_file, node_values
+from quad_common.params import ConfigError
 from quad_common.run_output import run_output_dir
 from mission_runner.closed_loop import ClosedLoop
-from mission_runner.mission_config import PLANT_NODE, MissionConfig
-from quad_sim.sim_run_params import SimRunConfig
+from mission_runner.mission_config import MissionConfig, config_max_duration_s
 
 PROG = 'offline_runner'
 
@@ -105,9 +104,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     max_duration = args.max_duration
     if max_duration is None:   # the file validated above, so this cannot fail
-        run = SimRunConfig.from_params(node_values(load_params_file(args.config), PLANT_NODE),
-                                       PLANT_NODE)
-        max_duration = run.max_duration_ns / 1e9
+        max_duration = config_max_duration_s(args.config)
     loop = ClosedLoop(mission)
     started = time.perf_counter()
     completed = loop.run(max_duration)

@@ -65,6 +65,23 @@ def study(short_mission, tmp_path_factory):
     return complete, cut, out, result, mission.guidance.sampling_time
 
 
+def test_without_max_duration_the_configs_applies(study, short_mission, tmp_path):
+    """No ``--max-duration``: the config's quad_sim_node.max_duration, as the graph stops."""
+    complete, cut, _, _, period = study
+    limit = (cut + 0.5) * period   # the cut of the study fixture, now set in the file
+    text = short_mission.read_text()
+    assert 'max_duration: 120.0 ' in text
+    config = tmp_path / 'limited.yaml'
+    config.write_text(text.replace('max_duration: 120.0 ', f'max_duration: {limit:.3f} '))
+    out = tmp_path / 'out'
+    result = run('--runs', str(len(SEEDS)), '--seed', str(SEEDS[0]), '--workers', '1',
+                 '--config', str(config), '--out', str(out), cwd=tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    doc = json.loads((out / 'monte_carlo.json').read_text())
+    assert doc['max_duration_s'] == pytest.approx(limit, abs=1e-12)
+    assert doc['per_mission']['completed'] == [complete[s] <= cut for s in SEEDS]
+
+
 def test_writes_json_markdown_and_readable_pngs(study):
     _, _, out, result, _ = study
     doc = json.loads((out / 'monte_carlo.json').read_text())
