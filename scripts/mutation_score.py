@@ -6,10 +6,33 @@
 For each module (default: all of MODULES; names as in ``--list``, e.g. ``sliding_mode``) the
 mutation tool cosmic-ray (pinned in requirements-mutation.txt, pip-installed into .venv by
 this script when missing) changes one operator, number, comparison or constant of the source
-at a time and runs that module's package unit tests (``pytest -x src/<package>/test``) on the
+at a time and runs that module's unit tests (``pytest -x`` on the files MODULES names) on the
 changed copy; a mutant is killed when the tests fail (or run over the time limit: three times
-the unmutated run, at least 20 s). It prints per module the mutants, killed, survived and the
-score killed / (killed + survived), then every survivor (line, operator, diff).
+the unmutated run, at least 20 s). It prints per module the tests, the mutants, killed,
+survived and the score killed / (killed + survived), then every survivor (line, operator,
+diff).
+
+The tests of a module are the unit-test files of its own package whose imports reach it,
+directly or through another module of the package (checked by importing every test file and
+looking for the module in sys.modules): a file that never imports the module cannot fail for
+a mutant of it, so leaving those out changes no outcome, only the time.
+
+- sliding_mode, guidance_law, thrust_attitude: test_batch_guidance, test_cascaded_pid,
+  test_guidance_params, test_sliding_mode, test_thrust_attitude (smc_guidance; not
+  test_attitude_pd, test_setpoint_latency, which import none of them).
+- attitude_pd: test_attitude_pd, test_batch_guidance, test_guidance_params.
+- quadrotor: test_batch_plant, test_ground_contact, test_plant_switches,
+  test_quadrotor_dynamics (quad_sim); rotor_allocation: those and test_rotor_allocation;
+  wind: all of quad_sim/test (plant_params imports wind, so every quad_sim test does).
+- waypoint_sequence: all of waypoint_manager/test.
+- path_metrics, metrics: test_path_metrics; control_metrics: test_control_metrics and
+  test_path_metrics (mission_analysis). The other mission_analysis files that import them, test_analyze_cli (the CLI's files and messages)
+  and test_figures_any_mission (figures render at their size, 1 min), assert no metric value.
+
+Tests of other packages that import a module are missed on purpose: mission_analysis'
+test_batch_loop, test_disturbance_stress, test_flight_record and mission_runner's tests fly
+whole missions through the guidance and plant (a minute per run here), and the system tests
+in test/ start nodes. A survivor has to be killed by a unit test of its own package anyway.
 
 It works on a copy of src/ and config/ in a temporary folder, put first on PYTHONPATH, so the
 worktree and the colcon install are never changed, even when the run is interrupted.
@@ -34,20 +57,34 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 REQUIREMENTS = ROOT / 'requirements-mutation.txt'
 PACKAGES = ('quad_common', 'quad_sim', 'smc_guidance', 'waypoint_manager', 'mission_analysis')
+_SMC = 'smc_guidance/test/'
+_GUIDANCE_TESTS = tuple(_SMC + f for f in (
+    'test_batch_guidance.py', 'test_cascaded_pid.py', 'test_guidance_params.py',
+    'test_sliding_mode.py', 'test_thrust_attitude.py'))
+_SIM = 'quad_sim/test/'
+_PLANT_TESTS = tuple(_SIM + f for f in (
+    'test_batch_plant.py', 'test_ground_contact.py', 'test_plant_switches.py',
+    'test_quadrotor_dynamics.py'))
+_PATH_TESTS = ('mission_analysis/test/test_path_metrics.py',)
 MODULES = {
-    'sliding_mode': 'smc_guidance/smc_guidance/sliding_mode.py',
-    'guidance_law': 'smc_guidance/smc_guidance/guidance_law.py',
-    'thrust_attitude': 'smc_guidance/smc_guidance/thrust_attitude.py',
-    'attitude_pd': 'smc_guidance/smc_guidance/attitude_pd.py',
-    'quadrotor': 'quad_sim/quad_sim/quadrotor.py',
-    'rotor_allocation': 'quad_sim/quad_sim/rotor_allocation.py',
-    'wind': 'quad_sim/quad_sim/wind.py',
-    'waypoint_sequence': 'waypoint_manager/waypoint_manager/waypoint_sequence.py',
-    'path_metrics': 'mission_analysis/mission_analysis/path_metrics.py',
-    'control_metrics': 'mission_analysis/mission_analysis/control_metrics.py',
-    'metrics': 'mission_analysis/mission_analysis/metrics.py',
+    'sliding_mode': ('smc_guidance/smc_guidance/sliding_mode.py', _GUIDANCE_TESTS),
+    'guidance_law': ('smc_guidance/smc_guidance/guidance_law.py', _GUIDANCE_TESTS),
+    'thrust_attitude': ('smc_guidance/smc_guidance/thrust_attitude.py', _GUIDANCE_TESTS),
+    'attitude_pd': ('smc_guidance/smc_guidance/attitude_pd.py', tuple(_SMC + f for f in (
+        'test_attitude_pd.py', 'test_batch_guidance.py', 'test_guidance_params.py'))),
+    'quadrotor': ('quad_sim/quad_sim/quadrotor.py', _PLANT_TESTS),
+    'rotor_allocation': ('quad_sim/quad_sim/rotor_allocation.py',
+                         _PLANT_TESTS + (_SIM + 'test_rotor_allocation.py',)),
+    'wind': ('quad_sim/quad_sim/wind.py', (_SIM,)),
+    'waypoint_sequence': ('waypoint_manager/waypoint_manager/waypoint_sequence.py',
+                          ('waypoint_manager/test/',)),
+    'path_metrics': ('mission_analysis/mission_analysis/path_metrics.py', _PATH_TESTS),
+    'control_metrics': ('mission_analysis/mission_analysis/control_metrics.py',
+                        ('mission_analysis/test/test_control_metrics.py',) + _PATH_TESTS),
+    'metrics': ('mission_analysis/mission_analysis/metrics.py', _PATH_TESTS),
 }
-"""Module name -> path under src/; the first folder is the package whose unit tests run."""
+"""Module name -> (path under src/, the unit-test files or folders under src/ that it runs).
+The first folder of the path is the package whose copy must be the one imported."""
 
 _ARITHMETIC = '(Add|Sub|Mul|Div|Pow|FloorDiv|Mod)'
 EXCLUDED_OPERATORS = (
@@ -90,12 +127,13 @@ def _copy_tree(work: Path) -> dict[str, str]:
     return env
 
 
-def _test_command(package: str) -> list[str]:
+def _test_command(tests: tuple[str, ...]) -> list[str]:
     return [sys.executable, '-m', 'pytest', '-x', '-q', '-p', 'no:cacheprovider',
-            f'src/{package}/test']
+            *(f'src/{t}' for t in tests)]
 
 
-def _baseline(work: Path, env: dict[str, str], package: str, module: Path) -> float:
+def _baseline(work: Path, env: dict[str, str], package: str, module: Path,
+              tests: tuple[str, ...]) -> float:
     """Seconds of one unmutated test run; exits if it fails or imports another copy."""
     where = subprocess.run(
         [sys.executable, '-c', f'import {package}; print({package}.__file__)'],
@@ -103,16 +141,16 @@ def _baseline(work: Path, env: dict[str, str], package: str, module: Path) -> fl
     if not Path(where).resolve().is_relative_to(module.parents[1].resolve()):
         raise SystemExit(f'mutation_score: {package} imports from {where}, not the copy')
     start = time.monotonic()
-    run = subprocess.run(_test_command(package), cwd=work, env=env, capture_output=True,
+    run = subprocess.run(_test_command(tests), cwd=work, env=env, capture_output=True,
                          text=True)
     if run.returncode != 0:
         sys.stdout.write(run.stdout[-3000:])
-        raise SystemExit(f'mutation_score: the unmutated {package} tests fail')
+        raise SystemExit(f'mutation_score: the unmutated tests fail: {" ".join(tests)}')
     return time.monotonic() - start
 
 
-def _config(path: Path, module: Path, package: str, timeout: float) -> None:
-    command = ' '.join(_test_command(package))
+def _config(path: Path, module: Path, tests: tuple[str, ...], timeout: float) -> None:
+    command = ' '.join(_test_command(tests))
     excluded = ', '.join(f"'{e}'" for e in EXCLUDED_OPERATORS)
     path.write_text(f"""[cosmic-ray]
 module-path = '{module}'
@@ -155,14 +193,15 @@ def _report(name: str, session: Path, seconds: float) -> tuple[int, int]:
 
 
 def _run_module(name: str, work: Path, env: dict[str, str]) -> tuple[int, int]:
-    relative = MODULES[name]
+    relative, tests = MODULES[name]
     package = relative.split('/', 1)[0]
     module = work / 'src' / relative
-    base = _baseline(work, env, package, module)
+    print(f'{name}: tests {" ".join(tests)}', flush=True)
+    base = _baseline(work, env, package, module, tests)
     timeout = max(MIN_TIMEOUT_S, 3.0 * base)
     config = work / f'{name}.toml'
     session = work / f'{name}.sqlite'
-    _config(config, module, package, timeout)
+    _config(config, module, tests, timeout)
     start = time.monotonic()
     for command in (['cosmic-ray', 'init', str(config), str(session)],
                     ['cr-filter-operators', str(session), str(config)],
@@ -178,8 +217,8 @@ def main() -> int:
     parser.add_argument('--list', action='store_true', help='print the module names and exit')
     args = parser.parse_args()
     if args.list:
-        for name, path in MODULES.items():
-            print(f'{name}\tsrc/{path}')
+        for name, (path, tests) in MODULES.items():
+            print(f'{name}\tsrc/{path}\t{" ".join(tests)}')
         return 0
     unknown = [m for m in args.modules if m not in MODULES]
     if unknown:
