@@ -26,8 +26,9 @@ a mutant of it, so leaving those out changes no outcome, only the time.
   wind: all of quad_sim/test (plant_params imports wind, so every quad_sim test does).
 - waypoint_sequence: all of waypoint_manager/test.
 - path_metrics, metrics: test_path_metrics; control_metrics: test_control_metrics and
-  test_path_metrics (mission_analysis). The other mission_analysis files that import them, test_analyze_cli (the CLI's files and messages)
-  and test_figures_any_mission (figures render at their size, 1 min), assert no metric value.
+  test_path_metrics (mission_analysis). The other mission_analysis files that import them,
+  test_analyze_cli (the CLI's files and messages) and test_figures_any_mission (figures
+  render at their size, 1 min), assert no metric value.
 
 Tests of other packages that import a module are missed on purpose: mission_analysis'
 test_batch_loop, test_disturbance_stress, test_flight_record and mission_runner's tests fly
