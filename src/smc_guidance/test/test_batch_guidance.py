@@ -78,3 +78,43 @@ def test_batched_pd_equals_single_calls():
     torque = pd.torque(attitude, rates, setpoint)
     np.testing.assert_array_equal(
         torque, [pd.torque(a, w, s) for a, w, s in zip(attitude, rates, setpoint)])
+
+
+PAPER = GuidanceConfig.from_params({})
+
+
+def test_batch_starts_a_phase_when_the_new_waypoint_is_lower_in_every_coordinate():
+    # Landing: w4 = [6, 3, 3] -> w5 = [6, 3, 0] (Section 4.2), no coordinate grows. By hand
+    # (s = r - w + v, eq. 12; eq. 21 with tau = 60): at k = 0 from rest at O towards w4,
+    # s_0 = [-6, -3, -3]. At k = 1 with r = [5.8, 3, 2.9], v = [0.1, 0, -0.2]: row 0 switched to
+    # w5, a new phase with s_0 = s_1 = [-0.1, 0, 2.7], so s_bar_1 = s_1; row 1 kept w4, so
+    # s_bar_1 = 59/60 [-6, -3, -3] = [-5.9, -2.95, -2.95].
+    batch = SmcGuidanceBatch(PAPER, 2)
+    w4, w5 = [6.0, 3.0, 3.0], [6.0, 3.0, 0.0]
+    batch.update(0, np.zeros((2, 3)), np.zeros((2, 3)), np.array([w4, w4]))
+    command = batch.update(1, np.array([[5.8, 3.0, 2.9]] * 2), np.array([[0.1, 0.0, -0.2]] * 2),
+                           np.array([w5, w4]))
+    assert command.new_phase.tolist() == [True, False]
+    # 1e-15 m: one rounding of each O(1) m term of s and of 59/60 s_0
+    np.testing.assert_allclose(command.reaching_reference,
+                               [[-0.1, 0.0, 2.7], [-5.9, -2.95, -2.95]], rtol=0, atol=1e-15)
+
+
+def test_batch_restart_forgets_the_masked_rows_or_all():
+    # From rest at O towards w1 = [0, 0, 3]: s_0 = [0, 0, -3] (eq. 12). At k = 1 at r = [0, 0, 1]
+    # at rest, s_1 = [0, 0, -2]: a restarted row starts its phase there (s_bar_1 = s_1, eq. 21),
+    # a kept row is on its old line, s_bar_1 = 59/60 s_0 = [0, 0, -2.95].
+    batch = SmcGuidanceBatch(PAPER, 2)
+    w1 = np.array([[0.0, 0.0, 3.0]] * 2)
+    at_1m = np.array([[0.0, 0.0, 1.0]] * 2)
+    batch.update(0, np.zeros((2, 3)), np.zeros((2, 3)), w1)
+    batch.restart(np.array([False, True]))
+    command = batch.update(1, at_1m, np.zeros((2, 3)), w1)
+    assert command.new_phase.tolist() == [False, True]
+    # 1e-15 m: 59/60 of 3 m rounded once
+    np.testing.assert_allclose(command.reaching_reference[:, 2], [-2.95, -2.0], rtol=0,
+                               atol=1e-15)
+    batch.restart()
+    command = batch.update(2, at_1m, np.zeros((2, 3)), w1)
+    assert command.new_phase.tolist() == [True, True]
+    np.testing.assert_array_equal(command.reaching_reference[:, 2], [-2.0, -2.0])

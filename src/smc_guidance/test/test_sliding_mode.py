@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from smc_guidance.guidance_law import SmcGuidance
+from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch, guidance_step
 from smc_guidance.guidance_params import GuidanceConfig
 from smc_guidance.sliding_mode import (
     SIGMA, Condition22, DiscreteModel, DisturbanceBounds, check_condition_22, control_input,
@@ -164,3 +164,17 @@ def test_model_and_bounds_are_frozen():
         model.sampling_time = 0.2
     with pytest.raises(dataclasses.FrozenInstanceError):
         bounds.d_0 = np.ones(3)
+
+
+def test_guidance_records_are_frozen():
+    # A reaching phase, a command and a step are records of what was computed at a tick:
+    # whoever receives one (the node, the bag writer, the phase list) cannot change it.
+    guidance = SmcGuidance(PAPER)
+    command = guidance.update(0, np.zeros(3), np.zeros(3), np.array([0.0, 0.0, 3.0]))
+    x, x_ref = np.zeros(6), reference_state([0.0, 0.0, 3.0])
+    step = guidance_step(guidance, 1, x, x_ref, 0, sliding_variable(x, x_ref))
+    batch = SmcGuidanceBatch(PAPER, 1).update(0, np.zeros((1, 3)), np.zeros((1, 3)),
+                                               np.array([[0.0, 0.0, 3.0]]))
+    for record in (guidance.phases[0], command, step, batch):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            record.thrust = 0.0
