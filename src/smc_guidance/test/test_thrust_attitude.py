@@ -1,12 +1,16 @@
 """F_bar to setpoints (Section 3.5) and the optional command limits."""
 
+import dataclasses
+import warnings
+
 import numpy as np
 import pytest
 
 from quad_common.rotations import quat_to_matrix
 from smc_guidance.guidance_law import SmcGuidance
 from smc_guidance.guidance_params import GuidanceConfig
-from smc_guidance.thrust_attitude import CommandLimits, thrust_and_attitude
+from smc_guidance.thrust_attitude import (
+    CommandLimits, LimitFlags, limit_command, thrust_and_attitude)
 
 FORCES = [[0.0, 0.0, 9.81], [0.5, -0.2, 9.0], [3.0, 4.0, 1.0], [-2.0, 0.0, 0.5],
           [1.0, 0.0, 0.0], [0.0, 0.0, -4.0], [0.3, 0.3, -9.0]]
@@ -83,3 +87,113 @@ def test_guidance_reports_limited_commands():
     assert command.limits.control_input
     assert np.all(np.abs(command.applied_control_input) <= 0.1 + 1e-12)
     assert np.any(np.abs(command.control_input) > 0.1)
+
+
+R2, R3, R6 = np.sqrt(2.0), np.sqrt(3.0), np.sqrt(6.0)
+
+
+@pytest.mark.parametrize('force, yaw, frame', [
+    # Tilted about x_G with the heading along x_G, which is normal to z_b: x_b is the heading,
+    # y_b = z_b x x_b.
+    ([0.0, 1.0, 1.0], 0.0, [[1.0, 0.0, 0.0], [0.0, 1 / R2, -1 / R2], [0.0, 1 / R2, 1 / R2]]),
+    # z_b = [1, 1, 1]/sqrt 3; the heading [1, 0, 0] minus its part along z_b is [2, -1, -1]/3,
+    # so x_b = [2, -1, -1]/sqrt 6 and y_b = z_b x x_b = [0, 1, -1]/sqrt 2.
+    ([1.0, 1.0, 1.0], 0.0, [[2 / R6, -1 / R6, -1 / R6], [0.0, 1 / R2, -1 / R2],
+                            [1 / R3, 1 / R3, 1 / R3]]),
+    # Thrust along the heading (no plane to project on): x_b = lateral x z_b with lateral =
+    # [-sin yaw, cos yaw, 0]; yaw 0: [0, 1, 0] x [1, 0, 0] = [0, 0, -1], a 90 deg pitch.
+    ([1.0, 0.0, 0.0], 0.0, [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]),
+    # yaw pi/2: lateral [-1, 0, 0] x [0, 1, 0] = [0, 0, -1]; y_b = z_b x x_b = [-1, 0, 0].
+    ([0.0, 2.0, 0.0], np.pi / 2, [[0.0, 0.0, -1.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+])
+def test_body_frame_by_hand(force, yaw, frame):
+    thrust, q = thrust_and_attitude(np.array(force), yaw)
+    assert thrust == pytest.approx(np.linalg.norm(force), rel=1e-15)
+    # 1e-15: the frame's O(1) entries after the quaternion round trip (a few ulps)
+    np.testing.assert_allclose(quat_to_matrix(q), np.array(frame).T, rtol=0, atol=1e-15)
+
+
+def test_limit_flags_default_to_no_limit_and_any_is_any_single_flag():
+    assert LimitFlags() == LimitFlags(False, False, False) and not LimitFlags().any
+    for flags in ([True, False, False], [False, True, False], [False, False, True]):
+        assert LimitFlags(*flags).any
+
+
+def test_limit_records_are_frozen():
+    for record in (LimitFlags(), off_limits()):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            record.tilt = True
+
+
+def test_control_input_limit_flags_a_clip_from_below():
+    limits = CommandLimits(np.array([1.0, 0.0, 0.0]), 0.0, 0.0, 0.0)
+    u_applied, _, flags = limits.apply(np.array([-3.0, 0.0, 0.0]), 1.0, 10.0)
+    np.testing.assert_allclose(u_applied, [-1.0, 0.0, 0.0], atol=1e-14)
+    assert flags.control_input
+
+
+def test_tilt_limit_scales_the_horizontal_force_by_hand():
+    # g = 10, m = 1, u = [6, 8, 0]: F_bar = [6, 8, 10] (eq. 5), 45 deg tilt. With tan(max_tilt) =
+    # 0.75 the horizontal part may be 0.75 * 10 = 7.5 N of its 10 N: F = [4.5, 6, 10].
+    limits = CommandLimits(np.zeros(3), np.arctan(0.75), 0.0, 0.0)
+    u_applied, force, flags = limits.apply(np.array([6.0, 8.0, 0.0]), 1.0, 10.0)
+    # 1e-14 N: tan(arctan(0.75)) is 0.75 to an ulp, times 10 N
+    np.testing.assert_allclose(force, [4.5, 6.0, 10.0], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(u_applied, [4.5, 6.0, 0.0], rtol=0, atol=1e-14)
+    assert flags.tilt and not flags.control_input and not flags.thrust
+
+
+@pytest.mark.parametrize('u_x', [1.0, 10.0 * np.tan(0.3)], ids=['inside', 'exactly at'])
+def test_tilt_inside_or_exactly_at_the_limit_is_not_changed(u_x):
+    # F_bar = [u_x, 0, 10] with g = 10, m = 1: tilt atan(u_x / 10) is 0.0997 rad, or exactly
+    # max_tilt = 0.3 rad (10 tan 0.3 is the product the limit itself forms); neither exceeds it.
+    limits = CommandLimits(np.zeros(3), 0.3, 0.0, 0.0)
+    _, force, flags = limits.apply(np.array([u_x, 0.0, 0.0]), 1.0, 10.0)
+    np.testing.assert_array_equal(force, [u_x, 0.0, 10.0])
+    assert not flags.any
+
+
+def test_tilt_limit_on_a_downward_force_leaves_no_force():
+    # u = [1, 0, -12], g = 10, m = 1: F_bar = [1, 0, -2]. Rotors push only upward, so the vertical
+    # part kept is max(-2, 0) = 0 N and the horizontal part allowed 0 * tan(0.3) = 0 N:
+    # F_bar = 0, u_applied = F_bar / m - [0, 0, g] = [0, 0, -10].
+    limits = CommandLimits(np.zeros(3), 0.3, 0.0, 0.0)
+    u_applied, force, flags = limits.apply(np.array([1.0, 0.0, -12.0]), 1.0, 10.0)
+    np.testing.assert_array_equal(force, [0.0, 0.0, 0.0])
+    np.testing.assert_array_equal(u_applied, [0.0, 0.0, -10.0])
+    assert flags.tilt
+
+
+def test_thrust_limits_below_one_newton_and_the_direction_kept():
+    # Hover u = 0 with g = 10: F_bar = [0, 0, 10] N, over a 0.5 N maximum: [0, 0, 0.5].
+    _, force, flags = CommandLimits(np.zeros(3), 0.0, 0.0, 0.5).apply(np.zeros(3), 1.0, 10.0)
+    np.testing.assert_array_equal(force, [0.0, 0.0, 0.5])
+    assert flags.thrust
+    # u = [6, 0, -2]: F_bar = [6, 0, 8], |F_bar| = 10 N, scaled to 5 N along itself: [3, 0, 4].
+    _, force, _ = CommandLimits(np.zeros(3), 0.0, 0.0, 5.0).apply(
+        np.array([6.0, 0.0, -2.0]), 1.0, 10.0)
+    np.testing.assert_allclose(force, [3.0, 0.0, 4.0], rtol=0, atol=1e-15)  # 5/10 rounded once
+
+
+@pytest.mark.parametrize('u_z, magnitude', [(-8.0, 2.0), (2.0, 12.0)], ids=['min', 'max'])
+def test_thrust_exactly_at_a_bound_is_not_changed(u_z, magnitude):
+    # g = 10, m = 1: F_bar = [0, 0, u_z + 10], exactly the bound thrust_min = 2 N or
+    # thrust_max = 12 N, so the range does not act.
+    limits = CommandLimits(np.zeros(3), 0.0, 2.0, 12.0)
+    _, force, flags = limits.apply(np.array([0.0, 0.0, u_z]), 1.0, 10.0)
+    np.testing.assert_array_equal(force, [0.0, 0.0, magnitude])
+    assert not flags.thrust
+
+
+def test_a_batch_with_degenerate_rows_raises_no_numpy_warning():
+    # Rows a limit leaves alone, a zero force, and thrust along the heading share a batch with
+    # rows the limits change: the guards keep 0 / 0 out of every row.
+    limits = CommandLimits(np.zeros(3), 0.3, 1.0, 0.0)
+    u = np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [0.0, 0.0, -10.0], [0.0, 0.0, -9.5]])
+    forces = np.array([[0.0, 0.0, 10.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.5, 0.0, 5.0]])
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        _, _, flags = limit_command(limits, u, 1.0, 10.0)
+        thrust_and_attitude(forces, 0.0)
+    assert flags[:, 1].tolist() == [False, True, False, False]
+    assert flags[:, 2].tolist() == [False, False, True, True]
