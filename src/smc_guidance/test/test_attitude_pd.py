@@ -1,5 +1,7 @@
 """The saturated attitude PD of Section 4.1 (K_p = 40, K_d = 2)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -87,6 +89,41 @@ def test_failsafe_parameters():
     with pytest.raises(ConfigError, match=r'^attitude_pd_node.setpoint_timeout: expected > '
                                           r'sampling_time \(0.1 s'):
         AttitudeNodeConfig.from_params({'setpoint_timeout': 0.1})
+    with pytest.raises(ConfigError, match=r'^attitude_pd_node.setpoint_timeout: expected > '):
+        AttitudeNodeConfig.from_params({'setpoint_timeout': 0.05})  # shorter than a tick too
+
+
+def test_defaults_are_the_readme_values():
+    # README parameter table: K_p = 40, K_d = 2 (Section 4.1); torque_limit [1, 1, 0.1] N m
+    # and setpoint_latency_warning 30 ms (ours).
+    config = AttitudeNodeConfig.from_params({})
+    assert (config.pd.kp, config.pd.kd) == (40.0, 2.0)
+    assert config.pd.torque_limit.tolist() == [1.0, 1.0, 0.1]
+    assert config.setpoint_latency_warning_ns == 30_000_000
+
+
+# Each bound of the declared ranges (what rclpy's range check and the README's "bad value" row
+# enforce): a value at the bound, or just inside an open one, is taken; just beyond is refused.
+# Lower bounds: K_p > 0 (a PD without P holds no attitude), K_d >= 0 (no negative damping),
+# thrust and latencies >= 0; upper bounds are ours: 1e4 for the gains, 1e3 N, 60 s.
+RANGE_EDGES = [('kp', 0.5, 0.0), ('kp', 1.0e4, 1.0001e4), ('kd', 0.0, -0.5),
+               ('kd', 1.0e4, 1.0001e4), ('hover_thrust', 0.0, -0.5),
+               ('hover_thrust', 1.0e3, 1000.5), ('setpoint_timeout', 60.0, 60.5),
+               ('setpoint_latency_warning', 0.0, -0.5), ('setpoint_latency_warning', 60.0, 60.5)]
+
+
+@pytest.mark.parametrize('name, taken, refused', RANGE_EDGES)
+def test_parameter_range_edges(name, taken, refused):
+    AttitudeNodeConfig.from_params({name: taken})
+    with pytest.raises(ConfigError, match=rf'^attitude_pd_node.{name}: expected '):
+        AttitudeNodeConfig.from_params({name: refused})
+
+
+def test_configs_are_frozen():
+    config = AttitudeNodeConfig.from_params({})
+    for record in (config, config.pd):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            record.kp = 1.0
 
 
 MOTOR_TIME_CONSTANT = 0.01  # s, Table 1
