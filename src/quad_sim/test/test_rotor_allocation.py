@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from quad_sim.rotor_allocation import RotorAllocation
+from quad_sim.rotor_allocation import RotorAllocation, wrench_parts
 
 
 @pytest.fixture
@@ -71,3 +71,37 @@ def test_excessive_roll_torque_stops_rotor_4_and_keeps_the_others_in_range(alloc
 def test_bad_torque_raises(allocation, torque):
     with pytest.raises(ValueError):
         allocation.rotor_speeds(9.81, np.array(torque))
+
+
+@pytest.mark.parametrize('thrust, torque', [
+    (9.81, np.zeros(4)),                     # four torque components
+    (np.full(2, 9.81), np.zeros(3)),         # a batch of thrusts with one torque
+    (9.81, np.zeros((2, 3))),                # one thrust with a batch of torques
+])
+def test_mismatched_shapes_raise(allocation, thrust, torque):
+    with pytest.raises(ValueError, match='expected a finite thrust'):
+        allocation.rotor_speeds(thrust, torque)
+
+
+@pytest.mark.parametrize('count', [3, 5])
+def test_other_than_four_rotor_speeds_raise(allocation, count):
+    with pytest.raises(ValueError, match='expected 4 rotor speeds'):
+        allocation.wrench(np.full(count, 100.0))
+
+
+def test_single_wrench_thrust_is_a_float_and_the_matrix_is_read_only(allocation):
+    thrust, torque = allocation.wrench(np.full(4, 100.0))
+    assert isinstance(thrust, float) and torque.shape == (3,)
+    with pytest.raises(ValueError, match='read-only'):
+        allocation.matrix[0, 0] = 1.0
+
+
+def test_wrench_parts_by_hand():
+    # Rows [1, 0, 2, 0], [0, -1, 0, 3] and an all-zero row times the squares (3, 4, 5, 6):
+    # 1*3 + 2*5 = 13, -4 + 3*6 = 14, and 0 (zero terms left out, the zero row 0 of the
+    # squares' type); with a first square of 0 the zero row is still 0.
+    rows = ((1.0, 0.0, 2.0, 0.0), (0.0, -1.0, 0.0, 3.0), (0.0, 0.0, 0.0, 0.0))
+    assert wrench_parts(rows, (3.0, 4.0, 5.0, 6.0)) == (13.0, 14.0, 0.0)
+    assert wrench_parts(rows, (0.0, 4.0, 5.0, 6.0)) == (10.0, 14.0, 0.0)
+    batch = wrench_parts(rows, tuple(np.array([v, 2.0 * v]) for v in (3.0, 4.0, 5.0, 6.0)))
+    np.testing.assert_array_equal(np.array(batch), [[13.0, 26.0], [14.0, 28.0], [0.0, 0.0]])
