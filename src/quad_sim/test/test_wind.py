@@ -96,13 +96,18 @@ def test_zero_width_and_zero_variance_axes_give_zero():
     assert np.count_nonzero(samples[:, 2]) == 1000
 
 
-@pytest.mark.parametrize('low, high, variance', [
-    ([0.1, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, 0.01, 0.01]),   # 0 not inside
-    ([-0.2, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, -0.01, 0.01]),  # negative variance
-    ([-0.2, -0.2], [0.2, 0.2], [0.01, 0.01]),                      # wrong length
+@pytest.mark.parametrize('low, high, variance, message', [
+    ([0.1, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, 0.01, 0.01], 'force_min <= 0 <= force_max'),
+    ([-0.2, -0.2, -0.15], [0.2, -0.5, 0.15], [0.01, 0.01, 0.01],  # max below 0
+     'force_min <= 0 <= force_max'),
+    ([-0.2, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, -0.01, 0.01], 'covariance_diag >= 0'),
+    ([-0.2, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, -0.5, 0.01], 'covariance_diag >= 0'),
+    ([-0.2, -0.2], [0.2, 0.2], [0.01, 0.01], 'expected 3 finite numbers'),     # two axes
+    ([-0.2, -0.2, -0.15, 0.0], [0.2, 0.2, 0.15, 0.0], [0.01] * 4,            # four axes
+     'expected 3 finite numbers'),
 ])
-def test_invalid_arguments_raise(low, high, variance):
-    with pytest.raises(ValueError):
+def test_invalid_arguments_raise(low, high, variance, message):
+    with pytest.raises(ValueError, match=message):
         TruncatedGaussianWind(np.array(low), np.array(high), np.array(variance),
                               np.random.default_rng(0))
 
@@ -208,3 +213,60 @@ def test_unknown_model_and_bad_arguments_raise():
         SlowWind(np.array(PAPER[0]), np.array(PAPER[1]), 0.0, np.random.default_rng(0))
     with pytest.raises(TypeError):
         GustWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, rng=np.random)
+
+
+class CountingGenerator(np.random.Generator):
+    """A seeded Generator that records which proposal each draw comes from."""
+
+    def __init__(self, seed: int) -> None:
+        super().__init__(np.random.PCG64(seed))
+        self.proposals: list[str] = []
+
+    def uniform(self, *args, **kwargs):
+        self.proposals.append('uniform')
+        return super().uniform(*args, **kwargs)
+
+    def normal(self, *args, **kwargs):
+        self.proposals.append('normal')
+        return super().normal(*args, **kwargs)
+
+
+@pytest.mark.parametrize('width, proposal', [(0.2, 'uniform'), (0.3, 'normal')])
+def test_the_cheaper_proposal_is_drawn_from(width, proposal):
+    # sigma = 0.1 N: sigma sqrt(2 pi) = 0.2507 N. A box [-w/2, w/2] narrower than that takes
+    # the uniform proposal, a wider one the Gaussian (module docstring).
+    half = np.full(3, width / 2)
+    rng = CountingGenerator(4)
+    wind = TruncatedGaussianWind(-half, half, np.full(3, 0.01), rng)
+    for _ in range(20):
+        wind.sample()
+    assert set(rng.proposals) == {proposal}
+
+
+def test_a_gust_hold_shorter_than_half_a_period_is_one_sample():
+    # round(0.01 s / 0.1 s) = 0 samples, so each gust lasts one sample: a fresh level each time.
+    wind = GustWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, np.random.default_rng(2),
+                    hold_s=0.01)
+    samples = np.array([wind.sample() for _ in range(5)])
+    assert len({tuple(sample) for sample in samples}) == 5
+
+
+@pytest.mark.parametrize('hold_s', [0.0, -0.5])
+def test_a_gust_hold_that_is_not_positive_raises(hold_s):
+    with pytest.raises(ValueError, match='expected a positive period and hold'):
+        GustWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, np.random.default_rng(0),
+                 hold_s=hold_s)
+
+
+def test_slow_wind_of_asymmetric_bounds_by_hand():
+    # Bounds [0, -0.2, 0.1] .. [0.2, 0, 0.3] N: centre c = [0.1, -0.1, 0.2], radius r = 0.1 on
+    # each axis; F_i(t) = c_i + r_i mean_m sin(2 pi t / P_m + phi_im) (module docstring).
+    low, high = np.array([0.0, -0.2, 0.1]), np.array([0.2, 0.0, 0.3])
+    wind = SlowWind(low, high, PERIOD, np.random.default_rng(5))
+    phases = np.random.default_rng(5).uniform(0.0, 2.0 * np.pi, size=(3, 3))
+    t = 7.0
+    by_hand = np.array([0.1, -0.1, 0.2]) + 0.1 * np.array([np.mean(
+        [np.sin(2.0 * np.pi * t / p + phases[i, m]) for m, p in enumerate(SLOW_PERIODS_S)])
+        for i in range(3)])
+    # 1e-15 N: the centre and radius of 0.1-scale bounds, each rounded once
+    np.testing.assert_allclose(wind.force_at(t), by_hand, rtol=0, atol=1e-15)
