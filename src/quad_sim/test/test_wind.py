@@ -8,7 +8,7 @@ import pytest
 
 from quad_sim.plant_params import PlantConfig
 from quad_sim.wind import (
-    GUST_HOLD_S, SLOW_PERIODS_S, WIND_MODELS, GustWind, SlowWind, TruncatedGaussianWind,
+    SLOW_PERIODS_S, WIND_MODELS, GustWind, SlowWind, TruncatedGaussianWind,
     plant_wind, truncated_gaussian_variance)
 from quad_sim.wind import make_wind as make_wind_model
 
@@ -160,7 +160,7 @@ def test_plant_wind_uses_the_configured_model_and_seed():
 
 def test_gusts_are_constant_levels_held_ten_seconds():
     samples = model_draws('gust', PAPER, 350)
-    hold = round(GUST_HOLD_S / PERIOD)
+    hold = 100  # 10 s gusts (module docstring, README) of 0.1 s samples
     levels = samples[::hold]
     for i, level in enumerate(levels):
         held = samples[i * hold:(i + 1) * hold]
@@ -259,14 +259,15 @@ def test_a_gust_hold_that_is_not_positive_raises(hold_s):
 
 
 def test_slow_wind_of_asymmetric_bounds_by_hand():
-    # Bounds [0, -0.2, 0.1] .. [0.2, 0, 0.3] N: centre c = [0.1, -0.1, 0.2], radius r = 0.1 on
-    # each axis; F_i(t) = c_i + r_i mean_m sin(2 pi t / P_m + phi_im) (module docstring).
+    # Periods P = 60, 37, 23 s (README). Bounds [0, -0.2, 0.1] .. [0.2, 0, 0.3] N: centre
+    # c = [0.1, -0.1, 0.2], radius r = 0.1 on each axis; F_i(t) = c_i + r_i mean_m
+    # sin(2 pi t / P_m + phi_im) (module docstring).
     low, high = np.array([0.0, -0.2, 0.1]), np.array([0.2, 0.0, 0.3])
     wind = SlowWind(low, high, PERIOD, np.random.default_rng(5))
     phases = np.random.default_rng(5).uniform(0.0, 2.0 * np.pi, size=(3, 3))
     t = 7.0
     by_hand = np.array([0.1, -0.1, 0.2]) + 0.1 * np.array([np.mean(
-        [np.sin(2.0 * np.pi * t / p + phases[i, m]) for m, p in enumerate(SLOW_PERIODS_S)])
+        [np.sin(2.0 * np.pi * t / p + phases[i, m]) for m, p in enumerate((60.0, 37.0, 23.0))])
         for i in range(3)])
     # 1e-15 N: the centre and radius of 0.1-scale bounds, each rounded once
     np.testing.assert_allclose(wind.force_at(t), by_hand, rtol=0, atol=1e-15)

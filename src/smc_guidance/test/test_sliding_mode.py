@@ -174,7 +174,7 @@ def test_guidance_records_are_frozen():
     x, x_ref = np.zeros(6), reference_state([0.0, 0.0, 3.0])
     step = guidance_step(guidance, 1, x, x_ref, 0, sliding_variable(x, x_ref))
     batch = SmcGuidanceBatch(PAPER, 1).update(0, np.zeros((1, 3)), np.zeros((1, 3)),
-                                               np.array([[0.0, 0.0, 3.0]]))
+                                              np.array([[0.0, 0.0, 3.0]]))
     for record in (guidance.phases[0], command, step, batch):
         with pytest.raises(dataclasses.FrozenInstanceError):
             record.thrust = 0.0
