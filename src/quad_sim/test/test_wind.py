@@ -271,3 +271,22 @@ def test_slow_wind_of_asymmetric_bounds_by_hand():
         for i in range(3)])
     # 1e-15 N: the centre and radius of 0.1-scale bounds, each rounded once
     np.testing.assert_allclose(wind.force_at(t), by_hand, rtol=0, atol=1e-15)
+
+
+def test_an_axis_with_nothing_to_draw_takes_no_draw():
+    # y of zero width (0 <= F_y <= 0) and y of zero variance both give F_y = 0 without touching
+    # the generator, so x and z get the same draws of the same seed.
+    zero_width = TruncatedGaussianWind(np.array([-0.2, 0.0, -0.15]), np.array([0.2, 0.0, 0.15]),
+                                       np.array(PAPER[2]), np.random.default_rng(6))
+    zero_variance = TruncatedGaussianWind(np.array(PAPER[0]), np.array(PAPER[1]),
+                                          np.array([0.01, 0.0, 0.005625]),
+                                          np.random.default_rng(6))
+    np.testing.assert_array_equal([zero_width.sample() for _ in range(20)],
+                                  [zero_variance.sample() for _ in range(20)])
+
+
+def test_the_model_is_chosen_by_name_not_by_identity():
+    # A name read from a parameter file is a new string object, not the interned literal.
+    name = ''.join(['sl', 'ow'])
+    wind = make_wind_model(name, *(np.array(v) for v in PAPER), PERIOD, np.random.default_rng(0))
+    assert isinstance(wind, SlowWind)
