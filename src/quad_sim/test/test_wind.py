@@ -203,10 +203,18 @@ def test_stress_models_on_degenerate_axes_stay_on_them():
         np.testing.assert_array_equal(samples[:, 1:], np.tile([0.0, 0.1], (300, 1)))
 
 
-def test_unknown_model_and_bad_arguments_raise():
+@pytest.mark.parametrize('name', ['storm', 'breeze'])  # after and before 'gaussian'
+def test_unknown_model_raises(name):
     with pytest.raises(ValueError, match='expected one of gaussian, gust, slow'):
-        make_wind_model('storm', *(np.array(v) for v in PAPER), PERIOD,
-                        np.random.default_rng(0))
+        make_wind_model(name, *(np.array(v) for v in PAPER), PERIOD, np.random.default_rng(0))
+
+
+def test_a_gust_period_that_is_not_positive_raises():
+    with pytest.raises(ValueError, match='expected a positive period and hold'):
+        GustWind(np.array(PAPER[0]), np.array(PAPER[1]), 0.0, np.random.default_rng(0))
+
+
+def test_bad_arguments_raise():
     with pytest.raises(ValueError):
         GustWind(np.array([0.1, 0, 0]), np.array([0.0, 0, 0]), PERIOD, np.random.default_rng(0))
     with pytest.raises(ValueError):
