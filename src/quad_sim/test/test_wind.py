@@ -298,3 +298,22 @@ def test_the_model_is_chosen_by_name_not_by_identity():
     name = ''.join(['sl', 'ow'])
     wind = make_wind_model(name, *(np.array(v) for v in PAPER), PERIOD, np.random.default_rng(0))
     assert isinstance(wind, SlowWind)
+
+
+def test_plant_gusts_are_held_for_the_configured_wind_period():
+    # wind_period 0.2 s: a 10 s gust is round(10 / 0.2) = 50 samples of the plant's wind.
+    wind = plant_wind(PlantConfig.from_params({'wind_model': 'gust', 'wind_period': 0.2,
+                                               'seed': 4}))
+    samples = np.array([wind.sample() for _ in range(51)])
+    np.testing.assert_array_equal(samples[:50], np.broadcast_to(samples[0], (50, 3)))
+    assert not np.array_equal(samples[50], samples[0])
+
+
+def test_slow_wind_samples_from_t_0_by_hand():
+    # The n-th sample is F(n T) with n from 0: at t = 0, F_i = c_i + r_i mean_m sin(phi_im),
+    # here c = 0 and r = the Table 2 bound (symmetric box).
+    wind = SlowWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, np.random.default_rng(8))
+    phases = np.random.default_rng(8).uniform(0.0, 2.0 * np.pi, size=(3, 3))
+    # 1e-16 N: the mean of three sines times a 0.2 N radius, a few roundings
+    np.testing.assert_allclose(wind.sample(), np.array(PAPER[1]) * np.sin(phases).mean(axis=1),
+                               rtol=0, atol=1e-16)
