@@ -217,8 +217,9 @@ def test_a_gust_period_that_is_not_positive_raises():
 def test_bad_arguments_raise():
     with pytest.raises(ValueError):
         GustWind(np.array([0.1, 0, 0]), np.array([0.0, 0, 0]), PERIOD, np.random.default_rng(0))
-    with pytest.raises(ValueError):
-        SlowWind(np.array(PAPER[0]), np.array(PAPER[1]), 0.0, np.random.default_rng(0))
+    for period in (0.0, -0.1):
+        with pytest.raises(ValueError, match='expected a positive period'):
+            SlowWind(np.array(PAPER[0]), np.array(PAPER[1]), period, np.random.default_rng(0))
     with pytest.raises(TypeError):
         GustWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, rng=np.random)
 
