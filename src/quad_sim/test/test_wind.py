@@ -209,9 +209,20 @@ def test_unknown_model_raises(name):
         make_wind_model(name, *(np.array(v) for v in PAPER), PERIOD, np.random.default_rng(0))
 
 
-def test_a_gust_period_that_is_not_positive_raises():
+@pytest.mark.parametrize('period', [0.0, -0.1, math.inf])
+def test_a_gust_period_that_is_not_positive_and_finite_raises(period):
     with pytest.raises(ValueError, match='expected a positive period and hold'):
-        GustWind(np.array(PAPER[0]), np.array(PAPER[1]), 0.0, np.random.default_rng(0))
+        GustWind(np.array(PAPER[0]), np.array(PAPER[1]), period, np.random.default_rng(0))
+
+
+def test_a_gust_level_draws_only_the_axes_of_non_zero_width():
+    # y of zero width keeps 0 without a draw: 2 uniform draws per level, 3 levels in 201
+    # samples of 0.1 s (a new level at 0, 10 and 20 s).
+    rng = CountingGenerator(1)
+    wind = GustWind(np.array([-0.2, 0.0, -0.15]), np.array([0.2, 0.0, 0.15]), PERIOD, rng)
+    for _ in range(201):
+        wind.sample()
+    assert rng.proposals == ['uniform'] * 6
 
 
 def test_bad_arguments_raise():
@@ -294,11 +305,19 @@ def test_an_axis_with_nothing_to_draw_takes_no_draw():
                                   [zero_variance.sample() for _ in range(20)])
 
 
-def test_the_model_is_chosen_by_name_not_by_identity():
+@pytest.mark.parametrize('parts, kind', [(['gauss', 'ian'], TruncatedGaussianWind),
+                                         (['gu', 'st'], GustWind), (['sl', 'ow'], SlowWind)])
+def test_the_model_is_chosen_by_name_not_by_identity(parts, kind):
     # A name read from a parameter file is a new string object, not the interned literal.
-    name = ''.join(['sl', 'ow'])
-    wind = make_wind_model(name, *(np.array(v) for v in PAPER), PERIOD, np.random.default_rng(0))
-    assert isinstance(wind, SlowWind)
+    wind = make_wind_model(''.join(parts), *(np.array(v) for v in PAPER), PERIOD,
+                           np.random.default_rng(0))
+    assert isinstance(wind, kind)
+
+
+def test_truncated_variance_of_equal_bounds_that_are_not_the_same_object_is_zero():
+    low, high = float('0.05'), float(np.float64(0.05))  # equal values, two float objects
+    assert low == high and low is not high
+    assert truncated_gaussian_variance(0.1, low, high) == 0.0
 
 
 def test_plant_gusts_are_held_for_the_configured_wind_period():
