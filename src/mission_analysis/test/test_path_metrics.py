@@ -124,3 +124,34 @@ def test_final_hover_error_is_the_distance_to_the_last_waypoint():
     positions[-1] = [0.03, 0.04, 1.0]
     assert pm.final_hover_error(make_record(mission, positions, velocity)) == pytest.approx(
         0.05, rel=1e-12)
+
+
+def test_distance_to_a_segment_away_from_the_origin():
+    # a = [1, 1, 0], b = [3, 1, 0]: [2, 1.4, 0] projects inside (0.4 m off), [0.7, 1, 0.4] falls
+    # before a (|[-0.3, 0, 0.4]| = 0.5 m); a point segment at a is the distance to a.
+    a, b = np.array([1.0, 1.0, 0.0]), np.array([3.0, 1.0, 0.0])
+    points = np.array([[2.0, 1.4, 0.0], [0.7, 1.0, 0.4]])
+    # 1e-15 m: O(1) m coordinates subtracted once
+    np.testing.assert_allclose(pm.distance_to_segment(points, a, b), [0.4, 0.5], atol=1e-15)
+    np.testing.assert_allclose(pm.distance_to_segment(points[:1], a, a), [np.hypot(1.0, 0.4)],
+                               rtol=1e-15)
+
+
+def test_along_track_beyond_a_unit_and_a_point_segment():
+    # a -> b of length 1 along x: [1.5, 0.2, 0] is 0.5 m past b; a point segment has no
+    # direction: 0.
+    a, b = np.zeros(3), np.array([1.0, 0.0, 0.0])
+    points = np.array([[1.5, 0.2, 0.0]])
+    assert pm.along_track_beyond(points, a, b).tolist() == [0.5]
+    assert pm.along_track_beyond(points, b, b).tolist() == [0.0]
+
+
+def test_segments_and_waypoints_are_numbered_from_1():
+    record = overshoot_flight()
+    assert [s['segment'] for s in pm.cross_track(record)['segments']] == [1, 2]
+    assert [o['waypoint'] for o in pm.overshoot(record, pm.detection_ticks(record))] == [1, 2]
+
+
+def test_final_hover_error_is_to_the_last_of_two_waypoints():
+    # overshoot_flight ends at [2, 2.1, 0]: 0.1 m from w2 = [2, 2, 0] (2.1 m from w1)
+    assert pm.final_hover_error(overshoot_flight()) == pytest.approx(0.1, rel=1e-12)
