@@ -129,3 +129,18 @@ def test_no_limits_configured_reports_none_at_a_limit():
     u = np.array([[0.1, 0.0, 0.0], [0.0, 0.2, 0.0]])
     result = cm.limit_usage(u, u + 1e-14, limited_record(mission, u, u + 1e-14))
     assert result['any']['ticks'] == 0 and set(result) == {'configured', 'any'}
+
+
+def test_chattering_of_a_known_alternating_command():
+    # 2.1 s at rest, 22 ticks (0 .. 2.1 s), one reaching phase: u_x = +1, -1, +1, ... m/s^2 has
+    # 21 steps of 2 m/s^2, total variation 42 m/s^2 over 2.1 s = 20 m/s^3, all within the phase;
+    # u_y = u_z = 0 and the applied u is 0 throughout.
+    mission = make_mission([[0.0, 0.0, 3.0]])
+    u = np.zeros((22, 3))
+    u[:, 0] = np.where(np.arange(22) % 2 == 0, 1.0, -1.0)
+    result = cm.chattering(make_record(mission, np.zeros((211, 3)), control_input=u))
+    assert result['u']['x'] == {'total_m_s2': 42.0, 'per_second_m_s3': 20.0,
+                                'within_phases_m_s2': 42.0,
+                                'within_phases_per_second_m_s3': 20.0}
+    assert result['u']['y']['total_m_s2'] == 0.0 and result['u']['z']['per_second_m_s3'] == 0.0
+    assert result['u_applied']['x']['total_m_s2'] == 0.0
