@@ -8,7 +8,7 @@ import pytest
 
 from quad_sim.plant_params import PlantConfig
 from quad_sim.wind import (
-    GUST_HOLD_S, SLOW_PERIODS_S, WIND_MODELS, GustWind, SlowWind, TruncatedGaussianWind,
+    SLOW_PERIODS_S, WIND_MODELS, GustWind, SlowWind, TruncatedGaussianWind,
     plant_wind, truncated_gaussian_variance)
 from quad_sim.wind import make_wind as make_wind_model
 
@@ -96,13 +96,18 @@ def test_zero_width_and_zero_variance_axes_give_zero():
     assert np.count_nonzero(samples[:, 2]) == 1000
 
 
-@pytest.mark.parametrize('low, high, variance', [
-    ([0.1, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, 0.01, 0.01]),   # 0 not inside
-    ([-0.2, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, -0.01, 0.01]),  # negative variance
-    ([-0.2, -0.2], [0.2, 0.2], [0.01, 0.01]),                      # wrong length
+@pytest.mark.parametrize('low, high, variance, message', [
+    ([0.1, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, 0.01, 0.01], 'force_min <= 0 <= force_max'),
+    ([-0.2, -0.2, -0.15], [0.2, -0.5, 0.15], [0.01, 0.01, 0.01],  # max below 0
+     'force_min <= 0 <= force_max'),
+    ([-0.2, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, -0.01, 0.01], 'covariance_diag >= 0'),
+    ([-0.2, -0.2, -0.15], [0.2, 0.2, 0.15], [0.01, -0.5, 0.01], 'covariance_diag >= 0'),
+    ([-0.2, -0.2], [0.2, 0.2], [0.01, 0.01], 'expected 3 finite numbers'),     # two axes
+    ([-0.2, -0.2, -0.15, 0.0], [0.2, 0.2, 0.15, 0.0], [0.01] * 4,            # four axes
+     'expected 3 finite numbers'),
 ])
-def test_invalid_arguments_raise(low, high, variance):
-    with pytest.raises(ValueError):
+def test_invalid_arguments_raise(low, high, variance, message):
+    with pytest.raises(ValueError, match=message):
         TruncatedGaussianWind(np.array(low), np.array(high), np.array(variance),
                               np.random.default_rng(0))
 
@@ -155,7 +160,7 @@ def test_plant_wind_uses_the_configured_model_and_seed():
 
 def test_gusts_are_constant_levels_held_ten_seconds():
     samples = model_draws('gust', PAPER, 350)
-    hold = round(GUST_HOLD_S / PERIOD)
+    hold = 100  # 10 s gusts (module docstring, README) of 0.1 s samples
     levels = samples[::hold]
     for i, level in enumerate(levels):
         held = samples[i * hold:(i + 1) * hold]
@@ -198,13 +203,137 @@ def test_stress_models_on_degenerate_axes_stay_on_them():
         np.testing.assert_array_equal(samples[:, 1:], np.tile([0.0, 0.1], (300, 1)))
 
 
-def test_unknown_model_and_bad_arguments_raise():
+@pytest.mark.parametrize('name', ['storm', 'breeze'])  # after and before 'gaussian'
+def test_unknown_model_raises(name):
     with pytest.raises(ValueError, match='expected one of gaussian, gust, slow'):
-        make_wind_model('storm', *(np.array(v) for v in PAPER), PERIOD,
-                        np.random.default_rng(0))
+        make_wind_model(name, *(np.array(v) for v in PAPER), PERIOD, np.random.default_rng(0))
+
+
+@pytest.mark.parametrize('period', [0.0, -0.1, math.inf])
+def test_a_gust_period_that_is_not_positive_and_finite_raises(period):
+    with pytest.raises(ValueError, match='expected a positive period and hold'):
+        GustWind(np.array(PAPER[0]), np.array(PAPER[1]), period, np.random.default_rng(0))
+
+
+def test_a_gust_level_draws_only_the_axes_of_non_zero_width():
+    # y of zero width keeps 0 without a draw: 2 uniform draws per level, 3 levels in 201
+    # samples of 0.1 s (a new level at 0, 10 and 20 s).
+    rng = CountingGenerator(1)
+    wind = GustWind(np.array([-0.2, 0.0, -0.15]), np.array([0.2, 0.0, 0.15]), PERIOD, rng)
+    for _ in range(201):
+        wind.sample()
+    assert rng.proposals == ['uniform'] * 6
+
+
+def test_bad_arguments_raise():
     with pytest.raises(ValueError):
         GustWind(np.array([0.1, 0, 0]), np.array([0.0, 0, 0]), PERIOD, np.random.default_rng(0))
-    with pytest.raises(ValueError):
-        SlowWind(np.array(PAPER[0]), np.array(PAPER[1]), 0.0, np.random.default_rng(0))
+    for period in (0.0, -0.1):
+        with pytest.raises(ValueError, match='expected a positive period'):
+            SlowWind(np.array(PAPER[0]), np.array(PAPER[1]), period, np.random.default_rng(0))
     with pytest.raises(TypeError):
         GustWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, rng=np.random)
+
+
+class CountingGenerator(np.random.Generator):
+    """A seeded Generator that records which proposal each draw comes from."""
+
+    def __init__(self, seed: int) -> None:
+        super().__init__(np.random.PCG64(seed))
+        self.proposals: list[str] = []
+
+    def uniform(self, *args, **kwargs):
+        self.proposals.append('uniform')
+        return super().uniform(*args, **kwargs)
+
+    def normal(self, *args, **kwargs):
+        self.proposals.append('normal')
+        return super().normal(*args, **kwargs)
+
+
+@pytest.mark.parametrize('width, proposal', [(0.2, 'uniform'), (0.3, 'normal')])
+def test_the_cheaper_proposal_is_drawn_from(width, proposal):
+    # sigma = 0.1 N: sigma sqrt(2 pi) = 0.2507 N. A box [-w/2, w/2] narrower than that takes
+    # the uniform proposal, a wider one the Gaussian (module docstring).
+    half = np.full(3, width / 2)
+    rng = CountingGenerator(4)
+    wind = TruncatedGaussianWind(-half, half, np.full(3, 0.01), rng)
+    for _ in range(20):
+        wind.sample()
+    assert set(rng.proposals) == {proposal}
+
+
+def test_a_gust_hold_shorter_than_half_a_period_is_one_sample():
+    # round(0.01 s / 0.1 s) = 0 samples, so each gust lasts one sample: a fresh level each time.
+    wind = GustWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, np.random.default_rng(2),
+                    hold_s=0.01)
+    samples = np.array([wind.sample() for _ in range(5)])
+    assert len({tuple(sample) for sample in samples}) == 5
+
+
+@pytest.mark.parametrize('hold_s', [0.0, -0.5])
+def test_a_gust_hold_that_is_not_positive_raises(hold_s):
+    with pytest.raises(ValueError, match='expected a positive period and hold'):
+        GustWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, np.random.default_rng(0),
+                 hold_s=hold_s)
+
+
+def test_slow_wind_of_asymmetric_bounds_by_hand():
+    # Periods P = 60, 37, 23 s (README). Bounds [0, -0.2, 0.1] .. [0.2, 0, 0.3] N: centre
+    # c = [0.1, -0.1, 0.2], radius r = 0.1 on each axis; F_i(t) = c_i + r_i mean_m
+    # sin(2 pi t / P_m + phi_im) (module docstring).
+    low, high = np.array([0.0, -0.2, 0.1]), np.array([0.2, 0.0, 0.3])
+    wind = SlowWind(low, high, PERIOD, np.random.default_rng(5))
+    phases = np.random.default_rng(5).uniform(0.0, 2.0 * np.pi, size=(3, 3))
+    t = 7.0
+    by_hand = np.array([0.1, -0.1, 0.2]) + 0.1 * np.array([np.mean(
+        [np.sin(2.0 * np.pi * t / p + phases[i, m]) for m, p in enumerate((60.0, 37.0, 23.0))])
+        for i in range(3)])
+    # 1e-15 N: the centre and radius of 0.1-scale bounds, each rounded once
+    np.testing.assert_allclose(wind.force_at(t), by_hand, rtol=0, atol=1e-15)
+
+
+def test_an_axis_with_nothing_to_draw_takes_no_draw():
+    # y of zero width (0 <= F_y <= 0) and y of zero variance both give F_y = 0 without touching
+    # the generator, so x and z get the same draws of the same seed.
+    zero_width = TruncatedGaussianWind(np.array([-0.2, 0.0, -0.15]), np.array([0.2, 0.0, 0.15]),
+                                       np.array(PAPER[2]), np.random.default_rng(6))
+    zero_variance = TruncatedGaussianWind(np.array(PAPER[0]), np.array(PAPER[1]),
+                                          np.array([0.01, 0.0, 0.005625]),
+                                          np.random.default_rng(6))
+    np.testing.assert_array_equal([zero_width.sample() for _ in range(20)],
+                                  [zero_variance.sample() for _ in range(20)])
+
+
+@pytest.mark.parametrize('parts, kind', [(['gauss', 'ian'], TruncatedGaussianWind),
+                                         (['gu', 'st'], GustWind), (['sl', 'ow'], SlowWind)])
+def test_the_model_is_chosen_by_name_not_by_identity(parts, kind):
+    # A name read from a parameter file is a new string object, not the interned literal.
+    wind = make_wind_model(''.join(parts), *(np.array(v) for v in PAPER), PERIOD,
+                           np.random.default_rng(0))
+    assert isinstance(wind, kind)
+
+
+def test_truncated_variance_of_equal_bounds_that_are_not_the_same_object_is_zero():
+    low, high = float('0.05'), float(np.float64(0.05))  # equal values, two float objects
+    assert low == high and low is not high
+    assert truncated_gaussian_variance(0.1, low, high) == 0.0
+
+
+def test_plant_gusts_are_held_for_the_configured_wind_period():
+    # wind_period 0.2 s: a 10 s gust is round(10 / 0.2) = 50 samples of the plant's wind.
+    wind = plant_wind(PlantConfig.from_params({'wind_model': 'gust', 'wind_period': 0.2,
+                                               'seed': 4}))
+    samples = np.array([wind.sample() for _ in range(51)])
+    np.testing.assert_array_equal(samples[:50], np.broadcast_to(samples[0], (50, 3)))
+    assert not np.array_equal(samples[50], samples[0])
+
+
+def test_slow_wind_samples_from_t_0_by_hand():
+    # The n-th sample is F(n T) with n from 0: at t = 0, F_i = c_i + r_i mean_m sin(phi_im),
+    # here c = 0 and r = the Table 2 bound (symmetric box).
+    wind = SlowWind(np.array(PAPER[0]), np.array(PAPER[1]), PERIOD, np.random.default_rng(8))
+    phases = np.random.default_rng(8).uniform(0.0, 2.0 * np.pi, size=(3, 3))
+    # 1e-16 N: the mean of three sines times a 0.2 N radius, a few roundings
+    np.testing.assert_allclose(wind.sample(), np.array(PAPER[1]) * np.sin(phases).mean(axis=1),
+                               rtol=0, atol=1e-16)
