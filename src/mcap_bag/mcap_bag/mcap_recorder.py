@@ -62,7 +62,6 @@ DRAIN_QUIET_S = 0.3       # wall s without a message that ends the drain
 DRAIN_MAX_S = 5.0         # wall s after which the drain ends even if messages keep coming
 DISCOVERY_PERIOD_S = 0.1  # wall s between graph checks for the topics not subscribed yet
 READY_CHECK_S = 0.05      # wall s between checks that every topic has a matched publisher
-OFFERED_WAIT_S = 1.0     # wall s the graph may lag a topic's first message
 MIN_CHUNK_SIZE = 1024
 MAX_CHUNK_SIZE = 64 * 1024 * 1024
 
@@ -196,15 +195,10 @@ class McapRecorder(GraphNode):
         return on_message
 
     def _offered(self, name: str) -> list[dict[str, Any]]:
-        """The offered QoS of ``name``'s publishers. The graph learns of a publisher in
-        another thread than the one delivering its first message, so on a busy machine it
-        may lag that message: wait for it, at most OFFERED_WAIT_S of wall time."""
-        deadline = time.monotonic() + OFFERED_WAIT_S
-        while True:
-            infos = self.get_publishers_info_by_topic(name)
-            if infos or time.monotonic() > deadline:
-                return [offered_qos_dict(info.qos_profile) for info in infos]
-            time.sleep(0.01)
+        """The offered QoS of ``name``'s publishers: the graph showed one before the topic was
+        subscribed (``_discover``), so it knows them by its first message."""
+        return [offered_qos_dict(info.qos_profile)
+                for info in self.get_publishers_info_by_topic(name)]
 
     def _fallback_time_ns(self) -> int:
         if self._latest_clock_ns is not None:

@@ -6,6 +6,8 @@ sampling time, one attitude rate, ticks on attitude steps) are checked here, onc
 
 from __future__ import annotations
 
+import argparse
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -29,6 +31,19 @@ def config_max_duration_s(path: str | Path) -> float:
     the graph stops an unfinished mission, and so the default of the offline tools."""
     values = node_values(load_params_file(path), PLANT_NODE)
     return SimRunConfig.from_params(values, PLANT_NODE).max_duration_ns / 1e9
+
+
+def add_max_duration_option(parser: argparse.ArgumentParser) -> None:
+    """``--max-duration S`` of the offline tools; None when not given (the config's)."""
+    parser.add_argument('--max-duration', type=float, default=None,
+                        help='sim time (s) after which an unfinished mission counts as failed '
+                             "(default: the config's quad_sim_node.max_duration, as in the graph)")
+
+
+def check_max_duration_option(parser: argparse.ArgumentParser, value: float | None) -> None:
+    """One line naming ``--max-duration`` (``parser.error``) unless it is None or positive."""
+    if value is not None and (not math.isfinite(value) or value <= 0.0):
+        parser.error(f'--max-duration: expected a positive number of seconds, got {value}')
 
 
 @dataclass(frozen=True)

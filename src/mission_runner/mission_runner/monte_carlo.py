@@ -48,7 +48,8 @@ import numpy as np
 from quad_common.params import ConfigError, load_params_file, node_values
 from quad_common.run_output import describe_machine, run_output_dir
 from mission_runner.mission_config import (
-    GUIDANCE_NODE, MissionConfig, config_max_duration_s)
+    GUIDANCE_NODE, MissionConfig, add_max_duration_option, check_max_duration_option,
+    config_max_duration_s)
 from quad_sim.wind import WIND_MODELS
 from mission_runner.batch_loop import (
     AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS, BatchClosedLoop)
@@ -341,9 +342,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help="factor on the plant's wind bounds and standard deviation")
     parser.add_argument('--wind-model', choices=WIND_MODELS, default=None,
                         help="plant wind model (default: the config's wind_model)")
-    parser.add_argument('--max-duration', type=float, default=None,
-                        help='sim time (s) after which an unfinished mission counts as failed '
-                             "(default: the config's quad_sim_node.max_duration, as in the graph)")
+    add_max_duration_option(parser)
     parser.add_argument('--controller', choices=CONTROLLERS, default=None,
                         help='guidance law: smc (the paper) or pid (the cascaded baseline); '
                              "default: the config's smc_guidance_node.controller")
@@ -356,10 +355,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error(f'--workers: expected an integer >= 1, got {args.workers}')
     if not math.isfinite(args.wind_scale) or args.wind_scale <= 0.0:
         parser.error(f'--wind-scale: expected a positive number, got {args.wind_scale}')
-    if args.max_duration is not None and (not math.isfinite(args.max_duration)
-                                          or args.max_duration <= 0.0):
-        parser.error(f'--max-duration: expected a positive number of seconds, '
-                     f'got {args.max_duration}')
+    check_max_duration_option(parser, args.max_duration)
     return args
 
 

@@ -19,7 +19,8 @@ import numpy as np
 from quad_common.params import ConfigError
 from quad_common.run_output import run_output_dir
 from mission_runner.closed_loop import ClosedLoop
-from mission_runner.mission_config import MissionConfig, config_max_duration_s
+from mission_runner.mission_config import (
+    MissionConfig, add_max_duration_option, check_max_duration_option, config_max_duration_s)
 
 PROG = 'offline_runner'
 
@@ -34,16 +35,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
                         help='output folder (default: runs/offline_<time>_seed<N>)')
     parser.add_argument('--check', action='store_true',
                         help='only validate the config (all four nodes) and exit: 0 valid, 2 not')
-    parser.add_argument('--max-duration', type=float, default=None,
-                        help='sim time (s) after which an unfinished mission counts as failed '
-                             "(default: the config's quad_sim_node.max_duration, as in the graph)")
+    add_max_duration_option(parser)
     args = parser.parse_args(argv)
     if args.seed is not None and args.seed < 0:
         parser.error(f'--seed: expected an integer >= 0, got {args.seed}')
-    if args.max_duration is not None and (not np.isfinite(args.max_duration)
-                                          or args.max_duration <= 0.0):
-        parser.error(f'--max-duration: expected a positive number of seconds, '
-                     f'got {args.max_duration}')
+    check_max_duration_option(parser, args.max_duration)
     return args
 
 
