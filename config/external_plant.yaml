@@ -28,3 +28,7 @@
 smc_guidance_node:
   ros__parameters:
     setpoint_consumers: [external_plant]   # -, the plant's node(s) that subscribe to both setpoint topics; the first tick waits for them
+
+waypoint_manager_node:
+  ros__parameters:
+    status_consumers: [external_plant]     # -, the plant's node(s) that subscribe to /waypoints/active and /mission/status (lockstep waits for the status); the first tick waits for them

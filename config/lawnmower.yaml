@@ -54,6 +54,7 @@ waypoint_manager_node:
     settle_speed: 0.1           # m/s, mission complete once inside the last sphere below this speed (ours)
     settle_time: 1.0            # s, ... for this long (ours)
     progress_file: ''           # -, file kept after every detection so a restarted node resumes ('' = none; run_mission.sh sets one)
+    status_consumers: []        # -, nodes that must hear /waypoints/active and /mission/status before the first tick (ours: none, the guidance catches up from the history)
 
 smc_guidance_node:
   ros__parameters:

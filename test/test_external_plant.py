@@ -37,6 +37,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
 from support.processes import LoggedProcess, logs
+from support.topic_driver import TopicDriver
 
 PLANT_NAME = 'external_plant'
 T = 0.1                    # s, sampling time (Table 2)
@@ -169,6 +170,11 @@ class DoubleIntegratorPlant:
                 self.changed.wait(left)
             return {topic: self.inbox[topic][t] for topic in topics}
 
+    def missing(self, t: int) -> list[str]:
+        """The reply topics without a message stamped ``t``."""
+        with self.changed:
+            return [topic for topic in self.inbox if t not in self.inbox[topic]]
+
     def close(self) -> None:
         self._stop = True
         self._thread.join(timeout=5)
@@ -184,7 +190,7 @@ def nodes_under_test(ros_env, ros_executable, repo_root):
     def start(*names: str, plant_file: Path | None = None) -> list[LoggedProcess]:
         packages = {'waypoint_manager_node': 'waypoint_manager',
                     'smc_guidance_node': 'smc_guidance'}
-        for name in names:   # external_plant.yaml names this plant the setpoints' consumer
+        for name in names:   # external_plant.yaml names this plant the consumer of their replies
             started.append(LoggedProcess(name, [
                 ros_executable(packages[name], name), '--ros-args',
                 '--params-file', repo_root / 'config/paper_mission.yaml',
@@ -217,7 +223,8 @@ def test_independent_double_integrator_flies_the_paper_mission_in_lockstep(
             t = k * TICK_NS
             plant.publish_state(t, x)
             got = plant.wait_for(GUIDANCE_REPLY + WAYPOINT_REPLY, t, REPLY_TIMEOUT_S)
-            assert got is not None, f'no reply for tick {k}\n{logs(*processes)}'
+            assert got is not None, (f'no reply for tick {k} on {plant.missing(t)}\n'
+                                     f'{logs(*processes)}')
             # eq. 19: w_j is detected once y_k is in its closed ball of radius lambda; the
             # next one is active from this tick on, and its reaching phase starts here with
             # s_0 = s_k relative to it; the last one stays active (hover).
@@ -263,6 +270,33 @@ def test_single_volatile_state_published_once_reaches_the_waypoint_manager(
         assert (values['active_waypoint'], values['detected']) == ('2', '1'), values
     finally:
         plant.close()
+
+
+def test_waypoint_manager_answers_its_first_tick_only_once_its_status_consumers_hear_it(
+        ros_env, nodes_under_test):
+    """A volatile subscription gets only what is sent after it matched: the first tick waits
+    for the nodes of status_consumers (here the plant), so one that comes late still gets it."""
+    (manager,) = nodes_under_test('waypoint_manager_node')
+    source = TopicDriver(ros_env, {'/quad/pose': PoseStamped, '/quad/twist': TwistStamped},
+                         {}, name='state_source')
+    plant = None
+    try:
+        assert not source.wait_matched(START_TIMEOUT_S), logs(manager)
+        source.publish('/quad/pose', PoseStamped(header=Header(stamp=_stamp(0),
+                                                               frame_id='world')))
+        source.publish('/quad/twist', TwistStamped(header=Header(stamp=_stamp(0),
+                                                                 frame_id='world')))
+        assert manager.wait_for_line(f"waiting for ['{PLANT_NAME}'] to subscribe to "
+                                     f"/waypoints/active and /mission/status before the first "
+                                     f"tick", REPLY_TIMEOUT_S), logs(manager)
+        plant = DoubleIntegratorPlant(ros_env)    # volatile subscriptions, created only now
+        got = plant.wait_for(WAYPOINT_REPLY, 0, REPLY_TIMEOUT_S)
+        assert got is not None, f'no reply for tick 0 on {plant.missing(0)}\n{logs(manager)}'
+        np.testing.assert_array_equal(xyz(got['/waypoints/active'].point), WAYPOINTS[0])
+    finally:
+        source.close()
+        if plant is not None:
+            plant.close()
 
 
 BEST_EFFORT_STATE = """    qos_overrides:

@@ -59,7 +59,7 @@ def test_rviz_config_fixes_the_world_frame(repo_root: Path) -> None:
 
 def test_external_plant_parameter_file_loads(repo_root: Path) -> None:
     nodes = load_params_file(repo_root / 'config/external_plant.yaml')
-    assert set(nodes) == {'/**', 'smc_guidance_node'}
+    assert set(nodes) == {'/**', 'smc_guidance_node', 'waypoint_manager_node'}
     overrides = nodes['/**']['qos_overrides']
     assert set(overrides) == {topics.POSE, topics.TWIST}
     for topic in (topics.POSE, topics.TWIST):

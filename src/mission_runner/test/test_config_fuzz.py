@@ -107,6 +107,8 @@ def valid_values(spec: ParamSpec) -> st.SearchStrategy:
     if spec.length == -1:
         return st.integers(1, 8).flatmap(lambda n: st.lists(
             element, min_size=n * spec.length_multiple, max_size=n * spec.length_multiple))
+    if spec.length == 0:
+        return st.lists(element, max_size=8)
     return st.lists(element, min_size=spec.length, max_size=spec.length)
 
 

@@ -28,10 +28,11 @@ class ParamSpec:
     """One ROS parameter: name, type, default, unit, where its value comes from, and its range.
 
     ``kind`` is ``float``, ``int``, ``bool`` or ``str``. ``length`` is ``None`` for a scalar,
-    an int for a list of exactly that many elements, or ``-1`` for a list of any non-zero
-    length (``length_multiple`` then constrains it). ``minimum``/``maximum`` bound every
-    element; ``exclusive_minimum`` makes the lower bound strict (``> minimum``). ``choices``
-    lists the accepted values of a ``str`` parameter (``None``: any string).
+    a positive int for a list of exactly that many elements, ``-1`` for a list of any
+    non-zero length (``length_multiple`` then constrains it) or ``0`` for a list that may be
+    empty. ``minimum``/``maximum`` bound every element; ``exclusive_minimum`` makes the lower
+    bound strict (``> minimum``). ``choices`` lists the accepted values of a ``str``
+    parameter (``None``: any string).
     """
 
     name: str
@@ -60,6 +61,8 @@ class ParamSpec:
             text = f'a non-empty list of {what}s'
             if self.length_multiple > 1:
                 text += f' whose length is a multiple of {self.length_multiple}'
+        elif self.length == 0:
+            text = f'a list of {what}s, possibly empty'
         else:
             text = f'a list of {self.length} {what}s'
         bounds = []
@@ -84,7 +87,7 @@ class ParamSpec:
         if self.length == -1:
             if not items or len(items) % self.length_multiple:
                 raise ConfigError(f'{label}: expected {self.expectation()}, got {value!r}')
-        elif len(items) != self.length:
+        elif self.length and len(items) != self.length:
             raise ConfigError(f'{label}: expected {self.expectation()}, got {value!r}')
         return [self._check_scalar(item, label, value) for item in items]
 

@@ -25,6 +25,11 @@ def ros_time(ns: int) -> Time:
     return Time(sec=sec, nanosec=nanosec)
 
 
+def type_name(msg_type: type) -> str:
+    """The graph's name ``pkg/msg/Type`` of a generated message class."""
+    return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
+
+
 def at_ticks(msg_type: type, period_ns: Callable[[], int],
              callback: Callable[[int, Any], None]) -> Callable[[bytes], None]:
     """A ``raw=True`` subscription callback that deserializes only messages stamped on a tick.

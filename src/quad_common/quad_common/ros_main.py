@@ -16,7 +16,7 @@ import copy
 import signal
 import sys
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Iterable
 
 import rclpy
 from rclpy.clock import Clock, ClockType
@@ -31,7 +31,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
-from quad_common.ros_conversions import at_ticks
+from quad_common.ros_conversions import at_ticks, type_name
 from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, serves
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
@@ -137,11 +137,27 @@ class GraphNode(Node):
 
     def outputs_matched(self) -> bool:
         """Whether every publisher has matched each subscription the graph shows that its
-        QoS can serve."""
+        type and QoS can serve (a subscription of another type never matches)."""
         return all(publisher.get_subscription_count() >= sum(
-            serves(publisher.qos_profile, info.qos_profile)
+            info.topic_type == type_name(publisher.msg_type)
+            and serves(publisher.qos_profile, info.qos_profile)
             for info in self.get_subscriptions_info_by_topic(publisher.topic_name))
             for publisher in self._outputs)
+
+    def heard_by(self, nodes: Iterable[str], publishers: Iterable[Any]) -> bool:
+        """Whether every node of ``nodes`` subscribes to the topic of each of ``publishers``
+        and every publisher of this node has matched each subscription the graph shows.
+
+        The first reply of a lockstep node waits for it: a plant that publishes its first
+        state once it has matched our publishers may still be unknown to them, and what we
+        send to its volatile subscriptions before they match is lost (seen: the guidance
+        waited 11 ms after the first state of an external plant for the plant's
+        subscriptions).
+        """
+        wanted = set(nodes)
+        return all(wanted <= {info.node_name for info in
+                              self.get_subscriptions_info_by_topic(publisher.topic_name)}
+                   for publisher in publishers) and self.outputs_matched()
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
                      qos: QoSProfile = INPUT_QOS, catch_up: bool = True, **kwargs: Any) -> Any:

@@ -39,7 +39,8 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
         text += f' ({spec.source})'
     desc = ParameterDescriptor(description=text, dynamic_typing=True,
                                additional_constraints=f'expected {spec.expectation()}')
-    desc.type = _TYPES[(spec.kind, spec.length is not None)]
+    if spec.length != 0:   # an empty default is a BYTE_ARRAY to rclpy: that type stays open
+        desc.type = _TYPES[(spec.kind, spec.length is not None)]
     if spec.length is None and (spec.minimum is not None or spec.maximum is not None):
         low = -math.inf if spec.minimum is None else spec.minimum
         high = math.inf if spec.maximum is None else spec.maximum
@@ -50,6 +51,12 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
             desc.integer_range = [IntegerRange(
                 from_value=int(max(low, -2 ** 62)), to_value=int(min(high, 2 ** 62)), step=1)]
     return desc
+
+
+def _value(spec: ParamSpec, value: Any) -> Any:
+    """A parameter's value for ``spec.check``: an empty YAML list (``[]``) reaches rclpy as a
+    parameter without a value, which is the empty list of a list that may be empty."""
+    return [] if value is None and spec.length == 0 else value
 
 
 class ParameterBinding(Generic[Config]):
@@ -76,7 +83,7 @@ class ParameterBinding(Generic[Config]):
             declared = node.declare_parameter(
                 spec.name, spec.default,
                 ParameterDescriptor(description=spec.description, dynamic_typing=True))
-            values[spec.name] = declared.value
+            values[spec.name] = _value(spec, declared.value)
         self.values = values
         self.config: Config = build(values)
         for spec in specs:
@@ -88,7 +95,7 @@ class ParameterBinding(Generic[Config]):
         candidate = dict(self.values)
         for parameter in parameters:
             if parameter.name in self._specs:
-                candidate[parameter.name] = parameter.value
+                candidate[parameter.name] = _value(self._specs[parameter.name], parameter.value)
         if candidate == self.values:
             return SetParametersResult(successful=True)
         try:

@@ -92,3 +92,14 @@ def test_require_multiple():
     require_multiple('x', 100, 'base', 10)
     with pytest.raises(ConfigError, match=r'^x: expected a whole multiple of base \(1e-08 s\)'):
         require_multiple('x', 105, 'base', 10)
+
+
+def test_a_list_that_may_be_empty_takes_none_or_any_number_of_elements():
+    names = ParamSpec('names', [], '', 'node names', kind=str, length=0)
+    assert names.check([], 'n') == []
+    assert names.check(['a', 'b', 'c'], 'n') == ['a', 'b', 'c']
+    with pytest.raises(ConfigError) as err:
+        names.check('a', 'n')
+    assert str(err.value) == "n.names: expected a list of strings, possibly empty, got 'a'"
+    with pytest.raises(ConfigError, match=r"^n\.names: expected a list of strings, possibly "):
+        names.check([1], 'n')

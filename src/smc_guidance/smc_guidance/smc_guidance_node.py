@@ -141,19 +141,17 @@ class SmcGuidanceNode(GraphNode):
             self.retry_timer.cancel()
 
     def consumers_matched(self) -> bool:
-        """Whether the nodes of ``setpoint_consumers`` subscribe, matched, to both setpoints."""
+        """Whether the nodes of ``setpoint_consumers`` subscribe to both setpoints and every
+        output has matched the subscriptions the graph shows (GraphNode.heard_by)."""
         if self.consumers_heard:
             return True
-        wanted = set(self.params.config.setpoint_consumers)
-        for publisher in (self.attitude_pub, self.thrust_pub):
-            infos = self.get_subscriptions_info_by_topic(publisher.topic_name)
-            if not wanted <= {info.node_name for info in infos} or (
-                    publisher.get_subscription_count() < len(infos)):
-                if not self.consumers_reported:
-                    self.consumers_reported = True
-                    self.get_logger().info(f'waiting for {sorted(wanted)} to subscribe to the '
-                                           f'setpoints before the first tick')
-                return False
+        wanted = self.params.config.setpoint_consumers
+        if not self.heard_by(wanted, (self.attitude_pub, self.thrust_pub)):
+            if not self.consumers_reported:
+                self.consumers_reported = True
+                self.get_logger().info(f'waiting for {sorted(wanted)} to subscribe to the '
+                                       f'setpoints before the first tick')
+            return False
         self.consumers_heard = True
         return True
 

@@ -27,8 +27,15 @@ PROGRESS_FILE = ParamSpec(
     'file the mission progress is kept in, so that a restarted node resumes it ('
     "'': not kept; run_mission.sh sets <run>/mission_progress.yaml)", 'ours', kind=str)
 
-WAYPOINT_NODE_PARAMS = WAYPOINT_PARAMS + (PROGRESS_FILE,)
-"""Every parameter of ``waypoint_manager_node``: the mission's, then where progress is kept."""
+STATUS_CONSUMERS = ParamSpec(
+    'status_consumers', [], '',
+    'nodes whose subscriptions to /waypoints/active and /mission/status must be matched '
+    'before the first tick is judged (an external plant that waits for them in lockstep)',
+    'ours', kind=str, length=0)
+
+WAYPOINT_NODE_PARAMS = WAYPOINT_PARAMS + (PROGRESS_FILE, STATUS_CONSUMERS)
+"""Every parameter of ``waypoint_manager_node``: the mission's, then where progress is kept
+and who must hear the first tick."""
 
 
 @dataclass(frozen=True)

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import pathlib
 import sys
+from typing import NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
@@ -31,13 +32,13 @@ from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError, resolve, seconds_to_ns
 from quad_common.ros_conversions import point, ros_time, xyz
-from quad_common.ros_main import GraphNode, run_node
+from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
 from quad_common.stamp_sync import StampedInputs
 from waypoint_manager.mission_progress import (
-    PROGRESS_FILE, WAYPOINT_NODE_PARAMS, MissionProgress, load_progress)
+    PROGRESS_FILE, STATUS_CONSUMERS, WAYPOINT_NODE_PARAMS, MissionProgress, load_progress)
 from waypoint_manager.waypoint_markers import waypoint_markers
 from waypoint_manager.waypoint_sequence import WaypointConfig, WaypointSequencer
 
@@ -45,14 +46,24 @@ NODE_NAME = 'waypoint_manager_node'
 STATUS_NAME = 'waypoint_manager: mission'
 
 
-def build_config(values) -> tuple[WaypointConfig, pathlib.Path | None]:
-    """The mission and the progress file (None: not kept), validated (one-line ConfigError)."""
-    progress_file = resolve((PROGRESS_FILE,), values, NODE_NAME)['progress_file']
+class WaypointNodeSetup(NamedTuple):
+    """The node's validated parameters."""
+
+    mission: WaypointConfig
+    progress_file: pathlib.Path | None       # None: progress not kept
+    status_consumers: tuple[str, ...]        # node names the first tick waits for
+
+
+def build_config(values) -> WaypointNodeSetup:
+    """The node's parameters, validated (one-line ConfigError)."""
+    node = resolve((PROGRESS_FILE, STATUS_CONSUMERS), values, NODE_NAME)
+    progress_file = node['progress_file']
     if progress_file and not pathlib.Path(progress_file).parent.is_dir():
         raise ConfigError(f'{NODE_NAME}.progress_file: expected a file in an existing folder, '
                           f'got {progress_file!r}')
-    return (WaypointConfig.from_params(values, NODE_NAME),
-            pathlib.Path(progress_file) if progress_file else None)
+    return WaypointNodeSetup(WaypointConfig.from_params(values, NODE_NAME),
+                             pathlib.Path(progress_file) if progress_file else None,
+                             tuple(node['status_consumers']))
 
 
 class WaypointManagerNode(GraphNode):
@@ -62,7 +73,7 @@ class WaypointManagerNode(GraphNode):
         super().__init__(NODE_NAME, context=context)
         self.params = ParameterBinding(self, WAYPOINT_NODE_PARAMS, build_config,
                                        on_change=self.on_new_parameters, fixed=RUN_SHAPE)
-        config, self.progress_file = self.params.config
+        config, self.progress_file, _ = self.params.config
         self.sequencer = WaypointSequencer(config)
         self.judged_through = -1   # ticks up to here were judged before a restart
         self.resume()
@@ -76,6 +87,9 @@ class WaypointManagerNode(GraphNode):
         self.status_pub = self.publisher(DiagnosticArray, topics.MISSION_STATUS, STREAM_QOS)
         self.path_pub = self.publisher(Path, topics.PATH, LATCHED_QOS)
         self.markers_pub = self.publisher(MarkerArray, topics.MARKERS, LATCHED_QOS)
+        self.consumers_heard = False      # the first tick's audience (then never re-checked)
+        self.consumers_reported = False
+        self.retry_timer = self.create_timer(0.01, self.serve, clock=STEADY_CLOCK)
         self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)
         self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
         self.publish_path()
@@ -105,8 +119,8 @@ class WaypointManagerNode(GraphNode):
             self.get_logger().error(f'cannot keep the mission progress in '
                                     f'{self.progress_file}: {err.strerror}')
 
-    def on_new_parameters(self, new: tuple[WaypointConfig, pathlib.Path | None]) -> None:
-        config, self.progress_file = new
+    def on_new_parameters(self, new: WaypointNodeSetup) -> None:
+        config, self.progress_file, _ = new
         old = self.sequencer
         self.sequencer = WaypointSequencer(config)
         if np.array_equal(old.config.waypoints, config.waypoints):
@@ -150,8 +164,36 @@ class WaypointManagerNode(GraphNode):
         if value is None:
             return
         self.inputs.put(name, t, value)
-        if self.inputs.complete(t):
+        self.serve()
+
+    def serve(self) -> None:
+        """Judge every complete tick in order, once the first tick's audience hears us.
+
+        Before the first tick, the nodes of ``status_consumers`` must subscribe to the active
+        waypoint and the status, and every output must have matched the subscriptions the
+        graph shows (``GraphNode.heard_by``); a timer retries meanwhile.
+        """
+        complete = [t for t in self.inputs.stamps('pose') if self.inputs.complete(t)]
+        if not complete:
+            return
+        if not self.heard():
+            if not self.consumers_reported:
+                self.consumers_reported = True
+                self.get_logger().info(
+                    f'waiting for {sorted(self.params.config.status_consumers)} to subscribe '
+                    f'to {topics.ACTIVE_WAYPOINT} and {topics.MISSION_STATUS} before the '
+                    f'first tick')
+            return
+        for t in complete:
             self.judge(t)
+
+    def heard(self) -> bool:
+        if not self.consumers_heard:
+            self.consumers_heard = self.heard_by(self.params.config.status_consumers,
+                                                 (self.active_pub, self.status_pub))
+            if self.consumers_heard:
+                self.retry_timer.cancel()
+        return self.consumers_heard
 
     def judge(self, t: int) -> None:
         k = t // self.period_ns
