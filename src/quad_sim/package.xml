@@ -28,6 +28,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- mcap (recorder, replay) and rosbags (tests) have no rosdep key: requirements.txt pins them. -->
   <exec_depend>python3-numpy</exec_depend>
+  <!-- fast_plant.py; requirements.txt pins it. -->
+  <exec_depend>python3-numba</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <!-- test_bag_fuzz.py; requirements.txt pins it. -->

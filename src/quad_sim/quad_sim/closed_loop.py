@@ -10,7 +10,8 @@ attitude step n, sim time t_n = n * attitude_step (integer ns):
    manager judges that state (eq. 19) and the guidance computes its setpoints from the same
    state and the active waypoint (eqs. 12-23, Section 3.5);
 3. the attitude PD turns the latest setpoints and the state into thrust and torques;
-4. the rotor allocation gives rotor speed commands and the plant integrates to t_{n+1}.
+4. the rotor allocation gives rotor speed commands and the plant integrates to t_{n+1}
+   (both in :class:`quad_sim.fast_plant.FastQuadrotor`, the simulator node's plant).
 
 ``setpoint_delay_steps`` d > 0 models the latency of real-time mode: the setpoints of tick k
 reach the PD d attitude steps late (first applied at t_k + d * attitude_step); before the first
@@ -26,8 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from quad_sim.mission_config import MissionConfig
-from quad_sim.quadrotor import Quadrotor
-from quad_sim.rotor_allocation import RotorAllocation
+from quad_sim.fast_plant import FastQuadrotor
 from quad_sim.wind import plant_wind
 from smc_guidance.attitude_pd import AttitudePD
 from smc_guidance.guidance_factory import make_guidance
@@ -60,8 +60,7 @@ class ClosedLoop:
         self.mission = mission
         self.setpoint_delay_ns = int(setpoint_delay_steps) * mission.plant.attitude_step_ns
         plant = mission.plant
-        self.quad = Quadrotor(plant)
-        self.allocation = RotorAllocation(plant)
+        self.quad = FastQuadrotor(plant)
         self.wind = plant_wind(plant, np.random.default_rng(plant.seed))
         self.sequencer = WaypointSequencer(mission.waypoints)
         self.guidance = (SmcGuidance(mission.guidance) if mission.guidance_setup is None
@@ -95,12 +94,11 @@ class ClosedLoop:
         else:
             torque = self.attitude.torque(attitude, rates, self.applied.attitude)
             thrust = self.applied.thrust
-        rotor_command = self.allocation.rotor_speeds(thrust, torque)
         self.history.add(self.history.step, time_ns=t_ns, position=position, velocity=velocity,
                          quaternion=attitude, body_rates=rates,
                          rotor_speeds=self.quad.rotor_speeds, wind_force=self.wind_force,
                          thrust_command=thrust, torque_command=torque)
-        self.quad.advance(rotor_command, self.wind_force, plant.attitude_step_ns)
+        self.quad.advance(thrust, torque, self.wind_force, plant.attitude_step_ns)
         self.time_ns = t_ns + plant.attitude_step_ns
 
     def _record_tick(self, t_ns: int, c: GuidanceCommand) -> None:

@@ -35,8 +35,7 @@ from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
 from quad_sim.plant_params import PlantConfig
-from quad_sim.quadrotor import Quadrotor
-from quad_sim.rotor_allocation import RotorAllocation
+from quad_sim.fast_plant import FastQuadrotor
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from quad_sim.wind import plant_wind
 
@@ -51,7 +50,7 @@ def build_config(values: Mapping[str, Any]) -> tuple[PlantConfig, SimRunConfig]:
 
 
 class QuadSimNode(GraphNode):
-    """Thin ROS shell around :class:`Quadrotor`, its rotors and its wind."""
+    """Thin ROS shell around :class:`FastQuadrotor` (plant and rotors) and its wind."""
 
     def __init__(self, context: Context | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
@@ -59,8 +58,7 @@ class QuadSimNode(GraphNode):
             self, SIM_NODE_PARAMS, build_config, on_change=self.on_new_parameters,
             fixed=frozenset(spec.name for spec in SIM_NODE_PARAMS) - LIVE_PARAMS)
         self.plant, self.run = self.params.config
-        self.quad = Quadrotor(self.plant)
-        self.allocation = RotorAllocation(self.plant)
+        self.quad = FastQuadrotor(self.plant)
         self.wind = plant_wind(self.plant, np.random.default_rng(self.plant.seed))
         self.wind_force = np.zeros(3)
         self.time_ns = 0
@@ -195,8 +193,7 @@ class QuadSimNode(GraphNode):
 
     def integrate(self, thrust: float, torque: np.ndarray) -> None:
         """Integrate to the next step under the wrench, then publish that step's state."""
-        rotor_command = self.allocation.rotor_speeds(thrust, torque)
-        self.quad.advance(rotor_command, self.wind_force, self.plant.attitude_step_ns)
+        self.quad.advance(thrust, torque, self.wind_force, self.plant.attitude_step_ns)
         self.time_ns += self.plant.attitude_step_ns
         if self.time_ns > self.run.max_duration_ns:
             limit = self.run.max_duration_ns / 1e9

@@ -1,0 +1,218 @@
+"""The single-vehicle plant of the node graph and the offline runner, compiled: one call a step.
+
+The same physics as :mod:`quad_sim.quadrotor` (rigid body, eqs. 1-2, Euler, quaternion
+kinematics, first-order motors, ground contact at z = 0, classic RK4 at the physics step),
+written on scalars in the order of operations of :func:`quad_sim.quadrotor.physics_step`
+and compiled by numba (no numpy call per step: a physics step costs about 1 us instead of
+41 us). :class:`FastQuadrotor` also takes the wrench itself: the rotor allocation of
+:class:`quad_sim.rotor_allocation.RotorAllocation` (the inverse map, squares clipped to
+``[0, w_max^2]``, then the square root) and the clip of the commands to ``[0, w_max]`` run
+inside the same call. The batched numpy plant (:class:`quad_sim.quadrotor.QuadrotorBatch`)
+stays the Monte Carlo path; a batch row and this plant agree to 1e-9 m (tested).
+
+Porting a plant switch of :mod:`quad_sim.quadrotor` here means the same branch in
+:func:`_derivative` (motor lag, attitude response) or :func:`_advance` (ground contact).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from quad_sim.plant_params import PlantConfig
+from quad_sim.quadrotor import (
+    BODY_RATES, POSITION, QUATERNION, ROTOR_SPEEDS, VELOCITY, initial_state)
+from quad_sim.rotor_allocation import RotorAllocation
+
+# indices into the constants vector of _advance
+_MASS, _GRAVITY, _JX, _JY, _JZ, _IX, _IY, _IZ, _INV_TAU, _W_MAX, _W_MAX_SQUARED = range(11)
+_ALLOCATION = 11   # 16 entries: M row-major, squared rotor speeds -> [T, tau]
+_INVERSE = 27      # 16 entries: M^-1 row-major
+_CONSTANTS = 43
+
+
+@njit(cache=True)
+def _row_sum(c, row, s1, s2, s3, s4):
+    """``M w^2`` of one row, the zero coefficients left out (:func:`wrench_parts`)."""
+    squares = (s1, s2, s3, s4)
+    total = 0.0
+    first = True
+    for j in range(4):
+        coefficient = c[_ALLOCATION + 4 * row + j]
+        if coefficient != 0.0:
+            term = coefficient * squares[j]
+            total = term if first else total + term
+            first = False
+    return total
+
+
+@njit(cache=True)
+def _derivative(s, cmd, wind, c, out):
+    """:func:`quad_sim.quadrotor.state_derivative` of ``s`` (17) into ``out`` (17)."""
+    vx, vy, vz = s[3], s[4], s[5]
+    qx, qy, qz, qw = s[6], s[7], s[8], s[9]
+    wx, wy, wz = s[10], s[11], s[12]
+    r1, r2, r3, r4 = s[13], s[14], s[15], s[16]
+    s1, s2, s3, s4 = r1 * r1, r2 * r2, r3 * r3, r4 * r4
+    thrust = _row_sum(c, 0, s1, s2, s3, s4)
+    tau_x = _row_sum(c, 1, s1, s2, s3, s4)
+    tau_y = _row_sum(c, 2, s1, s2, s3, s4)
+    tau_z = _row_sum(c, 3, s1, s2, s3, s4)
+    bz_x = 2.0 * (qx * qz + qy * qw)
+    bz_y = 2.0 * (qy * qz - qx * qw)
+    bz_z = 1.0 - 2.0 * (qx * qx + qy * qy)
+    hx, hy, hz = 0.5 * wx, 0.5 * wy, 0.5 * wz   # q_dot = q * [w / 2, 0]
+    m, g = c[_MASS], c[_GRAVITY]
+    jx, jy, jz = c[_JX], c[_JY], c[_JZ]
+    inv_tau = c[_INV_TAU]
+    out[0], out[1], out[2] = vx, vy, vz
+    out[3] = (thrust * bz_x + wind[0]) / m
+    out[4] = (thrust * bz_y + wind[1]) / m
+    out[5] = (thrust * bz_z + wind[2]) / m - g
+    out[6] = qw * hx + qy * hz - qz * hy
+    out[7] = qw * hy - qx * hz + qz * hx
+    out[8] = qw * hz + qx * hy - qy * hx
+    out[9] = -(qx * hx) - qy * hy - qz * hz
+    out[10] = (tau_x - (jz - jy) * wy * wz) * c[_IX]
+    out[11] = (tau_y - (jx - jz) * wz * wx) * c[_IY]
+    out[12] = (tau_z - (jy - jx) * wx * wy) * c[_IZ]
+    out[13] = (cmd[0] - r1) * inv_tau
+    out[14] = (cmd[1] - r2) * inv_tau
+    out[15] = (cmd[2] - r3) * inv_tau
+    out[16] = (cmd[3] - r4) * inv_tau
+
+
+@njit(cache=True)
+def _rotor_command(thrust, torque, c, cmd):
+    """Rotor speed commands (rad/s) of a wrench: :meth:`RotorAllocation.rotor_speeds`, clipped."""
+    wrench = (thrust, torque[0], torque[1], torque[2])
+    for i in range(4):
+        total = c[_INVERSE + 4 * i] * wrench[0]
+        for j in range(1, 4):
+            total = total + c[_INVERSE + 4 * i + j] * wrench[j]
+        squared = min(max(total, 0.0), c[_W_MAX_SQUARED])
+        cmd[i] = min(max(math.sqrt(squared), 0.0), c[_W_MAX])
+
+
+@njit(cache=True)
+def _advance(state, thrust, torque, wind, c, step, steps):
+    """``steps`` physics steps of ``step`` s under the wrench (held), ``state`` in place."""
+    cmd = np.empty(4)
+    _rotor_command(thrust, torque, c, cmd)
+    k1, k2, k3, k4 = np.empty(17), np.empty(17), np.empty(17), np.empty(17)
+    stage = np.empty(17)
+    free = np.empty(17)
+    half = 0.5 * step
+    sixth = step / 6.0
+    for _ in range(steps):
+        _derivative(state, cmd, wind, c, k1)
+        for i in range(17):
+            stage[i] = state[i] + half * k1[i]
+        _derivative(stage, cmd, wind, c, k2)
+        for i in range(17):
+            stage[i] = state[i] + half * k2[i]
+        _derivative(stage, cmd, wind, c, k3)
+        for i in range(17):
+            stage[i] = state[i] + step * k3[i]
+        _derivative(stage, cmd, wind, c, k4)
+        for i in range(17):
+            free[i] = state[i] + ((((k2[i] + k3[i]) * 2.0) + k1[i]) + k4[i]) * sixth
+        x, y, z, w = free[6], free[7], free[8], free[9]
+        norm = math.sqrt(((x * x + y * y) + z * z) + w * w)
+        for i in range(6, 10):
+            free[i] = free[i] / norm
+        if state[2] == 0.0:   # resting on the ground: held unless the net force lifts it
+            s1, s2 = state[13] * state[13], state[14] * state[14]
+            s3, s4 = state[15] * state[15], state[16] * state[16]
+            qx, qy = state[6], state[7]
+            vertical = _row_sum(c, 0, s1, s2, s3, s4) * (1.0 - 2.0 * (qx * qx + qy * qy))
+            if not vertical + wind[2] - c[_MASS] * c[_GRAVITY] > 0.0:
+                for i in range(13):
+                    free[i] = state[i]
+                for i in range(3, 6):
+                    free[i] = 0.0
+                for i in range(10, 13):
+                    free[i] = 0.0
+        if free[2] < 0.0:
+            free[5] = max(free[5], 0.0)
+            free[2] = 0.0
+        for i in range(17):
+            state[i] = free[i]
+
+
+def plant_constants(config: PlantConfig) -> np.ndarray:
+    """The constants vector of the compiled step: m, g, J, J^-1, 1/tau, w_max, w_max^2, M, M^-1."""
+    allocation = RotorAllocation(config)
+    c = np.empty(_CONSTANTS)
+    c[_MASS], c[_GRAVITY] = config.mass, config.gravity
+    c[_JX:_JZ + 1] = config.inertia
+    c[_IX:_IZ + 1] = [1.0 / j for j in config.inertia]
+    c[_INV_TAU] = 1.0 / config.motor_time_constant
+    c[_W_MAX] = config.max_rotor_speed
+    c[_W_MAX_SQUARED] = config.max_rotor_speed ** 2   # as RotorAllocation computes it
+    c[_ALLOCATION:_INVERSE] = allocation.matrix.ravel()
+    c[_INVERSE:_CONSTANTS] = np.linalg.inv(allocation.matrix).ravel()
+    return c
+
+
+class FastQuadrotor:
+    """One plant, advanced under a wrench: the attitude loop's output, allocated inside."""
+
+    def __init__(self, config: PlantConfig) -> None:
+        self._constants = plant_constants(config)
+        self._step_ns = config.physics_step_ns
+        self._step_s = config.physics_step_ns * 1e-9
+        self._state = initial_state(config)
+
+    def advance(self, thrust: float, torque: np.ndarray, wind_force: np.ndarray,
+                duration_ns: int) -> None:
+        """Integrate ``duration_ns`` (a whole number of physics steps) under a held wrench.
+
+        ``thrust`` (N, body z) and ``torque`` (N m, 3, body) become rotor speed commands as
+        :meth:`RotorAllocation.rotor_speeds` gives them (then clipped to ``[0, w_max]``);
+        ``wind_force`` is ``F_G^d`` (N, 3, world). Raises ``ValueError`` on bad inputs.
+        """
+        torque = np.asarray(torque, dtype=float)
+        wind = np.asarray(wind_force, dtype=float)
+        if (torque.shape != (3,) or wind.shape != (3,) or not math.isfinite(thrust)
+                or not (np.isfinite(torque).all() and np.isfinite(wind).all())):
+            raise ValueError(f'expected a finite thrust, torque (3) and wind_force (3), got '
+                             f'{thrust!r}, {torque!r} and {wind_force!r}')
+        if (isinstance(duration_ns, bool) or not isinstance(duration_ns, (int, np.integer))
+                or duration_ns < 0 or duration_ns % self._step_ns):
+            raise ValueError(f'duration_ns: expected a non-negative whole multiple of the '
+                             f'physics step ({self._step_ns} ns), got {duration_ns!r}')
+        _advance(self._state, float(thrust), torque, wind, self._constants, self._step_s,
+                 int(duration_ns) // self._step_ns)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The state (17; slices of :mod:`quad_sim.quadrotor`), a copy."""
+        return self._state.copy()
+
+    @property
+    def position(self) -> np.ndarray:
+        """``r_G`` (m, world ENU), a copy."""
+        return self._state[POSITION].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Velocity (m/s, world), a copy."""
+        return self._state[VELOCITY].copy()
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """Attitude ``[x, y, z, w]``, body to world, a copy."""
+        return self._state[QUATERNION].copy()
+
+    @property
+    def body_rates(self) -> np.ndarray:
+        """Angular velocity (rad/s, body frame), a copy."""
+        return self._state[BODY_RATES].copy()
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:
+        """Rotor speeds (rad/s, 4), a copy."""
+        return self._state[ROTOR_SPEEDS].copy()

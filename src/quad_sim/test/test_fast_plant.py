@@ -1,0 +1,64 @@
+"""FastQuadrotor (the compiled single-vehicle plant) against the batched numpy plant."""
+
+import numpy as np
+import pytest
+
+from quad_sim.fast_plant import FastQuadrotor
+from quad_sim.plant_params import PlantConfig
+from quad_sim.quadrotor import QuadrotorBatch
+from quad_sim.rotor_allocation import RotorAllocation
+
+CONFIG = PlantConfig.from_params({'attitude_rate': 500.0})
+HOVER_THRUST = CONFIG.mass * CONFIG.gravity
+TOLERANCE_M = 1e-9
+"""The bound the issue states for a batch row against the single run (m). The two plants do
+the same IEEE operations in the same order, so they agree far closer (to the last bit here);
+1e-9 m leaves room for a compiler that orders a sum differently."""
+
+
+@pytest.mark.parametrize('rate', [100.0, 500.0, 1000.0])
+def test_fast_plant_flies_as_a_batch_row_through_ground_contact(rate):
+    config = PlantConfig.from_params({'attitude_rate': rate})
+    rng = np.random.default_rng(3)
+    n = 4
+    batch = QuadrotorBatch(config, n)
+    singles = [FastQuadrotor(config) for _ in range(n)]
+    allocation = RotorAllocation(config)
+    steps = int(3e9 // config.attitude_step_ns)   # 3 s: lift-off, flight, landing
+    for step in range(steps):
+        level = np.array([0.95, 1.04, 1.1]) * HOVER_THRUST * (0.8 if step > steps // 2
+                                                               else 1.0)
+        level = np.append(level, 15.0 * HOVER_THRUST)   # > 4 k_f w_max^2 = 137 N
+        thrusts = level + rng.normal(0.0, 0.3, n)
+        torques = rng.normal(0.0, 0.02, (n, 3))
+        winds = rng.uniform(-0.2, 0.2, (n, 3))
+        batch.advance(allocation.rotor_speeds(thrusts, torques), winds,
+                      config.attitude_step_ns)
+        for quad, thrust, torque, wind in zip(singles, thrusts, torques, winds):
+            quad.advance(float(thrust), torque, wind, config.attitude_step_ns)
+        for i, quad in enumerate(singles):
+            assert np.abs(batch.positions[i] - quad.position).max() <= TOLERANCE_M
+            np.testing.assert_allclose(batch.state[i], quad.state, rtol=0, atol=1e-9)
+    heights = batch.positions[:, 2]
+    assert heights[0] == 0.0 and heights[3] > 1.0   # resting and flying were both exercised
+    # the commands were clipped to w_max: after 300 motor time constants the rotors sit there
+    np.testing.assert_allclose(batch.rotor_speeds[3], CONFIG.max_rotor_speed, rtol=1e-9)
+
+
+def test_hover_wrench_gives_the_hover_rotor_speed_after_the_motor_lag():
+    quad = FastQuadrotor(CONFIG)
+    quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), 1_000_000_000)   # 100 tau
+    hover = np.sqrt(CONFIG.mass * CONFIG.gravity / (4.0 * CONFIG.thrust_coefficient))
+    np.testing.assert_allclose(quad.rotor_speeds, hover, rtol=1e-12)   # 279.9 rad/s, e^-100
+
+
+def test_fast_plant_refuses_bad_inputs():
+    quad = FastQuadrotor(CONFIG)
+    with pytest.raises(ValueError, match='finite thrust'):
+        quad.advance(float('nan'), np.zeros(3), np.zeros(3), CONFIG.attitude_step_ns)
+    with pytest.raises(ValueError, match='finite thrust'):
+        quad.advance(1.0, np.zeros(2), np.zeros(3), CONFIG.attitude_step_ns)
+    with pytest.raises(ValueError, match='finite thrust'):
+        quad.advance(1.0, np.zeros(3), [0.0, np.inf, 0.0], CONFIG.attitude_step_ns)
+    with pytest.raises(ValueError, match='duration_ns'):
+        quad.advance(1.0, np.zeros(3), np.zeros(3), 1)
