@@ -14,7 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternion,
                                QuaternionStamped, TwistStamped, Vector3, Vector3Stamped,
                                WrenchStamped)
-from nav_msgs.msg import Path
+from nav_msgs.msg import Odometry, Path
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 
@@ -58,6 +58,13 @@ def make_message(topic: str, index: int, ns: int) -> Any:
         msg = TwistStamped(header=_header(ns, topics.BODY_FRAME))
         msg.twist.linear = Vector3(x=x, y=-x, z=0.5)
         msg.twist.angular = Vector3(x=0.0, y=0.1, z=-x)
+        return msg
+    if topic == topics.ODOMETRY:
+        msg = Odometry(header=_header(ns), child_frame_id=topics.BODY_FRAME)
+        msg.pose.pose = _pose(index, ns).pose
+        msg.pose.covariance[0] = 0.25 * x    # a covariance entry: its array survives too
+        msg.twist.twist.linear = Vector3(x=x, y=0.5, z=-x)
+        msg.twist.twist.angular = Vector3(x=0.1, y=-x, z=0.0)
         return msg
     if topic in (topics.WIND, topics.THRUST_SETPOINT, topics.SLIDING_SURFACE,
                  topics.CONTROL_INPUT):

@@ -20,7 +20,7 @@ from quad_common import topics
 from quad_sim.bag_reader import open_bag
 from quad_sim.bag_reading import decoder
 
-WANTED = (topics.POSE, topics.TWIST, topics.WIND, topics.ACTIVE_WAYPOINT,
+WANTED = (topics.ODOMETRY, topics.POSE, topics.TWIST, topics.WIND, topics.ACTIVE_WAYPOINT,
           topics.MISSION_STATUS, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
           topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
 
@@ -58,6 +58,11 @@ def _row(topic: str, message: Any) -> list[float]:
     if topic == topics.POSE:
         q = message.pose.orientation
         return _xyz(message.pose.position) + [float(q.x), float(q.y), float(q.z), float(q.w)]
+    if topic == topics.ODOMETRY:   # position, orientation, velocity in base_link (REP-105)
+        q = message.pose.pose.orientation
+        return (_xyz(message.pose.pose.position) + [float(q.x), float(q.y), float(q.z),
+                                                    float(q.w)]
+                + _xyz(message.twist.twist.linear))
     if topic == topics.TWIST:
         return _xyz(message.twist.linear)          # velocity in world (m/s)
     if topic == topics.ACTIVE_WAYPOINT:
@@ -114,7 +119,7 @@ def read_bag_arrays(bag: str | Path) -> BagArrays:
     by_topic = {}
     for topic, items in rows.items():
         items.sort(key=lambda pair: pair[0])
-        width = 7 if topic == topics.POSE else 4 if topic == topics.ATTITUDE_SETPOINT else 3
+        width = {topics.ODOMETRY: 10, topics.POSE: 7, topics.ATTITUDE_SETPOINT: 4}.get(topic, 3)
         by_topic[topic] = TopicArrays(
             np.array([s for s, _ in items], dtype=np.int64),
             np.array([v for _, v in items], dtype=float).reshape(-1, width))

@@ -3,7 +3,7 @@
 Units: SI (m, m/s, m/s^2, N, rad), times as integer ns of sim time. Frames: world S_G (ENU,
 z up); quaternions ``[x, y, z, w]`` rotate body vectors into S_G (R(q) = D^T of eq. 2).
 
-Per state (the published state, 100 Hz on the paper config): t, r_G, r_G dot, attitude.
+Per state (every attitude step: /quad/odometry in a bag): t, r_G, r_G dot, attitude.
 Per guidance tick k (t = k T): the active waypoint w_j after the tick's judgement (eq. 19),
 s_k (eq. 12), s_bar_k (eq. 21), u_k (eq. 23, before any limit), the applied u after the
 configured limits, |F_bar| and the attitude setpoint (Section 3.5). Wind samples: F_G^d
@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from quad_common import topics
+from quad_common.rotations import rotate
 from quad_sim.mission_config import MissionConfig
 from smc_guidance.guidance_law import SmcGuidance
 from mission_analysis.bag_messages import BagArrays, read_bag_arrays
@@ -204,6 +205,31 @@ def _missing_line(topic: str, missing: np.ndarray, grid: np.ndarray, consequence
             f'at {first:.2f} s); {consequence}')
 
 
+def _states(bag: BagArrays, bag_dir: str | Path, problems: list[str]
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stamps (ns), [r_G, q] rows and world velocities of every recorded state.
+
+    From ``/quad/odometry`` (every attitude step; its twist is in ``base_link`` and is
+    rotated into ``world``), or, in a bag without it, from the pairs of ``/quad/pose`` and
+    ``/quad/twist``.
+    """
+    odometry = bag.by_topic[topics.ODOMETRY]
+    if odometry.t_ns.size:
+        rows = odometry.values
+        return odometry.t_ns, rows[:, :7], rotate(rows[:, 3:7], rows[:, 7:])
+    pose, twist = bag.by_topic[topics.POSE], bag.by_topic[topics.TWIST]
+    state_t = np.intersect1d(pose.t_ns, twist.t_ns)
+    if state_t.size == 0:
+        raise RecordError(f'{bag_dir}: no state ({topics.ODOMETRY}, or {topics.POSE} with '
+                          f'{topics.TWIST}) in the bag')
+    for name, arrays in ((topics.POSE, pose), (topics.TWIST, twist)):
+        if arrays.t_ns.size > state_t.size:
+            problems.append(f'{arrays.t_ns.size - state_t.size} {name} messages without '
+                            f'their pair were left out')
+    return (state_t, pose.values[np.searchsorted(pose.t_ns, state_t)],
+            twist.values[np.searchsorted(twist.t_ns, state_t)])
+
+
 def from_bag(bag_dir: str | Path, config_path: str | Path) -> FlightRecord:
     """The record of a node-graph bag (rosbag2 MCAP directory) flown with ``config_path``.
 
@@ -219,16 +245,7 @@ def from_bag(bag_dir: str | Path, config_path: str | Path) -> FlightRecord:
     mission = Mission.from_file(config_path)
     bag = read_bag_arrays(bag_dir)
     problems = list(bag.problems)
-    pose, twist = bag.by_topic[topics.POSE], bag.by_topic[topics.TWIST]
-    state_t = np.intersect1d(pose.t_ns, twist.t_ns)
-    if state_t.size == 0:
-        raise RecordError(f'{bag_dir}: no state ({topics.POSE} with {topics.TWIST}) in the bag')
-    for name, arrays in ((topics.POSE, pose), (topics.TWIST, twist)):
-        if arrays.t_ns.size > state_t.size:
-            problems.append(f'{arrays.t_ns.size - state_t.size} {name} messages without '
-                            f'their pair were left out')
-    pose_rows = pose.values[np.searchsorted(pose.t_ns, state_t)]
-    velocity = twist.values[np.searchsorted(twist.t_ns, state_t)]
+    state_t, pose_rows, velocity = _states(bag, bag_dir, problems)
     period = mission.sampling_period_ns
     grid = state_t[state_t % period == 0]
     if grid.size == 0 or grid[0] != 0:

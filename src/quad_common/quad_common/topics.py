@@ -11,6 +11,7 @@ BODY_FRAME = 'base_link'   # S_B, x forward, y left, z up
 CLOCK = '/clock'
 POSE = '/quad/pose'
 TWIST = '/quad/twist'
+ODOMETRY = '/quad/odometry'  # every attitude step; twist in base_link (REP-105)
 WIND = '/quad/wind'
 ACTIVE_WAYPOINT = '/waypoints/active'
 PATH = '/waypoints/path'
@@ -25,6 +26,7 @@ TOPIC_TYPES: dict[str, str] = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     POSE: 'geometry_msgs/msg/PoseStamped',
     TWIST: 'geometry_msgs/msg/TwistStamped',
+    ODOMETRY: 'nav_msgs/msg/Odometry',
     WIND: 'geometry_msgs/msg/Vector3Stamped',
     ACTIVE_WAYPOINT: 'geometry_msgs/msg/PointStamped',
     PATH: 'nav_msgs/msg/Path',

@@ -1,13 +1,16 @@
 """``python -m quad_sim.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
 
-Prints, from sim time only: the message count of every topic, whether ``/quad/pose`` has a
-gap or another stream lacks a message (one per state, or per tick as counted by
-``/mission/status``), or the bag is cut (its recorder killed: counted as far as readable,
+Prints, from sim time only: the message count of every topic, whether the state stream
+(``/quad/odometry``, every attitude step; ``/quad/pose`` in a bag without it) has a gap or
+another stream lacks a message (the wrench: one per state; ``/clock``, ``/quad/pose`` and
+``/quad/twist``: one per state stamped on a whole multiple of their own period, which their
+stamps give; the guidance topics: one per tick as counted by ``/mission/status``), or the bag
+is cut (its recorder killed: counted as far as readable,
 with what was lost); exit 1 if so: a lost message is never silent. Also when each waypoint
 became active, when the mission completed and the final position. ``--wall-seconds`` adds
 the real-time factor of the run. ``--realtime`` (a real-time run, where a node that was away
 for a while honestly leaves its ticks empty): a short stream is listed with the sim-time
-spans it lacks, and fails the summary only if ``/quad/pose`` itself has gaps.
+spans it lacks, and fails the summary only if the state stream itself has gaps.
 """
 
 from __future__ import annotations
@@ -24,7 +27,9 @@ from quad_sim.bag_reader import open_bag
 from quad_sim.bag_reading import read_topics, stamp_s
 
 
-PER_STATE = (topics.CLOCK, topics.TWIST, topics.WRENCH_COMMAND)
+PER_STATE = (topics.WRENCH_COMMAND,)
+SAMPLED = (topics.CLOCK, topics.POSE, topics.TWIST)
+"""Streams at rates of their own: one message per state on a whole multiple of their period."""
 PER_TICK = (topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
             topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
 
@@ -47,47 +52,53 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     counts = opened.expected_counts
     if counts is None:
         counts = dict(Counter(message.topic for message in opened.messages()))
-    recorded = read_topics(bag, (topics.POSE, topics.ACTIVE_WAYPOINT, topics.MISSION_STATUS))
-    poses = recorded.get(topics.POSE, [])
+    recorded = read_topics(bag, (topics.ODOMETRY,) + SAMPLED
+                           + (topics.ACTIVE_WAYPOINT, topics.MISSION_STATUS))
+    state_topic = topics.ODOMETRY if recorded.get(topics.ODOMETRY) else topics.POSE
+    states = recorded.get(state_topic, [])
     for problem in opened.problems:
         print(f'  BAG NOT WHOLE: {problem}')
     print(f'  {sum(counts.values())} messages on {len(counts)} topics'
           f'{" (the readable part)" if opened.expected_counts is None else ""}:')
     for topic in sorted(counts):
         print(f'    {topic}: {counts[topic]}')
-    if not poses:
-        print(f'  no {topics.POSE} in the bag')
+    if not states:
+        print(f'  no {topics.ODOMETRY} or {topics.POSE} in the bag')
         return False
-    stamps = np.array([r.log_time_ns for r in poses], dtype=np.int64)
+    stamps = np.array([r.log_time_ns for r in states], dtype=np.int64)
     steps = np.diff(stamps)
     step = int(np.median(steps)) if steps.size else 0
     gaps = int(np.count_nonzero(steps != step))
     span = (stamps[-1] - stamps[0]) * 1e-9
-    print(f'  {topics.POSE}: {len(poses)} states over {span:.2f} s of sim time, '
+    print(f'  {state_topic}: {len(states)} states over {span:.2f} s of sim time, '
           f"{'no gaps' if gaps == 0 else f'{gaps} GAPS'} (step {step / 1e6:g} ms)")
-    ticks = len(recorded.get(topics.MISSION_STATUS, []))
-    expected = {topic: len(poses) for topic in PER_STATE}
+    ticks = np.array([r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])],
+                     dtype=np.int64)
+    expected = {topic: stamps for topic in PER_STATE}
     expected.update({topic: ticks for topic in PER_TICK})
-    short = {topic: (counts.get(topic, 0), n) for topic, n in expected.items()
-             if counts.get(topic, 0) != n}
+    for topic in SAMPLED:
+        own = np.array([r.log_time_ns for r in recorded.get(topic, [])], dtype=np.int64)
+        period = int(np.median(np.diff(own))) if own.size > 1 else step
+        expected[topic] = stamps[stamps % period == 0] if period > 0 else stamps
+    short = {topic: (counts.get(topic, 0), len(n)) for topic, n in expected.items()
+             if counts.get(topic, 0) != len(n)}
     over = [topic for topic, (got, n) in short.items() if got > n]
     needed = tuple(short) if realtime else tuple(over)   # read each stream's stamps once
-    held = read_topics(bag, needed) if needed else {}
+    held = {**recorded, **read_topics(bag, tuple(t for t in needed if t not in recorded))}
     for topic in over:
         records = held.get(topic, [])
         distinct = len({r.log_time_ns for r in records})
-        if distinct == expected[topic]:   # every stamp once, some twice: not a loss
+        if distinct == len(expected[topic]):   # every stamp once, some twice: not a loss
             print(f'  {topic}: {len(records) - distinct} stamps recorded twice (a restarted '
                   f'publisher served them again)')
             del short[topic]
     for topic, (got, n) in sorted(short.items()):
-        print(f'  {topic}: {got} messages, expected {n} (one per '
-              f"{'state' if topic in PER_STATE else 'tick'}): MISSING MESSAGES")
+        what = ('tick' if topic in PER_TICK else 'state' if topic in PER_STATE
+                else 'period of its own')
+        print(f'  {topic}: {got} messages, expected {n} (one per {what}): MISSING MESSAGES')
     if realtime and short:
-        reference = {topics.POSE: stamps, topics.MISSION_STATUS: np.array(
-            [r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])], dtype=np.int64)}
         for topic in sorted(short):
-            base = reference[topics.POSE if topic in PER_STATE else topics.MISSION_STATUS]
+            base = expected[topic]
             present = np.array([r.log_time_ns for r in held.get(topic, [])], dtype=np.int64)
             spans = missing_spans(base, present, int(np.median(np.diff(base))))
             print(f'  {topic}: none from ' + ', '.join(
@@ -104,7 +115,8 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
         if values.get('complete') == 'true':
             print(f'  mission complete at {stamp_s(r.message):.2f} s')
             break
-    final = poses[-1].message.pose.position
+    last = states[-1].message.pose
+    final = (last.pose if state_topic == topics.ODOMETRY else last).position
     print(f'  final position [{final.x:.3f}, {final.y:.3f}, {final.z:.3f}] m')
     if wall_seconds:
         print(f'  {wall_seconds:.2f} s wall time for the run: '

@@ -1,8 +1,9 @@
 """``quad_sim_node``: the plant, the wind and sim time (``/clock``).
 
-Lockstep (default): it publishes the state of step t (``/clock``, ``/quad/pose``,
-``/quad/twist``, and ``/quad/wind`` when the wind is redrawn) and integrates to the next step
-only once it holds ``/attitude/wrench_command`` stamped t (and, at ticks, when it is to stop
+Lockstep (default): it publishes the state of step t (``/quad/odometry`` at every attitude
+step, the inner loop's input; ``/quad/pose`` and ``/quad/twist`` every ``observation_rate``
+period, ``/clock`` every ``clock_rate`` period, ``/quad/wind`` when the wind is redrawn) and
+integrates to the next step only once it holds ``/attitude/wrench_command`` stamped t (and, at ticks, when it is to stop
 on completion, ``/mission/status`` stamped t). Nothing depends on wall-clock timing. Real-time
 mode (``lockstep: false``): steps at ``realtime_factor`` times wall-clock pace with the latest
 wrench received. Before step 0 it waits until the nodes of ``wait_for_nodes`` are up and its
@@ -23,6 +24,7 @@ from typing import Any, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.context import Context
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -31,6 +33,7 @@ from std_msgs.msg import Bool, Header
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3
+from quad_common.rotations import quat_conjugate, rotate
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
@@ -76,6 +79,7 @@ class QuadSimNode(GraphNode):
         self.clock_pub = self.create_publisher(ClockMsg, topics.CLOCK, STREAM_QOS)
         self.pose_pub = self.create_publisher(PoseStamped, topics.POSE, STREAM_QOS)
         self.twist_pub = self.create_publisher(TwistStamped, topics.TWIST, STREAM_QOS)
+        self.odometry_pub = self.create_publisher(Odometry, topics.ODOMETRY, STREAM_QOS)
         self.wind_pub = self.create_publisher(Vector3Stamped, topics.WIND, STREAM_QOS)
         self.create_subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench, INPUT_QOS)
         self.recorder_ready = not self.run.wait_for_recorder
@@ -92,7 +96,9 @@ class QuadSimNode(GraphNode):
         mode = ('lockstep' if self.run.lockstep
                 else f'real time x{self.run.realtime_factor:g}')
         self.get_logger().info(f'{mode}, physics {1e9 / self.plant.physics_step_ns:g} Hz, '
-                               f'state {1e9 / self.plant.attitude_step_ns:g} Hz, '
+                               f'odometry {1e9 / self.plant.attitude_step_ns:g} Hz, '
+                               f'pose and twist {1e9 / self.run.observation_period_ns:g} Hz, '
+                               f'clock {1e9 / self.run.clock_period_ns:g} Hz, '
                                f'wind {self.plant.wind_model}, seed {self.plant.seed}; '
                                f'waiting for {list(self.run.wait_for_nodes)}')
 
@@ -103,10 +109,11 @@ class QuadSimNode(GraphNode):
         missing = [name for name in self.run.wait_for_nodes if name not in present]
         if missing:
             return f'nodes not up: {missing}'
-        for publisher in (self.clock_pub, self.pose_pub, self.twist_pub, self.wind_pub):
+        for publisher in (self.clock_pub, self.pose_pub, self.twist_pub, self.odometry_pub,
+                          self.wind_pub):
             seen = self.count_subscribers(publisher.topic_name)
             matched = publisher.get_subscription_count()
-            needed = publisher in (self.pose_pub, self.twist_pub)  # the loop's inputs
+            needed = publisher in (self.pose_pub, self.twist_pub, self.odometry_pub)  # inputs
             if (needed and seen == 0) or matched < seen:
                 return f'{publisher.topic_name}: {matched} of {seen} subscriptions matched'
         if self.count_publishers(topics.WRENCH_COMMAND) == 0:
@@ -211,16 +218,27 @@ class QuadSimNode(GraphNode):
             self.wind_pub.publish(Vector3Stamped(
                 header=Header(stamp=stamp, frame_id=topics.WORLD_FRAME),
                 vector=vector3(self.wind_force)))
-        self.clock_pub.publish(ClockMsg(clock=stamp))
+        if t % self.run.clock_period_ns == 0:
+            self.clock_pub.publish(ClockMsg(clock=stamp))
         header = Header(stamp=stamp, frame_id=topics.WORLD_FRAME)
-        pose = PoseStamped(header=header)
-        pose.pose.position = point(self.quad.position)
-        pose.pose.orientation = quaternion(self.quad.quaternion)
-        self.pose_pub.publish(pose)
-        twist = TwistStamped(header=header)
-        twist.twist.linear = vector3(self.quad.velocity)
-        twist.twist.angular = vector3(self.quad.body_rates)
-        self.twist_pub.publish(twist)
+        position, attitude = point(self.quad.position), quaternion(self.quad.quaternion)
+        velocity, rates = self.quad.velocity, vector3(self.quad.body_rates)
+        odometry = Odometry(header=header, child_frame_id=topics.BODY_FRAME)
+        odometry.pose.pose.position = position
+        odometry.pose.pose.orientation = attitude
+        odometry.twist.twist.linear = vector3(rotate(quat_conjugate(self.quad.quaternion),
+                                                     velocity))   # REP-105: in base_link
+        odometry.twist.twist.angular = rates
+        self.odometry_pub.publish(odometry)
+        if t % self.run.observation_period_ns == 0:
+            pose = PoseStamped(header=header)
+            pose.pose.position = position
+            pose.pose.orientation = attitude
+            self.pose_pub.publish(pose)
+            twist = TwistStamped(header=header)
+            twist.twist.linear = vector3(velocity)
+            twist.twist.angular = rates
+            self.twist_pub.publish(twist)
         self.waiting_since = time.monotonic()
 
     def stop(self, t: int, why: str) -> None:

@@ -9,8 +9,8 @@ import re
 from dataclasses import dataclass
 from typing import Any, Mapping
 
-from quad_common.params import ConfigError, ParamSpec, resolve, seconds_to_ns
-from quad_common.shared_params import LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
+from quad_common.params import ConfigError, ParamSpec, require_multiple, resolve, seconds_to_ns
+from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 from quad_sim.plant_params import PLANT_PARAMS
 
 NODE_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
@@ -20,6 +20,14 @@ LOOP_NODES = ['waypoint_manager_node', 'smc_guidance_node', 'attitude_pd_node']
 
 SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
     SAMPLING_TIME,
+    ParamSpec('observation_rate', 10.0, 'Hz',
+              'rate of /quad/pose and /quad/twist (the guidance and the waypoint manager read '
+              'them at ticks): T a whole number of its periods, each a whole number of attitude '
+              'steps', 'ours (1/T: the guidance wakes only at ticks)',
+              minimum=0.001, maximum=1.0e5),
+    ParamSpec('clock_rate', 100.0, 'Hz',
+              'rate of /clock (every node on sim time wakes for it): each period a whole number '
+              'of attitude steps', 'ours', minimum=0.001, maximum=1.0e5),
     LOCKSTEP,
     ParamSpec('realtime_factor', 1.0, 'sim s per wall s',
               'pace of the real-time mode (lockstep false); lockstep runs as fast as it can',
@@ -51,6 +59,8 @@ class SimRunConfig:
     """Validated run settings; times in integer ns."""
 
     sampling_period_ns: int
+    observation_period_ns: int   # /quad/pose and /quad/twist
+    clock_period_ns: int         # /clock
     lockstep: bool
     realtime_factor: float
     max_duration_ns: int
@@ -72,7 +82,19 @@ class SimRunConfig:
             raise ConfigError(f"{owner}.peer_grace_period: expected >= peer_timeout "
                               f"({v['peer_timeout']:g} s: a missing node is named before the "
                               f"run gives up on it), got {v['peer_grace_period']:g} s")
-        return cls(seconds_to_ns(v['sampling_time']), v['lockstep'], v['realtime_factor'],
+        attitude_step_ns = seconds_to_ns(
+            1.0 / resolve((ATTITUDE_RATE,), values, owner)['attitude_rate'])
+        observation_ns = seconds_to_ns(1.0 / v['observation_rate'])
+        clock_ns = seconds_to_ns(1.0 / v['clock_rate'])
+        require_multiple(f'{owner}.observation_rate period', observation_ns,
+                         'the attitude_rate period', attitude_step_ns)
+        require_multiple(f'{owner}.clock_rate period', clock_ns, 'the attitude_rate period',
+                         attitude_step_ns)
+        sampling_ns = seconds_to_ns(v['sampling_time'])
+        require_multiple(f'{owner}.sampling_time', sampling_ns,
+                         'the observation_rate period (every tick state is observed)',
+                         observation_ns)
+        return cls(sampling_ns, observation_ns, clock_ns, v['lockstep'], v['realtime_factor'],
                    seconds_to_ns(v['max_duration']), v['stop_on_mission_complete'],
                    v['peer_timeout'], v['peer_grace_period'], tuple(v['wait_for_nodes']),
                    v['wait_for_recorder'])

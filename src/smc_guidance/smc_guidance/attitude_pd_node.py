@@ -1,6 +1,7 @@
-"""``attitude_pd_node``: the saturated attitude PD (Section 4.1) at every published state.
+"""``attitude_pd_node``: the saturated attitude PD (Section 4.1) at every attitude step.
 
-For each state stamped t (``/quad/pose`` and ``/quad/twist``) it publishes
+For each state stamped t (``/quad/odometry``: its orientation and its body rates, the twist's
+angular part in ``base_link``) it publishes
 ``/attitude/wrench_command`` stamped t: force.z = the thrust setpoint (N), torque from the
 attitude error and body rates (N m), frame ``base_link``. At a guidance tick in lockstep it
 waits for the setpoints stamped t; between ticks it holds the latest ones. In real-time
@@ -22,8 +23,8 @@ import sys
 import time
 from dataclasses import dataclass
 
-from geometry_msgs.msg import (
-    PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped)
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.context import Context
 from std_msgs.msg import Header
@@ -62,20 +63,19 @@ class AttitudePdNode(GraphNode):
             self, ATTITUDE_NODE_PARAMS, lambda v: AttitudeNodeConfig.from_params(v, NODE_NAME),
             on_change=self.on_new_parameters, fixed=RUN_SHAPE)
         self.pd = AttitudePD(self.params.config.pd)
-        self.states = StampedInputs(('pose', 'twist'))
+        self.states = StampedInputs(('orientation', 'rates'))
         self.setpoints = StampedInputs(SETPOINTS)
         self.held: HeldSetpoints | None = None
         self.failsafe_since: int | None = None  # stamp (ns) the failsafe hold began
         self.latency = SetpointLatency(self.params.config.setpoint_latency_warning_ns)
         self.gates = {
-            'pose': InputGate(topics.POSE, topics.WORLD_FRAME, quaternion=True),
-            'twist': InputGate(topics.TWIST, topics.WORLD_FRAME),
+            'orientation': InputGate(topics.ODOMETRY, topics.WORLD_FRAME, quaternion=True),
+            'rates': InputGate(topics.ODOMETRY, topics.BODY_FRAME),   # the child frame
             'attitude': InputGate(topics.ATTITUDE_SETPOINT, topics.WORLD_FRAME, quaternion=True),
             'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
-        self.create_subscription(PoseStamped, topics.POSE, self.on_pose, INPUT_QOS)
-        self.create_subscription(TwistStamped, topics.TWIST, self.on_twist, INPUT_QOS)
+        self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, INPUT_QOS)
         self.create_subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude,
                                  INPUT_QOS)
         self.create_subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust,
@@ -95,22 +95,23 @@ class AttitudePdNode(GraphNode):
         if summary is not None:
             self.get_logger().info(summary)
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        self.store(self.states, 'pose', msg.header, xyzw(msg.pose.orientation))
-
-    def on_twist(self, msg: TwistStamped) -> None:
-        self.store(self.states, 'twist', msg.header, xyz(msg.twist.angular))
+    def on_odometry(self, msg: Odometry) -> None:
+        t = stamp_ns(msg.header.stamp)
+        self.store(self.states, 'orientation', t, msg.header.frame_id,
+                   xyzw(msg.pose.pose.orientation))
+        self.store(self.states, 'rates', t, msg.child_frame_id, xyz(msg.twist.twist.angular))
 
     def on_attitude(self, msg: QuaternionStamped) -> None:
-        self.store(self.setpoints, 'attitude', msg.header, xyzw(msg.quaternion))
+        self.store(self.setpoints, 'attitude', stamp_ns(msg.header.stamp), msg.header.frame_id,
+                   xyzw(msg.quaternion))
 
     def on_thrust(self, msg: Vector3Stamped) -> None:
-        self.store(self.setpoints, 'thrust', msg.header, msg.vector.z)
+        self.store(self.setpoints, 'thrust', stamp_ns(msg.header.stamp), msg.header.frame_id,
+                   msg.vector.z)
 
-    def store(self, table: StampedInputs, name: str, header: Header, value) -> None:
+    def store(self, table: StampedInputs, name: str, t: int, frame_id: str, value) -> None:
         """Keep a valid input under its stamp, then serve what is complete."""
-        t = stamp_ns(header.stamp)
-        value = self.admit(self.gates[name], t, header.frame_id, value)
+        value = self.admit(self.gates[name], t, frame_id, value)
         if value is not None:
             table.put(name, t, value)
             self.serve()
@@ -118,7 +119,7 @@ class AttitudePdNode(GraphNode):
     def serve(self) -> None:
         """Publish a wrench for every complete state, oldest first, once its setpoints hold."""
         config = self.params.config
-        for t in self.states.stamps('pose'):
+        for t in self.states.stamps('orientation'):
             if not self.states.complete(t):
                 continue
             self.take_setpoints(t)
@@ -131,9 +132,9 @@ class AttitudePdNode(GraphNode):
                 self.states.drop_through(t)   # real time: no setpoints yet, no wrench
                 continue
             self.waiting = None
-            attitude = self.states.get('pose', t)
+            attitude = self.states.get('orientation', t)
             thrust, setpoint = self.setpoints_in_force(t, attitude)
-            torque = self.pd.torque(attitude, self.states.get('twist', t), setpoint)
+            torque = self.pd.torque(attitude, self.states.get('rates', t), setpoint)
             self.states.drop_through(t)
             self.wrench_pub.publish(self.wrench(t, thrust, torque))
 
