@@ -203,6 +203,19 @@ class FastQuadrotor:
         return self._state[VELOCITY].copy()
 
     @property
+    def body_velocity(self) -> tuple[float, float, float]:
+        """Velocity in the body frame (m/s), R(q)^T r_G dot: the twist REP-105 puts in
+        ``base_link``."""
+        x, y, z, w = self._state[QUATERNION].tolist()
+        vx, vy, vz = self._state[VELOCITY].tolist()
+        return ((1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y + z * w) * vy
+                + 2.0 * (x * z - y * w) * vz,
+                2.0 * (x * y - z * w) * vx + (1.0 - 2.0 * (x * x + z * z)) * vy
+                + 2.0 * (y * z + x * w) * vz,
+                2.0 * (x * z + y * w) * vx + 2.0 * (y * z - x * w) * vy
+                + (1.0 - 2.0 * (x * x + y * y)) * vz)
+
+    @property
     def quaternion(self) -> np.ndarray:
         """Attitude ``[x, y, z, w]``, body to world, a copy."""
         return self._state[QUATERNION].copy()

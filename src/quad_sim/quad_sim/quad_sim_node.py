@@ -32,8 +32,8 @@ from std_msgs.msg import Bool, Header
 
 from quad_common import topics
 from quad_common.input_gate import InputGate
-from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3
-from quad_common.rotations import quat_conjugate, rotate
+from quad_common.ros_conversions import (
+    odometry_bytes, point, quaternion, read_flat, ros_time, stamp_ns, vector3)
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import INPUT_QOS, LATCHED_QOS, STREAM_QOS
@@ -81,7 +81,8 @@ class QuadSimNode(GraphNode):
         self.twist_pub = self.create_publisher(TwistStamped, topics.TWIST, STREAM_QOS)
         self.odometry_pub = self.create_publisher(Odometry, topics.ODOMETRY, STREAM_QOS)
         self.wind_pub = self.create_publisher(Vector3Stamped, topics.WIND, STREAM_QOS)
-        self.create_subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench, INPUT_QOS)
+        self.create_subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench, INPUT_QOS,
+                                 raw=True)
         self.recorder_ready = not self.run.wait_for_recorder
         if self.run.wait_for_recorder:
             self.create_subscription(Bool, topics.RECORDER_READY, self.on_recorder_ready,
@@ -145,10 +146,9 @@ class QuadSimNode(GraphNode):
                                f' s, peer_timeout {self.run.peer_timeout:g} s, '
                                f'peer_grace_period {self.run.peer_grace_period:g} s')
 
-    def on_wrench(self, msg: WrenchStamped) -> None:
-        t = stamp_ns(msg.header.stamp)
-        values = self.admit(self.wrench_gate, t, msg.header.frame_id, np.array(
-            [msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z]))
+    def on_wrench(self, data: bytes) -> None:
+        t, (frame_id,), wrench = read_flat(data, WrenchStamped)
+        values = self.admit(self.wrench_gate, t, frame_id, np.array(wrench[2:]))  # T, tau
         if values is None:
             return
         wrench = (float(values[0]), values[1:])
@@ -220,24 +220,19 @@ class QuadSimNode(GraphNode):
                 vector=vector3(self.wind_force)))
         if t % self.run.clock_period_ns == 0:
             self.clock_pub.publish(ClockMsg(clock=stamp))
-        header = Header(stamp=stamp, frame_id=topics.WORLD_FRAME)
-        position, attitude = point(self.quad.position), quaternion(self.quad.quaternion)
-        velocity, rates = self.quad.velocity, vector3(self.quad.body_rates)
-        odometry = Odometry(header=header, child_frame_id=topics.BODY_FRAME)
-        odometry.pose.pose.position = position
-        odometry.pose.pose.orientation = attitude
-        odometry.twist.twist.linear = vector3(rotate(quat_conjugate(self.quad.quaternion),
-                                                     velocity))   # REP-105: in base_link
-        odometry.twist.twist.angular = rates
-        self.odometry_pub.publish(odometry)
+        quad = self.quad
+        self.odometry_pub.publish(odometry_bytes(
+            t, quad.position.tolist(), quad.quaternion.tolist(), quad.body_velocity,
+            quad.body_rates.tolist()))
         if t % self.run.observation_period_ns == 0:
+            header = Header(stamp=stamp, frame_id=topics.WORLD_FRAME)
             pose = PoseStamped(header=header)
-            pose.pose.position = position
-            pose.pose.orientation = attitude
+            pose.pose.position = point(quad.position)
+            pose.pose.orientation = quaternion(quad.quaternion)
             self.pose_pub.publish(pose)
             twist = TwistStamped(header=header)
-            twist.twist.linear = vector3(velocity)
-            twist.twist.angular = rates
+            twist.twist.linear = vector3(quad.velocity)
+            twist.twist.angular = vector3(quad.body_rates)
             self.twist_pub.publish(twist)
         self.waiting_since = time.monotonic()
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from quad_common.rotations import rotate
 from quad_sim.fast_plant import FastQuadrotor
 from quad_sim.plant_params import PlantConfig
 from quad_sim.quadrotor import QuadrotorBatch
@@ -50,6 +51,16 @@ def test_hover_wrench_gives_the_hover_rotor_speed_after_the_motor_lag():
     quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), 1_000_000_000)   # 100 tau
     hover = np.sqrt(CONFIG.mass * CONFIG.gravity / (4.0 * CONFIG.thrust_coefficient))
     np.testing.assert_allclose(quad.rotor_speeds, hover, rtol=1e-12)   # 279.9 rad/s, e^-100
+
+
+def test_body_velocity_is_the_world_velocity_seen_from_the_body():
+    quad = FastQuadrotor(CONFIG)
+    quad.advance(1.5 * HOVER_THRUST, np.array([0.02, -0.01, 0.005]), np.array([0.1, 0.0, 0.0]),
+                 400_000_000)   # tilted, yawed and moving after 0.4 s
+    world = quad.velocity
+    assert np.linalg.norm(world) > 0.5 and abs(quad.quaternion[3]) < 0.9999
+    np.testing.assert_allclose(rotate(quad.quaternion, quad.body_velocity), world,
+                               rtol=0, atol=1e-14)   # a rotation and back: rounding only
 
 
 def test_fast_plant_refuses_bad_inputs():

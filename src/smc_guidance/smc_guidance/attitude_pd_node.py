@@ -27,11 +27,11 @@ from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.context import Context
-from std_msgs.msg import Header
 
 from quad_common import topics
 from quad_common.input_gate import InputGate
-from quad_common.ros_conversions import ros_time, stamp_ns, vector3, xyz, xyzw
+from quad_common.ros_conversions import (
+    ANGULAR, ORIENTATION, read_flat, stamp_ns, wrench_bytes, xyzw)
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.shared_params import RUN_SHAPE
@@ -75,7 +75,8 @@ class AttitudePdNode(GraphNode):
             'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
-        self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, INPUT_QOS)
+        self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, INPUT_QOS,
+                                 raw=True)
         self.create_subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude,
                                  INPUT_QOS)
         self.create_subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust,
@@ -95,11 +96,11 @@ class AttitudePdNode(GraphNode):
         if summary is not None:
             self.get_logger().info(summary)
 
-    def on_odometry(self, msg: Odometry) -> None:
-        t = stamp_ns(msg.header.stamp)
-        self.store(self.states, 'orientation', t, msg.header.frame_id,
-                   xyzw(msg.pose.pose.orientation))
-        self.store(self.states, 'rates', t, msg.child_frame_id, xyz(msg.twist.twist.angular))
+    def on_odometry(self, data: bytes) -> None:
+        """The orientation (frame_id) and the body rates (child_frame_id) of a state."""
+        t, (frame_id, child_frame_id), values = read_flat(data, Odometry)
+        self.store(self.states, 'orientation', t, frame_id, np.array(values[ORIENTATION]))
+        self.store(self.states, 'rates', t, child_frame_id, np.array(values[ANGULAR]))
 
     def on_attitude(self, msg: QuaternionStamped) -> None:
         self.store(self.setpoints, 'attitude', stamp_ns(msg.header.stamp), msg.header.frame_id,
@@ -136,7 +137,7 @@ class AttitudePdNode(GraphNode):
             thrust, setpoint = self.setpoints_in_force(t, attitude)
             torque = self.pd.torque(attitude, self.states.get('rates', t), setpoint)
             self.states.drop_through(t)
-            self.wrench_pub.publish(self.wrench(t, thrust, torque))
+            self.wrench_pub.publish(wrench_bytes(t, thrust, torque))
 
     def setpoints_in_force(self, t: int, attitude: np.ndarray) -> tuple[float, np.ndarray]:
         """The held setpoints, or the failsafe hold once they are older than the timeout."""
@@ -185,12 +186,6 @@ class AttitudePdNode(GraphNode):
                 f'{late / 1e6:.0f} ms late (warning above {self.latency.warning_ns / 1e6:g} ms; '
                 f'eq. 23 assumes none: lower the real-time factor or the load)',
                 throttle_duration_sec=1.0)
-
-    def wrench(self, t: int, thrust: float, torque) -> WrenchStamped:
-        msg = WrenchStamped(header=Header(stamp=ros_time(t), frame_id=topics.BODY_FRAME))
-        msg.wrench.force.z = float(thrust)
-        msg.wrench.torque = vector3(torque)
-        return msg
 
 
 def main(argv: list[str] | None = None) -> int:
