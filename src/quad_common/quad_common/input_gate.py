@@ -11,6 +11,7 @@ counting the rejections it did not report.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,12 +47,13 @@ class InputGate:
         self._last_warning_at: float | None = None
 
     def problem(self, frame_id: str, values: np.ndarray) -> str | None:
-        """Why a message is not valid input, or None."""
+        """Why a message is not valid input, or None (on floats: this runs for every state)."""
         if frame_id != self.frame_id:
             return f"frame_id '{frame_id}' (expected '{self.frame_id}')"
-        if not np.all(np.isfinite(values)):
+        flat = np.asarray(values, dtype=float).ravel().tolist()
+        if not all(map(math.isfinite, flat)):
             return f'non-finite values {np.asarray(values).tolist()}'
-        norm = float(np.linalg.norm(values))
+        norm = math.hypot(*flat)
         if self.quaternion and abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
             return f'a quaternion of norm {norm:.3g} (expected 1)'
         return None

@@ -16,7 +16,8 @@ import numpy as np
 
 from quad_common.params import ConfigError, ParamSpec, resolve, seconds_to_ns
 from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
-from quad_common.rotations import quat_conjugate, quat_multiply, yaw_quaternion
+from quad_common.rotations import (
+    quat_conjugate, quat_multiply, quat_product_parts, yaw_quaternion)
 
 ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('kp', 40.0, 'N m/rad', 'proportional gain K_p', 'Section 4.1',
@@ -111,13 +112,30 @@ class AttitudePD:
 
     def __init__(self, config: AttitudeConfig) -> None:
         self.config = config
+        self._limits = tuple(config.torque_limit.tolist())
 
     def torque(self, attitude: np.ndarray, body_rates: np.ndarray,
                setpoint: np.ndarray) -> np.ndarray:
         """Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint.
 
-        One attitude (4,) or a batch (N, 4) with rates (N, 3) and setpoints (N, 4).
+        One attitude (4,) or a batch (N, 4) with rates (N, 3) and setpoints (N, 4). One
+        attitude is computed on Python floats with the float operations of a batch row (the
+        inner loop's cost: several times less than numpy on 4-vectors).
         """
         c = self.config
+        if np.ndim(attitude) == 1:
+            return self._torque_one(attitude, body_rates, setpoint)
         raw = c.kp * attitude_error(attitude, setpoint) - c.kd * np.asarray(body_rates)
         return np.clip(raw, -c.torque_limit, c.torque_limit)
+
+    def _torque_one(self, attitude: np.ndarray, body_rates: np.ndarray,
+                    setpoint: np.ndarray) -> np.ndarray:
+        """:meth:`torque` for one attitude: attitude_error, the PD and the clip on floats."""
+        c = self.config
+        x, y, z, w = np.asarray(attitude, dtype=float).tolist()
+        ex, ey, ez, ew = quat_product_parts((-x, -y, -z, w),
+                                            tuple(np.asarray(setpoint, dtype=float).tolist()))
+        sign = 2.0 if ew >= 0.0 else -2.0
+        rates = np.asarray(body_rates, dtype=float).tolist()
+        return np.array([min(max(c.kp * (sign * e) - c.kd * r, -limit), limit)
+                         for e, r, limit in zip((ex, ey, ez), rates, self._limits)])

@@ -72,6 +72,25 @@ def test_torque_is_pd_then_saturated():
     np.testing.assert_allclose(big, [0.0, 0.0, 0.1])  # yaw saturates at torque_limit[2]
 
 
+def test_one_attitude_on_floats_equals_its_row_of_a_batch():
+    """The single path (floats) and the batch path (numpy) do the same IEEE operations: equal
+    to the last bit, saturated or not, either quaternion sign."""
+    rng = np.random.default_rng(5)
+    attitudes = rng.normal(size=(50, 4))
+    attitudes /= np.linalg.norm(attitudes, axis=1)[:, None]
+    setpoints = rng.normal(size=(50, 4))
+    setpoints /= np.linalg.norm(setpoints, axis=1)[:, None]
+    setpoints[:5] = attitudes[:5] + rng.normal(0.0, 1e-3, (5, 4))   # small errors, unsaturated
+    rates = rng.normal(0.0, 0.5, (50, 3))
+    rates[:5] *= 0.01
+    pd = AttitudePD(PAPER)
+    batch = pd.torque(attitudes, rates, setpoints)
+    singles = np.array([pd.torque(a, r, s) for a, r, s in zip(attitudes, rates, setpoints)])
+    np.testing.assert_array_equal(singles, batch)
+    assert (np.abs(batch[:5]) < PAPER.torque_limit).all()
+    assert (np.abs(batch) == PAPER.torque_limit).any()
+
+
 def test_level_attitude_keeps_the_heading_and_drops_roll_and_pitch():
     yaw = axis_angle([0, 0, 1], 0.7)
     tilt = quat_multiply(axis_angle([0, 1, 0], 0.3), axis_angle([1, 0, 0], -0.2))
