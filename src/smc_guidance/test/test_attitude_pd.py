@@ -80,7 +80,8 @@ def test_one_attitude_on_floats_equals_its_row_of_a_batch():
     attitudes /= np.linalg.norm(attitudes, axis=1)[:, None]
     setpoints = rng.normal(size=(50, 4))
     setpoints /= np.linalg.norm(setpoints, axis=1)[:, None]
-    setpoints[:5] = attitudes[:5] + rng.normal(0.0, 1e-3, (5, 4))   # small errors, unsaturated
+    setpoints[:5] = attitudes[:5] + rng.normal(0.0, 1e-4, (5, 4))   # small errors, unsaturated
+    setpoints[:5] /= np.linalg.norm(setpoints[:5], axis=1)[:, None]
     rates = rng.normal(0.0, 0.5, (50, 3))
     rates[:5] *= 0.01
     pd = AttitudePD(PAPER)
