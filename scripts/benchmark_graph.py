@@ -1,13 +1,17 @@
 #!/usr/bin/env python3
 """Benchmark the lockstep node graph on the paper mission (a benchmark, not a test).
 
-    python scripts/benchmark_graph.py [--runs N] [--seed S]
+    python scripts/benchmark_graph.py [--runs N] [--seed S] [--attitude-rates 500 100]
+                                      [--config FILE]
 
-Flies the mission N times with scripts/run_mission.sh (recorder on) and once with the
-offline runner, then prints, per run: the lockstep real-time factor measured by
+For each attitude rate (the config's ``attitude_rate`` replaced, everything else as in the
+config), flies the mission N times with scripts/run_mission.sh (recorder on) and once with
+the offline runner, then prints, per run: the lockstep real-time factor measured by
 quad_sim_node from step 0 to the last step, the state-to-wrench round trip of the attitude
-loop (median and 95th percentile), and the CPU seconds of every node, which shows where the
-time goes. Figures are wall-clock measurements of this machine: quote them with it.
+loop (median and 95th percentile), the CPU seconds of every node (where the time goes), the
+bag's size per second of sim time and whether bag_summary found every stream complete. It
+ends with a README-ready table of the medians. Figures are wall-clock measurements of this
+machine: quote them with it.
 """
 
 from __future__ import annotations
@@ -21,21 +25,34 @@ import sys
 import tempfile
 from pathlib import Path
 
+import yaml
+
 from quad_common.run_output import describe_machine
 
 ROOT = Path(__file__).resolve().parent.parent
 PACE = re.compile(r'([\d.]+) s of sim time in ([\d.]+) s of wall time: ([\d.]+)x real time'
                   r'; state-to-wrench round trip median ([\d.]+) ms, p95 ([\d.]+) ms')
 CPU = re.compile(r'([\d.]+) s of CPU time')
+OFFLINE = re.compile(r'([\d.]+) s wall time, ([\d.]+)x real time')
 NODES = ('quad_sim_node', 'attitude_pd_node', 'smc_guidance_node', 'waypoint_manager_node',
          'mcap_recorder')
 
 
-def fly(out: Path, seed: int) -> dict:
+def config_at(rate: float, base: Path, folder: Path) -> Path:
+    """``base`` with the shared ``attitude_rate`` set to ``rate`` (Hz)."""
+    sections = yaml.safe_load(base.read_text())
+    sections['/**']['ros__parameters']['attitude_rate'] = float(rate)
+    path = folder / f'config_{rate:g}Hz.yaml'
+    path.write_text(yaml.safe_dump(sections, sort_keys=False))
+    return path
+
+
+def fly(config: Path, out: Path, seed: int) -> dict:
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)
-    result = subprocess.run([str(ROOT / 'scripts/run_mission.sh'), '--seed', str(seed),
-                             '--out', str(out)], capture_output=True, text=True, env=env)
+    result = subprocess.run([str(ROOT / 'scripts/run_mission.sh'), '--config', str(config),
+                             '--seed', str(seed), '--out', str(out)],
+                            capture_output=True, text=True, env=env)
     if result.returncode != 0:
         sys.exit(f'benchmark_graph: run_mission.sh failed ({result.returncode}):\n'
                  f'{result.stdout}{result.stderr}')
@@ -48,38 +65,66 @@ def fly(out: Path, seed: int) -> dict:
         found = CPU.findall((out / 'logs' / f'{node}.log').read_text())
         cpu[node] = float(found[-1]) if found else float('nan')
     sim_s, wall_s, factor, median_ms, p95_ms = (float(g) for g in pace.groups())
+    bag_bytes = sum(f.stat().st_size for f in (out / 'bag').iterdir())
     return {'sim_s': sim_s, 'wall_s': wall_s, 'factor': factor, 'median_ms': median_ms,
-            'p95_ms': p95_ms, 'cpu': cpu}
+            'p95_ms': p95_ms, 'cpu': cpu, 'kb_per_sim_s': bag_bytes / 1e3 / sim_s,
+            'complete': 'MISSING' not in result.stdout and 'GAPS' not in result.stdout}
 
 
-def offline_factor(out: Path, seed: int) -> str:
+def offline_factor(config: Path, out: Path, seed: int) -> float:
     runner = ROOT / 'install/quad_sim/lib/quad_sim/offline_runner'
-    result = subprocess.run([str(runner), '--config', str(ROOT / 'config/paper_mission.yaml'),
-                             '--seed', str(seed), '--out', str(out)],
-                            capture_output=True, text=True, check=True)
-    return result.stdout.strip().splitlines()[-1].strip()
+    result = subprocess.run([str(runner), '--config', str(config), '--seed', str(seed),
+                             '--out', str(out)], capture_output=True, text=True, check=True)
+    found = OFFLINE.search(result.stdout)
+    if found is None:
+        sys.exit(f'benchmark_graph: no pace line from the offline runner:\n{result.stdout}')
+    return float(found.group(2))
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--runs', type=int, default=3, help='lockstep graph runs (default 3)')
     parser.add_argument('--seed', type=int, default=0, help='wind seed (default 0)')
+    parser.add_argument('--attitude-rates', type=float, nargs='+', default=[500.0, 100.0],
+                        help='attitude rates (Hz) to fly (default 500 100)')
+    parser.add_argument('--config', type=Path, default=ROOT / 'config/paper_mission.yaml',
+                        help='mission config (default config/paper_mission.yaml)')
     args = parser.parse_args()
     if args.runs < 1:
         parser.error('--runs: expected an integer >= 1')
-    print(f'machine: {describe_machine()}')
+    machine = describe_machine()
+    print(f'machine: {machine}')
+    rows = []
     with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
-        runs = [fly(Path(tmp) / f'run{i}', args.seed) for i in range(args.runs)]
-        offline = offline_factor(Path(tmp) / 'offline', args.seed)
-    print(f'paper mission, seed {args.seed}, lockstep, recorder on, {args.runs} runs:')
-    print('run | sim s | wall s | x real time | round trip median ms | p95 ms | CPU s: '
-          + ', '.join(NODES))
-    for i, r in enumerate(runs):
-        cpu = ', '.join(f"{r['cpu'][n]:.2f}" for n in NODES)
-        print(f"{i + 1} | {r['sim_s']:.2f} | {r['wall_s']:.2f} | {r['factor']:.2f} | "
-              f"{r['median_ms']:.3f} | {r['p95_ms']:.3f} | {cpu}")
-    print(f"median real-time factor: {statistics.median(r['factor'] for r in runs):.2f}x")
-    print(f'offline runner, same mission: {offline}')
+        for rate in args.attitude_rates:
+            config = config_at(rate, args.config, Path(tmp))
+            runs = [fly(config, Path(tmp) / f'{rate:g}Hz_run{i}', args.seed)
+                    for i in range(args.runs)]
+            offline = offline_factor(config, Path(tmp) / f'{rate:g}Hz_offline', args.seed)
+            print(f'\npaper mission, seed {args.seed}, attitude loop {rate:g} Hz, lockstep, '
+                  f'recorder on, {args.runs} runs:')
+            print('run | sim s | wall s | x real time | round trip median ms | p95 ms | '
+                  'kB per sim s | streams complete | CPU s: ' + ', '.join(NODES))
+            for i, r in enumerate(runs):
+                cpu = ', '.join(f"{r['cpu'][n]:.2f}" for n in NODES)
+                print(f"{i + 1} | {r['sim_s']:.2f} | {r['wall_s']:.2f} | {r['factor']:.2f} | "
+                      f"{r['median_ms']:.3f} | {r['p95_ms']:.3f} | {r['kb_per_sim_s']:.1f} | "
+                      f"{'yes' if r['complete'] else 'NO'} | {cpu}")
+            print(f'offline runner: {offline:.1f}x real time')
+            rows.append((rate, runs, offline))
+    print(f'\nREADME table (medians of {args.runs} runs; {machine}):\n')
+    print('| attitude loop | graph x real time | round trip median / p95 (ms) | CPU s: '
+          'sim, PD, guidance, waypoints, recorder | bag kB per sim s | every stream complete '
+          '| offline runner x real time |')
+    print('|---|---|---|---|---|---|---|')
+    for rate, runs, offline in rows:
+        med = {key: statistics.median(r[key] for r in runs)
+               for key in ('factor', 'median_ms', 'p95_ms', 'kb_per_sim_s')}
+        cpu = ', '.join(f"{statistics.median(r['cpu'][n] for r in runs):.2f}" for n in NODES)
+        complete = 'yes' if all(r['complete'] for r in runs) else 'NO'
+        print(f"| {rate:g} Hz | {med['factor']:.2f} | {med['median_ms']:.2f} / "
+              f"{med['p95_ms']:.2f} | {cpu} | {med['kb_per_sim_s']:.0f} | {complete} | "
+              f'{offline:.1f} |')
     return 0
 
 

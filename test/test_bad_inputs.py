@@ -21,6 +21,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import (
     PointStamped, PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped)
+from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from std_msgs.msg import Header
@@ -39,7 +40,7 @@ HOVER_THRUST = 9.81      # N, the PD's hover_thrust parameter (m g of Table 1)
 NAN, INF = float('nan'), float('inf')
 LEVEL = (0.0, 0.0, 0.0, 1.0)
 
-PD_FEEDS = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped,
+PD_FEEDS = {topics.ODOMETRY: Odometry,
             topics.ATTITUDE_SETPOINT: QuaternionStamped, topics.THRUST_SETPOINT: Vector3Stamped}
 PD_OUT = {topics.WRENCH_COMMAND: WrenchStamped}
 GUIDANCE_FEEDS = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped,
@@ -133,8 +134,12 @@ def assert_wrench(wrench: WrenchStamped, thrust: float, torque) -> None:
 
 
 def feed_pd_state(driver: TopicDriver, t: int, orientation=LEVEL, rates=(0.0, 0.0, 0.0)) -> None:
-    driver.publish(topics.POSE, pose(t, orientation=orientation))
-    driver.publish(topics.TWIST, twist(t, angular=rates))
+    """The PD's state: /quad/odometry, world -> base_link, the body rates in its twist."""
+    msg = Odometry(header=header(t), child_frame_id=topics.BODY_FRAME)
+    msg.pose.pose.position = point((0.0, 0.0, 3.0))
+    msg.pose.pose.orientation = quaternion(orientation)
+    msg.twist.twist.angular = vector3(rates)
+    driver.publish(topics.ODOMETRY, msg)
 
 
 def feed_pd_setpoints(driver: TopicDriver, t: int, attitude, thrust: float,
@@ -164,7 +169,8 @@ def test_pd_keeps_the_last_valid_setpoints_and_rates_and_drops_a_backwards_state
                       '0.100 s: keeping the last valid input')
     assert_logged(pd, "rejected /guidance/attitude_setpoint: frame_id 'base_link' (expected "
                       "'world') stamped 0.100 s: keeping the last valid input")
-    assert_logged(pd, 'rejected /quad/twist: non-finite values [inf, 0.0, 0.0] stamped 0.100 s')
+    assert_logged(pd, 'rejected /quad/odometry: non-finite values [inf, 0.0, 0.0] stamped '
+                      '0.100 s')
 
     # A state stamped 0.05 s after 0.1 s: dropped, no wrench for it. The next state (0.11 s,
     # between ticks) is served with the setpoints held from 0.1 s: e = [2 sin 0.01, 0, 0].
@@ -173,7 +179,7 @@ def test_pd_keeps_the_last_valid_setpoints_and_rates_and_drops_a_backwards_state
     assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, TICK_NS + STEP_NS), 7.5,
                   [KP * 2 * math.sin(0.01), 0.0, 0.0])
     assert driver.stamps(topics.WRENCH_COMMAND) == [0, TICK_NS, TICK_NS + STEP_NS], logs(pd)
-    assert_logged(pd, 'rejected /quad/pose: stamp 0.050 s goes backwards (last 0.100 s): '
+    assert_logged(pd, 'rejected /quad/odometry: stamp 0.050 s goes backwards (last 0.100 s): '
                       'dropped')
 
 

@@ -17,13 +17,21 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from quad_common import topics
+from quad_common.params import load_params_file, node_values
+from quad_common.rotations import rotate
 from quad_sim.bag_reading import read_topics
+from quad_sim.plant_params import PlantConfig
+from quad_sim.sim_run_params import SimRunConfig
 
 SEED = '3'
 PAPER_WAYPOINTS = np.array([[0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]], float)
 DETECTION_RADIUS = 0.5      # m, Table 2
-STATE_STEP_NS = 10_000_000  # 100 Hz attitude loop / published state
+_SIM = node_values(load_params_file(Path(__file__).resolve().parents[1]
+                                    / 'config/paper_mission.yaml'), 'quad_sim_node')
+STATE_STEP_NS = PlantConfig.from_params(_SIM).attitude_step_ns   # /quad/odometry, the PD
+RATES = SimRunConfig.from_params(_SIM)   # the periods of /quad/pose, /quad/twist, /clock
 EXPECTED_FRAMES = {
+    topics.ODOMETRY: topics.WORLD_FRAME,
     topics.POSE: topics.WORLD_FRAME, topics.TWIST: topics.WORLD_FRAME,
     topics.WIND: topics.WORLD_FRAME, topics.ACTIVE_WAYPOINT: topics.WORLD_FRAME,
     topics.PATH: topics.WORLD_FRAME, topics.MISSION_STATUS: topics.WORLD_FRAME,
@@ -67,10 +75,11 @@ def first_bag(flights):
 
 
 def poses(recorded) -> tuple[np.ndarray, np.ndarray]:
-    rows = recorded[topics.POSE]
+    """Stamps and positions of every state: /quad/odometry, every attitude step."""
+    rows = recorded[topics.ODOMETRY]
     stamps = np.array([r.log_time_ns for r in rows], dtype=np.int64)
-    positions = np.array([[r.message.pose.position.x, r.message.pose.position.y,
-                           r.message.pose.position.z] for r in rows])
+    positions = np.array([[r.message.pose.pose.position.x, r.message.pose.pose.position.y,
+                           r.message.pose.pose.position.z] for r in rows])
     return stamps, positions
 
 
@@ -98,38 +107,62 @@ def test_every_contract_topic_with_its_type_and_frame(first_bag):
             assert frames == {EXPECTED_FRAMES[topic]}, topic
     thrust = first_bag[topics.THRUST_SETPOINT]
     assert all(r.message.vector.x == 0.0 and r.message.vector.y == 0.0 for r in thrust)
+    assert {r.message.child_frame_id for r in first_bag[topics.ODOMETRY]} == {
+        topics.BODY_FRAME}   # REP-105: the twist is in base_link
+
+
+def test_odometry_twist_is_the_body_frame_twist(first_bag):
+    """/quad/odometry's linear twist is /quad/twist's world velocity seen from the body
+    (R(q)^T v), its angular twist the same body rates, at every observed state."""
+    odometry = {r.log_time_ns: r.message for r in first_bag[topics.ODOMETRY]}
+    for pose, twist in zip(first_bag[topics.POSE], first_bag[topics.TWIST]):
+        state = odometry[twist.log_time_ns]
+        q = state.pose.pose.orientation
+        np.testing.assert_array_equal([q.x, q.y, q.z, q.w], [
+            pose.message.pose.orientation.x, pose.message.pose.orientation.y,
+            pose.message.pose.orientation.z, pose.message.pose.orientation.w])
+        body = [state.twist.twist.linear.x, state.twist.twist.linear.y,
+                state.twist.twist.linear.z]
+        world = [twist.message.twist.linear.x, twist.message.twist.linear.y,
+                 twist.message.twist.linear.z]
+        # 1e-12 m/s: one rotation and back, rounding only (speeds below 1 m/s)
+        np.testing.assert_allclose(rotate(np.array([q.x, q.y, q.z, q.w]), body), world,
+                                   rtol=0, atol=1e-12)
+        rates = state.twist.twist.angular, twist.message.twist.angular
+        assert [[w.x, w.y, w.z] for w in rates][0] == [[w.x, w.y, w.z] for w in rates][1]
 
 
 def test_stamps_follow_the_contract(first_bag):
     stamps, _ = poses(first_bag)
     assert stamps[0] == 0
     np.testing.assert_array_equal(np.diff(stamps), STATE_STEP_NS)  # no gap, no duplicate
-    clock = np.array([r.log_time_ns for r in first_bag[topics.CLOCK]])
-    np.testing.assert_array_equal(clock, stamps)
-    twist = np.array([r.log_time_ns for r in first_bag[topics.TWIST]])
-    np.testing.assert_array_equal(twist, stamps)
     wrench = np.array([r.log_time_ns for r in first_bag[topics.WRENCH_COMMAND]])
     np.testing.assert_array_equal(wrench, stamps)  # one command per state, same stamp
+    for topic, period in ((topics.CLOCK, RATES.clock_period_ns),
+                          (topics.POSE, RATES.observation_period_ns),
+                          (topics.TWIST, RATES.observation_period_ns)):
+        got = np.array([r.log_time_ns for r in first_bag[topic]])
+        np.testing.assert_array_equal(got, stamps[stamps % period == 0], err_msg=topic)
     ticks = stamps[stamps % 100_000_000 == 0]
     for topic in (topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
                   topics.SLIDING_SURFACE, topics.CONTROL_INPUT, topics.MISSION_STATUS):
         got = np.array([r.log_time_ns for r in first_bag[topic]])
         np.testing.assert_array_equal(got, ticks, err_msg=topic)
-    for r in first_bag[topics.POSE]:  # log time is the header stamp (sim time)
+    for r in first_bag[topics.ODOMETRY]:  # log time is the header stamp (sim time)
         stamp = r.message.header.stamp
         assert r.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def test_same_seed_gives_identical_poses(flights, first_bag):
-    second = read_topics(flights['second'] / 'bag', [topics.POSE])
+    second = read_topics(flights['second'] / 'bag', [topics.ODOMETRY])
     stamps_a, positions_a = poses(first_bag)
     stamps_b, positions_b = poses(second)
     np.testing.assert_array_equal(stamps_a, stamps_b)
     np.testing.assert_array_equal(positions_a, positions_b)
-    quat_a = [(r.message.pose.orientation.x, r.message.pose.orientation.w)
-              for r in first_bag[topics.POSE]]
-    quat_b = [(r.message.pose.orientation.x, r.message.pose.orientation.w)
-              for r in second[topics.POSE]]
+    quat_a = [(r.message.pose.pose.orientation.x, r.message.pose.pose.orientation.w)
+              for r in first_bag[topics.ODOMETRY]]
+    quat_b = [(r.message.pose.pose.orientation.x, r.message.pose.pose.orientation.w)
+              for r in second[topics.ODOMETRY]]
     assert quat_a == quat_b
 
 
@@ -141,7 +174,8 @@ def test_graph_matches_the_offline_runner(flights, first_bag):
     np.testing.assert_allclose(positions, history['step_position'], rtol=0, atol=1e-9)
     wind = np.array([[r.message.vector.x, r.message.vector.y, r.message.vector.z]
                      for r in first_bag[topics.WIND]])
-    np.testing.assert_allclose(wind, history['step_wind_force'][::10], rtol=0, atol=0)
+    draws = history['step_time_ns'] % PlantConfig.from_params(_SIM).wind_period_ns == 0
+    np.testing.assert_allclose(wind, history['step_wind_force'][draws], rtol=0, atol=0)
 
 
 def test_rosbags_reads_every_message(flights, first_bag):
