@@ -6,12 +6,16 @@ after :meth:`SmcGuidance.restart`), a new reaching phase starts: k_{j-1} = k and
 s_0 = s_k relative to the new waypoint (eqs. 12, 21), and condition (22) is judged for it.
 
 :class:`SmcGuidanceBatch` is the same law for N missions at once (the vectorised Monte Carlo):
-one reaching phase per mission in arrays, the maths in :func:`guidance_step`, which both
-classes call, so row i of a batch equals the single guidance fed row i's inputs, bit for bit.
+one reaching phase per mission in arrays, the maths in :func:`guidance_step`. The single
+guidance computes the same equations on Python floats (:func:`guidance_step_floats`, about
+ten times cheaper than numpy on 3-vectors) when no tilt or thrust limit is configured; the
+two agree to 1e-9 (tested; LAPACK's solve of eq. 23 and numpy's trigonometry may differ from
+the floats' in the last bit).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,11 +93,11 @@ class SmcGuidance:
             self._phase = new_phase
             self.phases.append(new_phase)
         phase = self._phase
-        step = guidance_step(self, k, x, x_ref, phase.k_start, phase.s_0)
+        step = (guidance_step_floats(self, k, x, x_ref, phase.k_start, phase.s_0)
+                or guidance_step(self, k, x, x_ref, phase.k_start, phase.s_0))
         return GuidanceCommand(k, s, step.reaching_reference, step.control_input,
                                step.applied_control_input, step.force, float(step.thrust),
-                               step.attitude, LimitFlags(*(bool(f) for f in step.limited)),
-                               new_phase)
+                               step.attitude, LimitFlags(*step.limited.tolist()), new_phase)
 
 
 @dataclass(frozen=True)
@@ -126,6 +130,81 @@ def guidance_step(law: 'SmcGuidance | SmcGuidanceBatch', k: int, x: np.ndarray,
     u_applied, force, flags = limit_command(law.limits, u, config.mass, config.gravity)
     thrust, attitude = thrust_and_attitude(force, config.yaw_reference)
     return GuidanceStep(s_bar, u, u_applied, force, np.asarray(thrust), attitude, flags)
+
+
+def guidance_step_floats(law: SmcGuidance, k: int, x: np.ndarray, x_ref: np.ndarray,
+                         k_start: int, s_0: np.ndarray) -> GuidanceStep | None:
+    """:func:`guidance_step` of one mission on Python floats; None where it does not apply
+    (a tilt or thrust limit configured, or F_bar along the heading), the numpy path then.
+
+    Eq. 21 per axis, eq. 23 with sigma^T A = [I (T+1) I] and sigma^T B = (T^2/2 + T) I
+    (diagonal, so the solve is a division), eq. 5, the per-axis u bound, then Section 3.5:
+    z_b = F_bar / |F_bar|, y_b = z_b x heading / |.|, x_b = y_b x z_b and the quaternion of
+    [x_b y_b z_b] by Shepperd's method (:func:`quad_common.rotations.matrix_to_quat`).
+    """
+    config, limits = law.config, law.limits
+    if limits.max_tilt > 0.0 or limits.thrust_min > 0.0 or limits.thrust_max > 0.0:
+        return None
+    t = law.model.sampling_time
+    px, py, pz, vx, vy, vz = x.tolist()
+    w = x_ref[:3].tolist()
+    s0 = np.asarray(s_0, dtype=float).tolist()
+    tau = np.asarray(config.convergence_steps, dtype=float).tolist()
+    d_0 = law.bounds.d_0.tolist()
+    gain = 0.5 * t * t + t                       # sigma^T B, diagonal
+    bounds = limits.control_input_limit.tolist()
+    mass, g = config.mass, config.gravity
+    s_bar, u, u_applied, force = [], [], [], []
+    flagged = False
+    for i, (p, v) in enumerate(((px, vx), (py, vy), (pz, vz))):
+        remaining = (tau[i] + k_start) - k
+        s_bar.append(remaining / tau[i] * s0[i] if remaining > 0.0 else 0.0)
+        after = remaining - 1.0                  # eq. 21 at k + 1
+        s_bar_next = after / tau[i] * s0[i] if after > 0.0 else 0.0
+        u_i = (((s_bar_next - (p + (t + 1.0) * v)) + w[i]) - d_0[i]) / gain   # eq. 23
+        bound = bounds[i] if bounds[i] > 0.0 else math.inf
+        limited = min(max(u_i, -bound), bound)
+        flagged = flagged or limited != u_i
+        up = g if i == 2 else 0.0
+        f_i = mass * (limited + up)              # eq. 5
+        u.append(u_i)
+        force.append(f_i)
+        u_applied.append(f_i / mass - up)
+    fx, fy, fz = force
+    thrust = math.sqrt((fx * fx + fy * fy) + fz * fz)
+    zx, zy, zz = (fx / thrust, fy / thrust, fz / thrust) if thrust > 1e-12 else (0.0, 0.0, 1.0)
+    hx, hy = math.cos(config.yaw_reference), math.sin(config.yaw_reference)
+    yx, yy, yz = -zz * hy, zz * hx, zx * hy - zy * hx       # z_b x heading
+    y_norm = math.sqrt((yx * yx + yy * yy) + yz * yz)
+    if y_norm < 1e-9:
+        return None
+    yx, yy, yz = yx / y_norm, yy / y_norm, yz / y_norm
+    xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx   # y_b x z_b
+    attitude = _shepperd(xx, yx, zx, xy, yy, zy, xz, yz, zz)
+    return GuidanceStep(np.array(s_bar), np.array(u), np.array(u_applied), np.array(force),
+                        np.asarray(thrust), attitude, np.array([flagged, False, False]))
+
+
+def _shepperd(m00: float, m01: float, m02: float, m10: float, m11: float, m12: float,
+              m20: float, m21: float, m22: float) -> np.ndarray:
+    """[x, y, z, w], w >= 0, of a rotation matrix, the branches of ``matrix_to_quat``."""
+    trace = m00 + m11 + m22
+    if trace > 0.0:
+        r = 2.0 * math.sqrt(1.0 + (m00 + m11 + m22))
+        q = ((m21 - m12) / r, (m02 - m20) / r, (m10 - m01) / r, 0.25 * r)
+    elif m00 > m11 and m00 > m22:
+        r = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        q = (0.25 * r, (m01 + m10) / r, (m02 + m20) / r, (m21 - m12) / r)
+    elif m11 > m22:
+        r = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        q = ((m01 + m10) / r, 0.25 * r, (m12 + m21) / r, (m02 - m20) / r)
+    else:
+        r = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        q = ((m02 + m20) / r, (m12 + m21) / r, 0.25 * r, (m10 - m01) / r)
+    x, y, z, w = q
+    norm = math.sqrt(((x * x + y * y) + z * z) + w * w)
+    sign = -1.0 if w / norm < 0.0 else 1.0
+    return np.array([sign * x / norm, sign * y / norm, sign * z / norm, sign * w / norm])
 
 
 @dataclass(frozen=True)
