@@ -9,10 +9,8 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-STREAM_HISTORY = 1000
-"""Messages a publisher keeps for late joiners and slow readers: 1 s of a 1 kHz inner loop
-(at 100 messages a 500 Hz loop lost odometry and wrenches to a recorder briefly starved of
-CPU: KEEP_LAST drops what the history cannot hold, acknowledged or not)."""
+STREAM_HISTORY = 100
+"""Messages a publisher keeps for late joiners: 1 s of the 100 Hz state stream."""
 
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_HISTORY,
                         reliability=ReliabilityPolicy.RELIABLE,
