@@ -66,7 +66,8 @@ def encode_flat(stamp_ns: int, frame_ids: tuple[str, ...], values: tuple[float, 
 
 def decode_flat(data: bytes | bytearray | memoryview, strings: int, count: int
                 ) -> tuple[int, tuple[str, ...], tuple[float, ...]] | None:
-    """(stamp ns, the ``strings`` frame ids, the ``count`` float64s) of :func:`encode_flat`'s layout.
+    """(stamp ns, the ``strings`` frame ids, the ``count`` float64s) in :func:`encode_flat`'s
+    layout.
 
     Plain CDR of either byte order; None for another encapsulation (XCDR2 aligns float64s
     to 4) or data too short for the layout: the caller then deserializes the usual way.

@@ -42,7 +42,8 @@ def at_ticks(msg_type: type, period_ns: Callable[[], int],
 
 
 FLAT_LAYOUTS: dict[type, tuple[int, int]] = {Odometry: (2, 85), WrenchStamped: (1, 6)}
-"""The inner loop's types as (strings after the stamp, float64s): :func:`quad_common.cdr.encode_flat`.
+"""The inner loop's types as (strings after the stamp, float64s), the layout of
+:func:`quad_common.cdr.encode_flat`.
 Odometry's float64s: position 0-2, orientation 3-6, pose covariance 7-42, linear 43-45,
 angular 46-48, twist covariance 49-84; WrenchStamped's: force 0-2, torque 3-5."""
 ORIENTATION = slice(3, 7)
@@ -59,7 +60,8 @@ def odometry_bytes(t_ns: int, position: Any, orientation: Any, linear: Any,
 
 
 def wrench_bytes(t_ns: int, thrust: float, torque: Any) -> bytes:
-    """``/attitude/wrench_command`` serialized: force (0, 0, thrust) N, torque N m, ``base_link``."""
+    """``/attitude/wrench_command`` serialized: force (0, 0, thrust) N, torque N m, frame
+    ``base_link``."""
     x, y, z = (float(v) for v in torque)
     return encode_flat(t_ns, (topics.BODY_FRAME,), (0.0, 0.0, float(thrust), x, y, z))
 

@@ -22,8 +22,7 @@ import numpy as np
 from numba import njit
 
 from quad_sim.plant_params import PlantConfig
-from quad_sim.quadrotor import (
-    BODY_RATES, POSITION, QUATERNION, ROTOR_SPEEDS, VELOCITY, initial_state)
+from quad_sim.quadrotor import QUATERNION, VELOCITY, VehicleState, initial_state
 from quad_sim.rotor_allocation import RotorAllocation
 
 # indices into the constants vector of _advance
@@ -157,7 +156,7 @@ def plant_constants(config: PlantConfig) -> np.ndarray:
     return c
 
 
-class FastQuadrotor:
+class FastQuadrotor(VehicleState):
     """One plant, advanced under a wrench: the attitude loop's output, allocated inside."""
 
     def __init__(self, config: PlantConfig) -> None:
@@ -193,16 +192,6 @@ class FastQuadrotor:
         return self._state.copy()
 
     @property
-    def position(self) -> np.ndarray:
-        """``r_G`` (m, world ENU), a copy."""
-        return self._state[POSITION].copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """Velocity (m/s, world), a copy."""
-        return self._state[VELOCITY].copy()
-
-    @property
     def body_velocity(self) -> tuple[float, float, float]:
         """Velocity in the body frame (m/s), R(q)^T r_G dot: the twist REP-105 puts in
         ``base_link``."""
@@ -214,18 +203,3 @@ class FastQuadrotor:
                 + 2.0 * (y * z + x * w) * vz,
                 2.0 * (x * z + y * w) * vx + 2.0 * (y * z - x * w) * vy
                 + (1.0 - 2.0 * (x * x + y * y)) * vz)
-
-    @property
-    def quaternion(self) -> np.ndarray:
-        """Attitude ``[x, y, z, w]``, body to world, a copy."""
-        return self._state[QUATERNION].copy()
-
-    @property
-    def body_rates(self) -> np.ndarray:
-        """Angular velocity (rad/s, body frame), a copy."""
-        return self._state[BODY_RATES].copy()
-
-    @property
-    def rotor_speeds(self) -> np.ndarray:
-        """Rotor speeds (rad/s, 4), a copy."""
-        return self._state[ROTOR_SPEEDS].copy()

@@ -3,10 +3,10 @@
 Lockstep (default): it publishes the state of step t (``/quad/odometry`` at every attitude
 step, the inner loop's input; ``/quad/pose`` and ``/quad/twist`` every ``observation_rate``
 period, ``/clock`` every ``clock_rate`` period, ``/quad/wind`` when the wind is redrawn) and
-integrates to the next step only once it holds ``/attitude/wrench_command`` stamped t (and, at ticks, when it is to stop
-on completion, ``/mission/status`` stamped t). Nothing depends on wall-clock timing. Real-time
-mode (``lockstep: false``): steps at ``realtime_factor`` times wall-clock pace with the latest
-wrench received. Before step 0 it waits until the nodes of ``wait_for_nodes`` are up and its
+integrates to the next step only once it holds ``/attitude/wrench_command`` stamped t (and,
+at ticks, when it is to stop on completion, ``/mission/status`` stamped t). Nothing depends
+on wall-clock timing. Real-time mode (``lockstep: false``): steps at ``realtime_factor`` times
+wall-clock pace with the latest wrench received. Before step 0 it waits until the nodes of ``wait_for_nodes`` are up and its
 publishers are matched to every subscription the graph shows.
 
 Faults: a wrench or status with NaN/inf, a wrong frame or a stamp going backwards is

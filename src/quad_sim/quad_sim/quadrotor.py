@@ -170,7 +170,36 @@ def initial_state(config: PlantConfig) -> np.ndarray:
     return state
 
 
-class Quadrotor:
+class VehicleState:
+    """Views of one vehicle's state ``self._state`` (17, the slices above), each a copy."""
+
+    @property
+    def position(self) -> np.ndarray:
+        """``r_G`` (m, world ENU), a copy."""
+        return self._state[POSITION].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Velocity (m/s, world), a copy."""
+        return self._state[VELOCITY].copy()
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """Attitude ``[x, y, z, w]``, body to world, a copy."""
+        return self._state[QUATERNION].copy()
+
+    @property
+    def body_rates(self) -> np.ndarray:
+        """Angular velocity (rad/s, body frame), a copy."""
+        return self._state[BODY_RATES].copy()
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:
+        """Rotor speeds (rad/s, 4), a copy."""
+        return self._state[ROTOR_SPEEDS].copy()
+
+
+class Quadrotor(VehicleState):
     """The plant: integrates the state at the physics step under held commands and wind."""
 
     def __init__(self, config: PlantConfig) -> None:
@@ -199,31 +228,6 @@ class Quadrotor:
 
     def _step(self, state: np.ndarray, command: np.ndarray, wind: np.ndarray) -> np.ndarray:
         return physics_step(state, command, wind, self._constants, self._step_s)
-
-    @property
-    def position(self) -> np.ndarray:
-        """``r_G`` (m, world ENU), a copy."""
-        return self._state[POSITION].copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """Velocity (m/s, world), a copy."""
-        return self._state[VELOCITY].copy()
-
-    @property
-    def quaternion(self) -> np.ndarray:
-        """Attitude ``[x, y, z, w]``, body to world, a copy."""
-        return self._state[QUATERNION].copy()
-
-    @property
-    def body_rates(self) -> np.ndarray:
-        """Angular velocity (rad/s, body frame), a copy."""
-        return self._state[BODY_RATES].copy()
-
-    @property
-    def rotor_speeds(self) -> np.ndarray:
-        """Rotor speeds (rad/s, 4), a copy."""
-        return self._state[ROTOR_SPEEDS].copy()
 
     @property
     def on_ground(self) -> bool:

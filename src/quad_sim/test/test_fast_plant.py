@@ -27,8 +27,8 @@ def test_fast_plant_flies_as_a_batch_row_through_ground_contact(rate):
     allocation = RotorAllocation(config)
     steps = int(3e9 // config.attitude_step_ns)   # 3 s: lift-off, flight, landing
     for step in range(steps):
-        level = np.array([0.95, 1.04, 1.1]) * HOVER_THRUST * (0.8 if step > steps // 2
-                                                               else 1.0)
+        late = 0.8 if step > steps // 2 else 1.0   # a lower thrust: the first two land
+        level = np.array([0.95, 1.04, 1.1]) * HOVER_THRUST * late
         level = np.append(level, 15.0 * HOVER_THRUST)   # > 4 k_f w_max^2 = 137 N
         thrusts = level + rng.normal(0.0, 0.3, n)
         torques = rng.normal(0.0, 0.02, (n, 3))
