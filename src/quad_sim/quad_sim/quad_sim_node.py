@@ -6,8 +6,9 @@ period, ``/clock`` every ``clock_rate`` period, ``/quad/wind`` when the wind is 
 integrates to the next step only once it holds ``/attitude/wrench_command`` stamped t (and,
 at ticks, when it is to stop on completion, ``/mission/status`` stamped t). Nothing depends
 on wall-clock timing. Real-time mode (``lockstep: false``): steps at ``realtime_factor`` times
-wall-clock pace with the latest wrench received. Before step 0 it waits until the nodes of ``wait_for_nodes`` are up and its
-publishers are matched to every subscription the graph shows.
+wall-clock pace with the latest wrench received. Before step 0 it waits until the nodes of
+``wait_for_nodes`` are up and its publishers are matched to every subscription the graph
+shows.
 
 Faults: a wrench or status with NaN/inf, a wrong frame or a stamp going backwards is
 rejected with a throttled warning (the last valid wrench stands in for bad content). A node
