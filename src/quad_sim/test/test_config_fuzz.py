@@ -127,19 +127,24 @@ def spec_of(node: str, name: str) -> ParamSpec:
 @st.composite
 def timing(draw) -> dict[str, int]:
     """Integer-ns steps meeting the plant's timing rules: the attitude step a whole number of
-    physics steps, T and the wind period whole numbers of attitude steps (the loops run on
-    one integer clock), each inside its parameter's range."""
+    physics steps; the observation, clock and wind periods whole numbers of attitude steps;
+    T a whole number of observation periods (the loops run on one integer clock), each inside
+    its parameter's range."""
     physics_ns = 1000 * draw(st.integers(round(1e6 / MAX_PHYSICS_RATE),
                                          round(1e6 / MIN_PHYSICS_RATE)))
     attitude_ns = physics_ns * draw(st.integers(
         -(-round(1e9 / ATTITUDE_RATE.maximum) // physics_ns),
         round(1e9 / ATTITUDE_RATE.minimum) // physics_ns))
-    sampling_ns = attitude_ns * draw(st.integers(1, round(SAMPLING_TIME.maximum * 1e9)
-                                                 // attitude_ns))
+    observation_ns = attitude_ns * draw(st.integers(1, round(SAMPLING_TIME.maximum * 1e9)
+                                                    // attitude_ns))
+    sampling_ns = observation_ns * draw(st.integers(1, round(SAMPLING_TIME.maximum * 1e9)
+                                                    // observation_ns))
+    clock_ns = attitude_ns * draw(st.integers(1, round(
+        1e9 / spec_of(PLANT_NODE, 'clock_rate').minimum) // attitude_ns))
     wind_ns = attitude_ns * draw(st.integers(1, round(
         spec_of(PLANT_NODE, 'wind_period').maximum * 1e9) // attitude_ns))
     return {'physics': physics_ns, 'attitude': attitude_ns, 'sampling': sampling_ns,
-            'wind': wind_ns}
+            'wind': wind_ns, 'observation': observation_ns, 'clock': clock_ns}
 
 
 PARAMETERS = [(node, spec) for node, (specs, _) in NODES.items() for spec in specs]
@@ -172,7 +177,8 @@ def valid_configs(draw) -> dict[str, dict[str, Any]]:
     # the simulator waits for nodes by name: ROS node names (rcl's rules)
     strategies[PLANT_NODE, 'wait_for_nodes'] = st.lists(
         st.from_regex(r'[A-Za-z_][A-Za-z0-9_]{0,11}', fullmatch=True), min_size=1, max_size=4)
-    derived = {(PLANT_NODE, 'physics_rate'), (PLANT_NODE, 'wind_period'), (PLANT_NODE, 'mass')}
+    derived = {(PLANT_NODE, 'physics_rate'), (PLANT_NODE, 'wind_period'), (PLANT_NODE, 'mass'),
+               (PLANT_NODE, 'observation_rate'), (PLANT_NODE, 'clock_rate')}
     config = {WILDCARD: shared}
     for node, (specs, _) in NODES.items():
         config[node] = {spec.name: draw(strategies[node, spec.name], label=f'{node}.{spec.name}')
@@ -182,6 +188,8 @@ def valid_configs(draw) -> dict[str, dict[str, Any]]:
     # the loops run on one integer-ns clock (timing())
     plant['physics_rate'] = 1e9 / steps['physics']
     plant['wind_period'] = steps['wind'] / 1e9
+    plant['observation_rate'] = 1e9 / steps['observation']
+    plant['clock_rate'] = 1e9 / steps['clock']
     # the wind is zero-mean: F^d_min <= 0 <= F^d_max per axis; the start is above the ground
     plant['wind_force_min'] = [-abs(f) for f in plant['wind_force_min']]
     plant['wind_force_max'] = [abs(f) for f in plant['wind_force_max']]
