@@ -53,7 +53,8 @@ def fly(config: Path, out: Path, seed: int) -> dict:
     result = subprocess.run([str(ROOT / 'scripts/run_mission.sh'), '--config', str(config),
                              '--seed', str(seed), '--out', str(out)],
                             capture_output=True, text=True, env=env)
-    if result.returncode != 0:
+    complete = 'MISSING' not in result.stdout and 'GAPS' not in result.stdout
+    if result.returncode != 0 and complete:   # a lost message is reported in the table
         sys.exit(f'benchmark_graph: run_mission.sh failed ({result.returncode}):\n'
                  f'{result.stdout}{result.stderr}')
     sim_log = (out / 'logs/quad_sim_node.log').read_text()
@@ -68,7 +69,7 @@ def fly(config: Path, out: Path, seed: int) -> dict:
     bag_bytes = sum(f.stat().st_size for f in (out / 'bag').iterdir())
     return {'sim_s': sim_s, 'wall_s': wall_s, 'factor': factor, 'median_ms': median_ms,
             'p95_ms': p95_ms, 'cpu': cpu, 'kb_per_sim_s': bag_bytes / 1e3 / sim_s,
-            'complete': 'MISSING' not in result.stdout and 'GAPS' not in result.stdout}
+            'complete': complete}
 
 
 def offline_factor(config: Path, out: Path, seed: int) -> float:
