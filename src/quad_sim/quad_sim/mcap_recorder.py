@@ -19,9 +19,9 @@ exits 1.
 Loss window (SIGKILL, power loss): the open chunk, at most ``chunk_size`` bytes of message
 records (the data plus 31 B each); every message received before those is in a completed
 chunk on disk and is read back by ``bag_replay`` and ``analyze``. The paper mission records
-470 messages, 44.7 kB of records, per second of sim time, so the default 256 KiB chunk is
-5.9 s of sim time (1.5 s of wall time in lockstep at about 4x real time; 5.9 s at
-``--realtime 1``). Messages still queued for the recorder when it dies are lost as well
+390 messages, 100 kB of records, per second of sim time at its 100 Hz attitude loop (the
+724-byte /quad/odometry is most of it), so the default 256 KiB chunk is 2.6 s of sim time;
+at 500 Hz, 1190 messages and 445 kB: 0.59 s. Messages still queued for the recorder when it dies are lost as well
 (normally none: it keeps up). Measured in ``test/test_bag_faults.py``. The file layout and
 the MCAP writing are in :mod:`quad_sim.bag_format` and :mod:`quad_sim.bag_writer`.
 """
@@ -133,8 +133,8 @@ class McapRecorder(GraphNode):
                     type=ParameterType.PARAMETER_INTEGER, read_only=True,
                     description='bytes of uncompressed message records per zstd-'
                                 'compressed MCAP chunk; a crash loses at most the open chunk '
-                                '(256 KiB: 5.9 s of sim time of the paper mission, which '
-                                'records 44.7 kB per sim second)',
+                                '(256 KiB: 2.6 s of sim time of the paper mission, which '
+                                'records 100 kB per sim second at 100 Hz)',
                     integer_range=[IntegerRange(from_value=MIN_CHUNK_SIZE,
                                                 to_value=MAX_CHUNK_SIZE, step=1)])).value
         except ParameterException as err:
