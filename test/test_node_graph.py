@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
@@ -41,12 +42,13 @@ EXPECTED_FRAMES = {
 }
 
 
-def fly(repo_root: Path, out: Path) -> subprocess.CompletedProcess:
+def fly(repo_root: Path, out: Path, config: Path | None = None) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)  # the script picks a free one of its own
+    chosen = ['--config', str(config)] if config is not None else []
     result = subprocess.run([str(repo_root / 'scripts/run_mission.sh'), '--seed', SEED,
-                             '--out', str(out)], capture_output=True, text=True, env=env,
-                            timeout=600)
+                             '--out', str(out), *chosen], capture_output=True, text=True,
+                            env=env, timeout=600)
     if result.returncode != 0:
         logs = ''.join(f'\n--- {log.name}\n{log.read_text()[-3000:]}'
                        for log in sorted((out / 'logs').glob('*.log')))
@@ -186,3 +188,22 @@ def test_rosbags_reads_every_message(flights, first_bag):
             reader.deserialize(raw, connection.msgtype)
             counts[connection.topic] = counts.get(connection.topic, 0) + 1
     assert counts == {topic: len(rows) for topic, rows in first_bag.items()}
+
+
+def test_other_observation_and_clock_rates_fly_the_same_mission(flights, repo_root, tmp_path):
+    """/quad/pose and /quad/twist at 20 Hz, /clock at 25 Hz: every node acts on stamps, so the
+    flight is the offline runner's to 1e-9 m at every step, and each stream keeps its period."""
+    sections = yaml.safe_load((repo_root / 'config/paper_mission.yaml').read_text())
+    sections['quad_sim_node']['ros__parameters'].update(observation_rate=20.0, clock_rate=25.0)
+    config = tmp_path / 'rates.yaml'
+    config.write_text(yaml.safe_dump(sections))
+    fly(repo_root, tmp_path / 'run', config)
+    recorded = read_topics(tmp_path / 'run' / 'bag')
+    stamps, positions = poses(recorded)
+    history = np.load(flights['offline'] / 'history.npz')
+    np.testing.assert_array_equal(stamps, history['step_time_ns'])
+    np.testing.assert_allclose(positions, history['step_position'], rtol=0, atol=1e-9)
+    for topic, period in ((topics.CLOCK, 40_000_000), (topics.POSE, 50_000_000),
+                          (topics.TWIST, 50_000_000)):
+        got = np.array([r.log_time_ns for r in recorded[topic]])
+        np.testing.assert_array_equal(got, stamps[stamps % period == 0], err_msg=topic)
