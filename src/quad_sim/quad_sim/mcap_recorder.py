@@ -23,7 +23,8 @@ chunk on disk and is read back by ``bag_replay`` and ``analyze``. The paper miss
 724-byte /quad/odometry is most of it), so the default 256 KiB chunk is 2.6 s of sim time;
 at 500 Hz, 1190 messages and 445 kB: 0.59 s. Messages still queued for the recorder when it
 dies are lost as well (normally none: it keeps up). Measured in ``test/test_bag_faults.py``.
-The file layout and the MCAP writing are in :mod:`quad_sim.bag_format` and :mod:`quad_sim.bag_writer`.
+The file layout and the MCAP writing are in :mod:`quad_sim.bag_format` and
+:mod:`quad_sim.bag_writer`.
 """
 
 from __future__ import annotations
