@@ -27,7 +27,7 @@ from rclpy.signals import SignalHandlerOptions
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import at_ticks
-from quad_common.ros_qos import INPUT_QOS
+from quad_common.ros_qos import INPUT_QOS, STREAM_HISTORY
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor
@@ -35,6 +35,8 @@ except ImportError:  # pragma: no cover - older rclpy
     _Executor = SingleThreadedExecutor
 
 EXIT_CONFIG_ERROR = 2
+ACK_TIMEOUT_S = 2.0
+"""Wall s a lockstep publisher waits for its subscribers' acknowledgements (then goes on)."""
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 """For wall-clock timers: a node on sim time would not fire a ROS-time timer while sim time
 stands still."""
@@ -71,6 +73,18 @@ class GraphNode(Node):
         """Stop spinning after the current callback; ``main`` returns ``code``."""
         if self.exit_code is None:
             self.exit_code = code
+
+    def publish_acked(self, publisher: Any, message: Any, count: int) -> None:
+        """Publish ``message``, the ``count``-th on ``publisher``; every half history, wait
+        until its reliable subscribers acknowledged what it published (at most
+        ``ACK_TIMEOUT_S``). Lockstep flow control for the inner loop's streams: a reader
+        starved of CPU (the recorder on a busy machine) then slows the loop instead of losing
+        what the KEEP_LAST history of ``STREAM_HISTORY`` messages could no longer hold
+        (measured: 50 of 16 401 odometry messages and wrenches of a 500 Hz flight lost at a
+        load average of 26 without it). Wall-clock pacing only: the results do not change."""
+        publisher.publish(message)
+        if count % (STREAM_HISTORY // 2) == 0:
+            publisher.wait_for_all_acked(Duration(nanoseconds=int(ACK_TIMEOUT_S * 1e9)))
 
     def flush_publishers(self, timeout_s: float = 2.0) -> None:
         """Wait until every subscriber acknowledged what we published (reliable QoS)."""

@@ -222,9 +222,12 @@ class QuadSimNode(GraphNode):
         if t % self.run.clock_period_ns == 0:
             self.clock_pub.publish(ClockMsg(clock=stamp))
         quad = self.quad
-        self.odometry_pub.publish(odometry_bytes(
-            t, quad.position.tolist(), quad.quaternion.tolist(), quad.body_velocity,
-            quad.body_rates.tolist()))
+        odometry = odometry_bytes(t, quad.position.tolist(), quad.quaternion.tolist(),
+                                  quad.body_velocity, quad.body_rates.tolist())
+        if self.run.lockstep:
+            self.publish_acked(self.odometry_pub, odometry, t // self.plant.attitude_step_ns)
+        else:
+            self.odometry_pub.publish(odometry)
         if t % self.run.observation_period_ns == 0:
             header = Header(stamp=stamp, frame_id=topics.WORLD_FRAME)
             pose = PoseStamped(header=header)

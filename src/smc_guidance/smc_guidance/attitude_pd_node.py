@@ -75,6 +75,7 @@ class AttitudePdNode(GraphNode):
             'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
         self.wrench_pub = self.create_publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
+        self.wrench_pub_count = 0
         self.create_subscription(Odometry, topics.ODOMETRY, self.on_odometry, INPUT_QOS,
                                  raw=True)
         self.create_subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude,
@@ -137,7 +138,12 @@ class AttitudePdNode(GraphNode):
             thrust, setpoint = self.setpoints_in_force(t, attitude)
             torque = self.pd.torque(attitude, self.states.get('rates', t), setpoint)
             self.states.drop_through(t)
-            self.wrench_pub.publish(wrench_bytes(t, thrust, torque))
+            wrench = wrench_bytes(t, thrust, torque)
+            if config.lockstep:
+                self.wrench_pub_count += 1
+                self.publish_acked(self.wrench_pub, wrench, self.wrench_pub_count)
+            else:
+                self.wrench_pub.publish(wrench)
 
     def setpoints_in_force(self, t: int, attitude: np.ndarray) -> tuple[float, np.ndarray]:
         """The held setpoints, or the failsafe hold once they are older than the timeout."""
