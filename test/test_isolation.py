@@ -29,11 +29,12 @@ def test_parallel_missions_stay_apart(repo_root, ros_executable, tmp_path):
                         str(repo_root / 'config/paper_mission.yaml'), '--seed', seed, '--out',
                         str(offline)], check=True, capture_output=True, timeout=300)
         history = np.load(offline / 'history.npz')
-        poses = read_topics(tmp_path / f'run{seed}' / 'bag', [topics.POSE])[topics.POSE]
-        stamps = np.array([r.log_time_ns for r in poses])
-        positions = np.array([[r.message.pose.position.x, r.message.pose.position.y,
-                               r.message.pose.position.z] for r in poses])
-        # Each bag holds exactly its own flight: one pose per step, equal to its seed's
+        states = read_topics(tmp_path / f'run{seed}' / 'bag',
+                             [topics.ODOMETRY])[topics.ODOMETRY]
+        stamps = np.array([r.log_time_ns for r in states])
+        positions = np.array([[r.message.pose.pose.position.x, r.message.pose.pose.position.y,
+                               r.message.pose.pose.position.z] for r in states])
+        # Each bag holds exactly its own flight: one state per step, equal to its seed's
         # offline run (1e-9 m, the graph-vs-offline bound); a message of the other run
         # would add stamps or break the equality.
         np.testing.assert_array_equal(stamps, history['step_time_ns'])

@@ -7,7 +7,8 @@ from __future__ import annotations
 import math
 import time
 
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
 import pytest
 from std_msgs.msg import Header
 
@@ -16,7 +17,7 @@ from quad_common.ros_conversions import ros_time
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
 
-STEP_NS = 10_000_000     # state stream at 100 Hz (attitude_rate)
+STEP_NS = 10_000_000     # /quad/odometry at 100 Hz (attitude_rate)
 START_TIMEOUT_S = 20.0   # process start + discovery
 REPLY_TIMEOUT_S = 10.0   # one state through the simulator
 GRACE_S = 10.0   # wall s: longer than start-up and discovery on a loaded 2-core machine
@@ -31,7 +32,7 @@ def wrench(t: int, thrust: float, frame: str = topics.BODY_FRAME) -> WrenchStamp
 @pytest.fixture
 def sim(ros_env, ros_executable, repo_root):
     driver = TopicDriver(ros_env, {topics.WRENCH_COMMAND: WrenchStamped},
-                         {topics.POSE: PoseStamped, topics.TWIST: TwistStamped})
+                         {topics.ODOMETRY: Odometry})
     process = LoggedProcess('quad_sim_node', [
         ros_executable('quad_sim', 'quad_sim_node'), '--ros-args',
         '--params-file', repo_root / 'config/paper_mission.yaml',
@@ -51,18 +52,18 @@ def sim(ros_env, ros_executable, repo_root):
 def test_bad_wrenches_are_rejected_and_a_stopped_stream_is_given_up_on(sim):
     process, driver = sim
 
-    def step(t: int, msg: WrenchStamped) -> PoseStamped | None:
+    def step(t: int, msg: WrenchStamped) -> Odometry | None:
         driver.publish(topics.WRENCH_COMMAND, msg)
-        return driver.wait_for(topics.POSE, t + STEP_NS, REPLY_TIMEOUT_S)
+        return driver.wait_for(topics.ODOMETRY, t + STEP_NS, REPLY_TIMEOUT_S)
 
-    assert driver.wait_for(topics.POSE, 0, START_TIMEOUT_S) is not None, logs(process)
+    assert driver.wait_for(topics.ODOMETRY, 0, START_TIMEOUT_S) is not None, logs(process)
     assert step(0, wrench(0, 12.0)) is not None, logs(process)          # valid
     after_nan = step(STEP_NS, wrench(STEP_NS, math.nan))                 # the 12 N stands in
     assert after_nan is not None, logs(process)
     assert process.wait_for_line('rejected /attitude/wrench_command: non-finite values '
                                  '[nan, 0.0, 0.0, 0.0] stamped 0.010 s: keeping the last valid',
                                  REPLY_TIMEOUT_S), logs(process)
-    state = after_nan.pose
+    state = after_nan.pose.pose
     assert all(math.isfinite(v) for v in (state.position.z, state.orientation.w))
     # Warnings are throttled to one a second per topic: this one is counted, not printed yet.
     assert step(2 * STEP_NS, wrench(2 * STEP_NS, 12.0, frame='world')) is not None
@@ -74,7 +75,7 @@ def test_bad_wrenches_are_rejected_and_a_stopped_stream_is_given_up_on(sim):
                                  'last warning)', REPLY_TIMEOUT_S), logs(process)
     last_sent = time.monotonic()   # before the last wrench: the sim's wait starts after it
     assert step(3 * STEP_NS, wrench(3 * STEP_NS, 12.0)) is not None, logs(process)
-    assert driver.stamps(topics.POSE) == [k * STEP_NS for k in range(5)]  # no extra step
+    assert driver.stamps(topics.ODOMETRY) == [k * STEP_NS for k in range(5)]  # no extra step
 
     # No more wrenches: named after peer_timeout, given up on after the grace period.
     assert process.wait_for_line('no /attitude/wrench_command (is attitude_pd_node running?) '
