@@ -115,7 +115,7 @@ class QuadSimNode(GraphNode):
                           self.wind_pub):
             seen = self.count_subscribers(publisher.topic_name)
             matched = publisher.get_subscription_count()
-            needed = publisher in (self.pose_pub, self.twist_pub, self.odometry_pub)  # inputs
+            needed = publisher is self.odometry_pub   # the inner loop's input
             if (needed and seen == 0) or matched < seen:
                 return f'{publisher.topic_name}: {matched} of {seen} subscriptions matched'
         if self.count_publishers(topics.WRENCH_COMMAND) == 0:
