@@ -72,8 +72,8 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     span = (stamps[-1] - stamps[0]) * 1e-9
     print(f'  {state_topic}: {len(states)} states over {span:.2f} s of sim time, '
           f"{'no gaps' if gaps == 0 else f'{gaps} GAPS'} (step {step / 1e6:g} ms)")
-    ticks = np.array([r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])],
-                     dtype=np.int64)
+    ticks = np.unique(np.array([r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])],
+                               dtype=np.int64))   # a restarted waypoint manager repeats some
     expected = {topic: stamps for topic in PER_STATE}
     expected.update({topic: ticks for topic in PER_TICK})
     for topic in SAMPLED:
