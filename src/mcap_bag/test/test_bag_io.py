@@ -247,9 +247,10 @@ def stamped_bytes(type_name: str, stamp_ns: int) -> bytes:
 
 def tick_bag(bag_dir, ticks: int, lost: dict[str, set[int]]) -> None:
     """``ticks`` guidance ticks of 10 states each (0.1 s, 10 ms apart), every stream of the
-    contract written, except the messages of ``lost`` ({topic: tick indices})."""
+    contract written (the sampled ones at every state), except the messages of ``lost``
+    ({topic: tick indices})."""
     per_state = {topic: topics.TOPIC_TYPES[topic]
-                 for topic in (topics.POSE, *bag_summary.PER_STATE)}
+                 for topic in (topics.POSE, *bag_summary.PER_STATE, *bag_summary.SAMPLED)}
     per_tick = {topic: topics.TOPIC_TYPES[topic] for topic in bag_summary.PER_TICK}
     writer = BagWriter(bag_dir, chunk_size=4096)
     writer.open()

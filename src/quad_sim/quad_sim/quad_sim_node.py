@@ -1,12 +1,14 @@
 """``quad_sim_node``: the plant, the wind and sim time (``/clock``).
 
-Lockstep (default): it publishes the state of step t (``/clock``, ``/quad/pose``,
-``/quad/twist``, and ``/quad/wind`` when the wind is redrawn) and integrates to the next step
-only once it holds ``/attitude/wrench_command`` stamped t (and, at ticks, when it is to stop
-on completion, ``/mission/status`` stamped t). Nothing depends on wall-clock timing. Real-time
-mode (``lockstep: false``): steps at ``realtime_factor`` times wall-clock pace with the latest
-wrench received. Before step 0 it waits until the nodes of ``wait_for_nodes`` are up and its
-publishers are matched to every subscription the graph shows.
+Lockstep (default): it publishes the state of step t (``/quad/odometry`` at every attitude
+step, the inner loop's input; ``/quad/pose`` and ``/quad/twist`` every ``observation_rate``
+period, ``/clock`` every ``clock_rate`` period, ``/quad/wind`` when the wind is redrawn) and
+integrates to the next step only once it holds ``/attitude/wrench_command`` stamped t (and,
+at ticks, when it is to stop on completion, ``/mission/status`` stamped t). Nothing depends
+on wall-clock timing. Real-time mode (``lockstep: false``): steps at ``realtime_factor`` times
+wall-clock pace with the latest wrench received. Before step 0 it waits until the nodes of
+``wait_for_nodes`` are up and its publishers are matched to every subscription the graph
+shows.
 
 Faults: a wrench or status with NaN/inf, a wrong frame or a stamp going backwards is
 rejected with a throttled warning (the last valid wrench stands in for bad content). A node
@@ -23,6 +25,7 @@ from typing import Any, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.context import Context
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -31,13 +34,13 @@ from std_msgs.msg import Bool, Header
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
-from quad_common.ros_conversions import point, quaternion, ros_time, stamp_ns, vector3
+from quad_common.ros_conversions import (
+    odometry_bytes, point, quaternion, read_flat, ros_time, stamp_ns, vector3)
 from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS, serves
 from quad_sim.plant_params import PlantConfig
-from quad_sim.quadrotor import Quadrotor
-from quad_sim.rotor_allocation import RotorAllocation
+from quad_sim.fast_plant import FastQuadrotor
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from quad_sim.wind import plant_wind
 
@@ -57,7 +60,7 @@ def build_config(values: Mapping[str, Any]) -> tuple[PlantConfig, SimRunConfig]:
 
 
 class QuadSimNode(GraphNode):
-    """Thin ROS shell around :class:`Quadrotor`, its rotors and its wind."""
+    """Thin ROS shell around :class:`FastQuadrotor` (plant and rotors) and its wind."""
 
     def __init__(self, context: Context | None = None) -> None:
         super().__init__(NODE_NAME, context=context)
@@ -65,8 +68,7 @@ class QuadSimNode(GraphNode):
             self, SIM_NODE_PARAMS, build_config, on_change=self.on_new_parameters,
             fixed=frozenset(spec.name for spec in SIM_NODE_PARAMS) - LIVE_PARAMS)
         self.plant, self.run = self.params.config
-        self.quad = Quadrotor(self.plant)
-        self.allocation = RotorAllocation(self.plant)
+        self.quad = FastQuadrotor(self.plant)
         self.wind = plant_wind(self.plant, np.random.default_rng(self.plant.seed))
         self.wind_force = np.zeros(3)
         self.time_ns = 0
@@ -84,8 +86,10 @@ class QuadSimNode(GraphNode):
         self.clock_pub = self.publisher(ClockMsg, topics.CLOCK, STREAM_QOS)
         self.pose_pub = self.publisher(PoseStamped, topics.POSE, STREAM_QOS)
         self.twist_pub = self.publisher(TwistStamped, topics.TWIST, STREAM_QOS)
+        self.odometry_pub = self.publisher(Odometry, topics.ODOMETRY, STREAM_QOS)
         self.wind_pub = self.publisher(Vector3Stamped, topics.WIND, STREAM_QOS)
-        self.inputs = [self.subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench)]
+        self.inputs = [self.subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench,
+                                         raw=True)]
         self.recorder_ready = not self.run.wait_for_recorder
         if self.run.wait_for_recorder:
             self.subscription(Bool, topics.RECORDER_READY, self.on_recorder_ready, LATCHED_QOS,
@@ -100,7 +104,9 @@ class QuadSimNode(GraphNode):
         mode = ('lockstep' if self.run.lockstep
                 else f'real time x{self.run.realtime_factor:g}')
         self.get_logger().info(f'{mode}, physics {1e9 / self.plant.physics_step_ns:g} Hz, '
-                               f'state {1e9 / self.plant.attitude_step_ns:g} Hz, '
+                               f'odometry {1e9 / self.plant.attitude_step_ns:g} Hz, '
+                               f'pose and twist {1e9 / self.run.observation_period_ns:g} Hz, '
+                               f'clock {1e9 / self.run.clock_period_ns:g} Hz, '
                                f'wind {self.plant.wind_model}, seed {self.plant.seed}; '
                                f'waiting for {list(self.run.wait_for_nodes)}')
 
@@ -111,7 +117,9 @@ class QuadSimNode(GraphNode):
         missing = [name for name in self.run.wait_for_nodes if name not in present]
         if missing:
             return f'nodes not up: {missing}'
-        for publisher in (self.clock_pub, self.pose_pub, self.twist_pub, self.wind_pub):
+        heard: set[str] = set()    # nodes that take the state (odometry or pose)
+        for publisher in (self.clock_pub, self.pose_pub, self.twist_pub, self.odometry_pub,
+                          self.wind_pub):
             # The graph's subscriptions this publisher's QoS can serve (not, e.g., a catch-up
             # subscription asking transient-local of a best-effort publisher).
             infos = [info for info in self.get_subscriptions_info_by_topic(publisher.topic_name)
@@ -119,12 +127,15 @@ class QuadSimNode(GraphNode):
             matched = publisher.get_subscription_count()
             if matched < len(infos):
                 return f'{publisher.topic_name}: {matched} of {len(infos)} subscriptions matched'
-            # The loop's inputs are volatile, so every consumer must hear step 0 (the nodes
-            # awaited are the state's consumers).
-            deaf = [name for name in self.run.wait_for_nodes
-                    if name not in {info.node_name for info in infos}]
-            if publisher in (self.pose_pub, self.twist_pub) and deaf:
-                return f'{publisher.topic_name}: no subscription of {deaf} yet'
+            if publisher in (self.pose_pub, self.odometry_pub):
+                heard |= {info.node_name for info in infos}
+            if publisher is self.odometry_pub and not infos:   # the inner loop's input
+                return f'{publisher.topic_name}: no subscription yet'
+        # The loop's inputs are volatile, so every consumer must hear step 0 (the nodes
+        # awaited are the state's consumers).
+        deaf = [name for name in self.run.wait_for_nodes if name not in heard]
+        if deaf:
+            return f'{topics.POSE} and {topics.ODOMETRY}: no subscription of {deaf} yet'
         for subscription in self.inputs:
             if subscription.get_publisher_count() == 0:
                 return f'no publisher of {subscription.topic_name} matched'
@@ -155,10 +166,9 @@ class QuadSimNode(GraphNode):
                                f' s, peer_timeout {self.run.peer_timeout:g} s, '
                                f'peer_grace_period {self.run.peer_grace_period:g} s')
 
-    def on_wrench(self, msg: WrenchStamped) -> None:
-        t = stamp_ns(msg.header.stamp)
-        values = self.admit(self.wrench_gate, t, msg.header.frame_id, np.array(
-            [msg.wrench.force.z, msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z]))
+    def on_wrench(self, data: bytes) -> None:
+        t, (frame_id,), wrench = read_flat(data, WrenchStamped)
+        values = self.admit(self.wrench_gate, t, frame_id, np.array(wrench[2:]))  # T, tau
         if values is None:
             return
         wrench = (float(values[0]), values[1:])
@@ -210,8 +220,7 @@ class QuadSimNode(GraphNode):
 
     def integrate(self, thrust: float, torque: np.ndarray) -> None:
         """Integrate to the next step under the wrench, then publish that step's state."""
-        rotor_command = self.allocation.rotor_speeds(thrust, torque)
-        self.quad.advance(rotor_command, self.wind_force, self.plant.attitude_step_ns)
+        self.quad.advance(thrust, torque, self.wind_force, self.plant.attitude_step_ns)
         self.time_ns += self.plant.attitude_step_ns
         if self.time_ns > self.run.max_duration_ns:
             limit = self.run.max_duration_ns / 1e9
@@ -229,16 +238,25 @@ class QuadSimNode(GraphNode):
             self.wind_pub.publish(Vector3Stamped(
                 header=Header(stamp=stamp, frame_id=topics.WORLD_FRAME),
                 vector=vector3(self.wind_force)))
-        self.clock_pub.publish(ClockMsg(clock=stamp))
-        header = Header(stamp=stamp, frame_id=topics.WORLD_FRAME)
-        pose = PoseStamped(header=header)
-        pose.pose.position = point(self.quad.position)
-        pose.pose.orientation = quaternion(self.quad.quaternion)
-        self.pose_pub.publish(pose)
-        twist = TwistStamped(header=header)
-        twist.twist.linear = vector3(self.quad.velocity)
-        twist.twist.angular = vector3(self.quad.body_rates)
-        self.twist_pub.publish(twist)
+        if t % self.run.clock_period_ns == 0:
+            self.clock_pub.publish(ClockMsg(clock=stamp))
+        quad = self.quad
+        odometry = odometry_bytes(t, quad.position.tolist(), quad.quaternion.tolist(),
+                                  quad.body_velocity, quad.body_rates.tolist())
+        if self.run.lockstep:
+            self.publish_acked(self.odometry_pub, odometry, t // self.plant.attitude_step_ns)
+        else:
+            self.odometry_pub.publish(odometry)
+        if t % self.run.observation_period_ns == 0:
+            header = Header(stamp=stamp, frame_id=topics.WORLD_FRAME)
+            pose = PoseStamped(header=header)
+            pose.pose.position = point(quad.position)
+            pose.pose.orientation = quaternion(quad.quaternion)
+            self.pose_pub.publish(pose)
+            twist = TwistStamped(header=header)
+            twist.twist.linear = vector3(quad.velocity)
+            twist.twist.angular = vector3(quad.body_rates)
+            self.twist_pub.publish(twist)
         self.waiting_since = time.monotonic()
 
     def stop(self, t: int, why: str) -> None:

@@ -208,7 +208,36 @@ def initial_state(config: PlantConfig) -> np.ndarray:
     return state
 
 
-class Quadrotor:
+class VehicleState:
+    """Views of one vehicle's state ``self._state`` (17, the slices above), each a copy."""
+
+    @property
+    def position(self) -> np.ndarray:
+        """``r_G`` (m, world ENU), a copy."""
+        return self._state[POSITION].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Velocity (m/s, world), a copy."""
+        return self._state[VELOCITY].copy()
+
+    @property
+    def quaternion(self) -> np.ndarray:
+        """Attitude ``[x, y, z, w]``, body to world, a copy."""
+        return self._state[QUATERNION].copy()
+
+    @property
+    def body_rates(self) -> np.ndarray:
+        """Angular velocity (rad/s, body frame), a copy."""
+        return self._state[BODY_RATES].copy()
+
+    @property
+    def rotor_speeds(self) -> np.ndarray:
+        """Rotor speeds (rad/s, 4), a copy."""
+        return self._state[ROTOR_SPEEDS].copy()
+
+
+class Quadrotor(VehicleState):
     """The plant: integrates the state at the physics step under held commands and wind."""
 
     def __init__(self, config: PlantConfig) -> None:
@@ -235,35 +264,10 @@ class Quadrotor:
         _check_duration(duration_ns, self._step_ns)
         setpoint = None
         if self._ideal_attitude:
-            setpoint = _ideal_setpoint(thrust_command, attitude_setpoint, None)
+            setpoint = checked_ideal_setpoint(thrust_command, attitude_setpoint, None)
         for _ in range(int(duration_ns) // self._step_ns):
             self._state = physics_step(self._state, command, wind, self._constants,
                                        self._step_s, setpoint)
-
-    @property
-    def position(self) -> np.ndarray:
-        """``r_G`` (m, world ENU), a copy."""
-        return self._state[POSITION].copy()
-
-    @property
-    def velocity(self) -> np.ndarray:
-        """Velocity (m/s, world), a copy."""
-        return self._state[VELOCITY].copy()
-
-    @property
-    def quaternion(self) -> np.ndarray:
-        """Attitude ``[x, y, z, w]``, body to world, a copy."""
-        return self._state[QUATERNION].copy()
-
-    @property
-    def body_rates(self) -> np.ndarray:
-        """Angular velocity (rad/s, body frame), a copy."""
-        return self._state[BODY_RATES].copy()
-
-    @property
-    def rotor_speeds(self) -> np.ndarray:
-        """Rotor speeds (rad/s, 4), a copy."""
-        return self._state[ROTOR_SPEEDS].copy()
 
     @property
     def on_ground(self) -> bool:
@@ -316,7 +320,7 @@ class QuadrotorBatch:
         _check_duration(duration_ns, self._step_ns)
         setpoint = None
         if self._ideal_attitude:
-            setpoint = _ideal_setpoint(thrust_commands, attitude_setpoints, n)
+            setpoint = checked_ideal_setpoint(thrust_commands, attitude_setpoints, n)
         state, constants, step_s = self._state, self._constants, self._step_s
         for _ in range(int(duration_ns) // self._step_ns):
             state = physics_step(state, command, wind, constants, step_s, setpoint)
@@ -360,7 +364,7 @@ def _check_duration(duration_ns: int, step_ns: int) -> None:
                          f'physics step ({step_ns} ns), got {duration_ns!r}')
 
 
-def _ideal_setpoint(thrust: np.ndarray | float | None, attitude: np.ndarray | None,
+def checked_ideal_setpoint(thrust: np.ndarray | float | None, attitude: np.ndarray | None,
                     batch: int | None) -> tuple[np.ndarray | float, np.ndarray]:
     """The (thrust N, attitude [x, y, z, w]) an ideal_attitude plant follows, checked."""
     if thrust is None or attitude is None:

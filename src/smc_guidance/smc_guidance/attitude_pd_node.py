@@ -1,6 +1,7 @@
-"""``attitude_pd_node``: the saturated attitude PD (Section 4.1) at every published state.
+"""``attitude_pd_node``: the saturated attitude PD (Section 4.1) at every attitude step.
 
-For each state stamped t (``/quad/pose`` and ``/quad/twist``) it publishes
+For each state stamped t (``/quad/odometry``: its orientation and its body rates, the twist's
+angular part in ``base_link``) it publishes
 ``/attitude/wrench_command`` stamped t: force.z = the thrust setpoint (N), torque from the
 attitude error and body rates (N m), frame ``base_link``. At a guidance tick in lockstep it
 waits for the setpoints stamped t; between ticks it holds the latest ones. In real-time
@@ -22,15 +23,15 @@ import sys
 import time
 from dataclasses import dataclass
 
-from geometry_msgs.msg import (
-    PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped, WrenchStamped)
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.context import Context
-from std_msgs.msg import Header
 
 from quad_common import topics
 from quad_common.input_gate import InputGate
-from quad_common.ros_conversions import ros_time, stamp_ns, vector3, xyz, xyzw
+from quad_common.ros_conversions import (
+    ANGULAR, ORIENTATION, read_flat, stamp_ns, wrench_bytes, xyzw)
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.shared_params import RUN_SHAPE
@@ -62,20 +63,20 @@ class AttitudePdNode(GraphNode):
             self, ATTITUDE_NODE_PARAMS, lambda v: AttitudeNodeConfig.from_params(v, NODE_NAME),
             on_change=self.on_new_parameters, fixed=RUN_SHAPE)
         self.pd = AttitudePD(self.params.config.pd)
-        self.states = StampedInputs(('pose', 'twist'))
+        self.states = StampedInputs(('orientation', 'rates'))
         self.setpoints = StampedInputs(SETPOINTS)
         self.held: HeldSetpoints | None = None
         self.failsafe_since: int | None = None  # stamp (ns) the failsafe hold began
         self.latency = SetpointLatency(self.params.config.setpoint_latency_warning_ns)
         self.gates = {
-            'pose': InputGate(topics.POSE, topics.WORLD_FRAME, quaternion=True),
-            'twist': InputGate(topics.TWIST, topics.WORLD_FRAME),
+            'orientation': InputGate(topics.ODOMETRY, topics.WORLD_FRAME, quaternion=True),
+            'rates': InputGate(topics.ODOMETRY, topics.BODY_FRAME),   # the child frame
             'attitude': InputGate(topics.ATTITUDE_SETPOINT, topics.WORLD_FRAME, quaternion=True),
             'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
         self.wrench_pub = self.publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
-        self.subscription(PoseStamped, topics.POSE, self.on_pose)
-        self.subscription(TwistStamped, topics.TWIST, self.on_twist)
+        self.wrench_pub_count = 0
+        self.subscription(Odometry, topics.ODOMETRY, self.on_odometry, raw=True)
         self.subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude)
         self.subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust)
         self.report_silent_peers(lambda: self.params.config.peer_timeout, self.awaited)
@@ -93,22 +94,23 @@ class AttitudePdNode(GraphNode):
         if summary is not None:
             self.get_logger().info(summary)
 
-    def on_pose(self, msg: PoseStamped) -> None:
-        self.store(self.states, 'pose', msg.header, xyzw(msg.pose.orientation))
-
-    def on_twist(self, msg: TwistStamped) -> None:
-        self.store(self.states, 'twist', msg.header, xyz(msg.twist.angular))
+    def on_odometry(self, data: bytes) -> None:
+        """The orientation (frame_id) and the body rates (child_frame_id) of a state."""
+        t, (frame_id, child_frame_id), values = read_flat(data, Odometry)
+        self.store(self.states, 'orientation', t, frame_id, np.array(values[ORIENTATION]))
+        self.store(self.states, 'rates', t, child_frame_id, np.array(values[ANGULAR]))
 
     def on_attitude(self, msg: QuaternionStamped) -> None:
-        self.store(self.setpoints, 'attitude', msg.header, xyzw(msg.quaternion))
+        self.store(self.setpoints, 'attitude', stamp_ns(msg.header.stamp), msg.header.frame_id,
+                   xyzw(msg.quaternion))
 
     def on_thrust(self, msg: Vector3Stamped) -> None:
-        self.store(self.setpoints, 'thrust', msg.header, msg.vector.z)
+        self.store(self.setpoints, 'thrust', stamp_ns(msg.header.stamp), msg.header.frame_id,
+                   msg.vector.z)
 
-    def store(self, table: StampedInputs, name: str, header: Header, value) -> None:
+    def store(self, table: StampedInputs, name: str, t: int, frame_id: str, value) -> None:
         """Keep a valid input under its stamp, then serve what is complete."""
-        t = stamp_ns(header.stamp)
-        value = self.admit(self.gates[name], t, header.frame_id, value)
+        value = self.admit(self.gates[name], t, frame_id, value)
         if value is not None:
             table.put(name, t, value)
             self.serve()
@@ -116,7 +118,7 @@ class AttitudePdNode(GraphNode):
     def serve(self) -> None:
         """Publish a wrench for every complete state, oldest first, once its setpoints hold."""
         config = self.params.config
-        for t in self.states.stamps('pose'):
+        for t in self.states.stamps('orientation'):
             if not self.states.complete(t):
                 continue
             self.take_setpoints(t)
@@ -129,11 +131,16 @@ class AttitudePdNode(GraphNode):
                 self.states.drop_through(t)   # real time: no setpoints yet, no wrench
                 continue
             self.waiting = None
-            attitude = self.states.get('pose', t)
+            attitude = self.states.get('orientation', t)
             thrust, setpoint = self.setpoints_in_force(t, attitude)
-            torque = self.pd.torque(attitude, self.states.get('twist', t), setpoint)
+            torque = self.pd.torque(attitude, self.states.get('rates', t), setpoint)
             self.states.drop_through(t)
-            self.wrench_pub.publish(self.wrench(t, thrust, torque))
+            wrench = wrench_bytes(t, thrust, torque)
+            if config.lockstep:
+                self.wrench_pub_count += 1
+                self.publish_acked(self.wrench_pub, wrench, self.wrench_pub_count)
+            else:
+                self.wrench_pub.publish(wrench)
 
     def setpoints_in_force(self, t: int, attitude: np.ndarray) -> tuple[float, np.ndarray]:
         """The held setpoints, or the failsafe hold once they are older than the timeout."""
@@ -182,12 +189,6 @@ class AttitudePdNode(GraphNode):
                 f'{late / 1e6:.0f} ms late (warning above {self.latency.warning_ns / 1e6:g} ms; '
                 f'eq. 23 assumes none: lower the real-time factor or the load)',
                 throttle_duration_sec=1.0)
-
-    def wrench(self, t: int, thrust: float, torque) -> WrenchStamped:
-        msg = WrenchStamped(header=Header(stamp=ros_time(t), frame_id=topics.BODY_FRAME))
-        msg.wrench.force.z = float(thrust)
-        msg.wrench.torque = vector3(torque)
-        return msg
 
 
 def main(argv: list[str] | None = None) -> int:
