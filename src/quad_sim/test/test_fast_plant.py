@@ -73,3 +73,47 @@ def test_fast_plant_refuses_bad_inputs():
         quad.advance(1.0, np.zeros(3), [0.0, np.inf, 0.0], CONFIG.attitude_step_ns)
     with pytest.raises(ValueError, match='duration_ns'):
         quad.advance(1.0, np.zeros(3), np.zeros(3), 1)
+
+
+@pytest.mark.parametrize('switches', [{'motor_time_constant': 0.0}, {'ground_contact': False},
+                                      {'ideal_attitude': True},
+                                      {'motor_time_constant': 0.0, 'ideal_attitude': True,
+                                       'ground_contact': False}])
+def test_each_plant_switch_flies_as_in_the_batch_row(switches):
+    """The ablation's switches (issue 9) in the compiled plant: the same flight as a batch row
+    with the same switches, resting, lifting off, flying and (ground off) sinking below z = 0."""
+    config = PlantConfig.from_params({'attitude_rate': 500.0, **switches})
+    rng = np.random.default_rng(5)
+    n = 3
+    batch = QuadrotorBatch(config, n)
+    singles = [FastQuadrotor(config) for _ in range(n)]
+    allocation = RotorAllocation(config)
+    steps = int(2e9 // config.attitude_step_ns)   # 2 s
+    for step in range(steps):
+        late = 0.7 if step > steps // 2 else 1.0   # below hover in the second half
+        thrusts = np.array([0.9, 1.05, 1.2]) * HOVER_THRUST * late + rng.normal(0.0, 0.3, n)
+        torques = rng.normal(0.0, 0.02, (n, 3))
+        winds = rng.uniform(-0.2, 0.2, (n, 3))
+        setpoints = np.array([rotate_about_x(a) for a in rng.normal(0.0, 0.1, n)])
+        batch.advance(allocation.rotor_speeds(thrusts, torques), winds,
+                      config.attitude_step_ns, thrusts, setpoints)
+        for i, quad in enumerate(singles):
+            quad.advance(float(thrusts[i]), torques[i], winds[i], config.attitude_step_ns,
+                         setpoints[i])
+            np.testing.assert_allclose(batch.state[i], quad.state, rtol=0, atol=TOLERANCE_M)
+    heights = batch.positions[:, 2]
+    if config.ground_contact:
+        assert heights[0] == 0.0 and heights[2] > 0.1   # resting and flying
+    else:
+        assert heights.min() < 0.0   # it sank below z = 0: no ground
+
+
+def rotate_about_x(angle: float) -> np.ndarray:
+    """[x, y, z, w] of a roll by ``angle`` (rad)."""
+    return np.array([np.sin(angle / 2), 0.0, 0.0, np.cos(angle / 2)])
+
+
+def test_ideal_attitude_plant_needs_the_setpoint():
+    quad = FastQuadrotor(PlantConfig.from_params({'ideal_attitude': True}))
+    with pytest.raises(ValueError, match='attitude_setpoint: required'):
+        quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), CONFIG.attitude_step_ns)
