@@ -25,7 +25,7 @@ import numpy as np
 from quad_common.ros_conversions import odometry_bytes, read_flat
 from quad_common.run_output import describe_machine
 from quad_sim.fast_plant import FastQuadrotor
-from quad_sim.mission_config import MissionConfig
+from mission_runner.mission_config import MissionConfig
 from quad_sim.quadrotor import DynamicsConstants, initial_state, physics_step
 from smc_guidance.attitude_pd import AttitudePD
 from smc_guidance.guidance_law import SmcGuidance

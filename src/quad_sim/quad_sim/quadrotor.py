@@ -365,7 +365,7 @@ def _check_duration(duration_ns: int, step_ns: int) -> None:
 
 
 def checked_ideal_setpoint(thrust: np.ndarray | float | None, attitude: np.ndarray | None,
-                    batch: int | None) -> tuple[np.ndarray | float, np.ndarray]:
+                           batch: int | None) -> tuple[np.ndarray | float, np.ndarray]:
     """The (thrust N, attitude [x, y, z, w]) an ideal_attitude plant follows, checked."""
     if thrust is None or attitude is None:
         raise ValueError('thrust_command, attitude_setpoint: required by an ideal_attitude '
