@@ -32,6 +32,8 @@ quad_sim_node:
     seed: 0                                 # wind random seed (numpy PCG64)
     initial_position: [0.0, 0.0, 0.0]       # m, start at rest at point O (Section 4.2)
     initial_yaw: 0.0                        # rad
+    observation_rate: 10.0                  # Hz, /quad/pose and /quad/twist (ours: 1/T, what the guidance reads); /quad/odometry is at attitude_rate
+    clock_rate: 10.0                        # Hz, /clock (ours: 1/T, every node on sim time wakes for it); each period a whole number of attitude steps
     realtime_factor: 1.0                    # sim s per wall s, pace of the real-time mode (lockstep false)
     max_duration: 400.0                     # s of sim time; an unfinished mission then fails (exit 1) (ours: 1.5x the 257 s it takes)
     stop_on_mission_complete: true          # stop and exit 0 when /mission/status says complete

@@ -33,7 +33,7 @@ quad_sim_node:
     ideal_attitude: false                   # -, true: body = attitude setpoint, thrust = command at once (Assumption 1; ablation, offline only)
     ground_contact: true                    # -, false: no ground at z = 0 (ablation)
     observation_rate: 10.0                  # Hz, /quad/pose and /quad/twist (ours: 1/T, what the guidance reads); /quad/odometry is at attitude_rate
-    clock_rate: 100.0                       # Hz, /clock (ours); each period a whole number of attitude steps
+    clock_rate: 10.0                        # Hz, /clock (ours: 1/T, every node on sim time wakes for it); each period a whole number of attitude steps
     realtime_factor: 1.0                    # sim s per wall s, pace of the real-time mode (lockstep false)
     max_duration: 120.0                     # s of sim time; an unfinished mission then fails (exit 1)
     stop_on_mission_complete: true          # stop and exit 0 when /mission/status says complete

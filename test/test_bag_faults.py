@@ -121,7 +121,7 @@ def test_sigterm_drains_everything_sent_before_it(mission):
     """Stopped while the graph stood still: every message stamped before its last state."""
     reference = topic_messages(mission['bags']['reference'])
     recorded = topic_messages(mission['bags']['sigterm'])
-    last_state = recorded[topics.CLOCK][-1][0]
+    last_state = recorded[topics.ODOMETRY][-1][0]   # every state
     for topic, rows in reference.items():
         sent = [row for row in rows if row[0] < last_state]
         assert recorded[topic][:len(sent)] == sent, topic
@@ -150,12 +150,12 @@ def test_a_killed_recorder_loses_at_most_the_open_chunk(mission, capsys):
     # The bound in sim time: the graph records at a steady rate (the same messages every
     # tick), so chunk_size bytes are chunk_size / rate seconds, give or take one tick.
     reference = topic_messages(mission['bags']['reference'])
-    span_ns = reference[topics.CLOCK][-1][0] - reference[topics.CLOCK][0][0]
+    span_ns = reference[topics.ODOMETRY][-1][0] - reference[topics.ODOMETRY][0][0]
     rate = sum(MESSAGE_RECORD_OVERHEAD + len(d) for rows in reference.values()
                for _, d in rows) / (span_ns / 1e9)
-    lost_s = (received[topics.CLOCK][-1][0] - kept[topics.CLOCK][-1][0]) / 1e9
+    lost_s = (received[topics.ODOMETRY][-1][0] - kept[topics.ODOMETRY][-1][0]) / 1e9
     with capsys.disabled():
-        print(f'\nSIGKILL at {received[topics.CLOCK][-1][0] / 1e9:.2f} s of sim time lost '
+        print(f'\nSIGKILL at {received[topics.ODOMETRY][-1][0] / 1e9:.2f} s of sim time lost '
               f'{lost_records} messages, {lost_bytes} B of records ({lost_s:.2f} s of sim '
               f'time); bound {DEFAULT_CHUNK_SIZE} B = {DEFAULT_CHUNK_SIZE / rate:.2f} s at '
               f'{rate / 1e3:.1f} kB per sim second')

@@ -25,9 +25,10 @@ SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
               'them at ticks): T a whole number of its periods, each a whole number of attitude '
               'steps', 'ours (1/T: the guidance wakes only at ticks)',
               minimum=0.001, maximum=1.0e5),
-    ParamSpec('clock_rate', 100.0, 'Hz',
+    ParamSpec('clock_rate', 10.0, 'Hz',
               'rate of /clock (every node on sim time wakes for it): each period a whole number '
-              'of attitude steps', 'ours', minimum=0.001, maximum=1.0e5),
+              'of attitude steps', 'ours (1/T: the guidance and the waypoint manager wake only '
+              'at ticks; the PD and the plant act on stamps)', minimum=0.001, maximum=1.0e5),
     LOCKSTEP,
     ParamSpec('realtime_factor', 1.0, 'sim s per wall s',
               'pace of the real-time mode (lockstep false); lockstep runs as fast as it can',
