@@ -28,7 +28,7 @@ def test_schema_covers_the_yaml_section_and_defaults_are_its_values(paper_values
 def test_paper_values_convert_to_si_and_integer_ns(paper_config):
     c = paper_config
     assert (c.physics_step_ns, c.attitude_step_ns, c.wind_period_ns) == (
-        1_000_000, 10_000_000, 100_000_000)   # 1 kHz, 100 Hz, T = 0.1 s
+        1_000_000, 2_000_000, 100_000_000)   # 1 kHz, 500 Hz, T = 0.1 s
     # 10000 rpm = 10000 * 2 pi / 60 rad/s; one rounding of a product: 1e-15 relative
     assert math.isclose(c.max_rotor_speed, 1047.1975511965977, rel_tol=1e-15)
     assert c.inertia == (0.0171, 0.0171, 0.0286)
