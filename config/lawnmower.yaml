@@ -9,7 +9,7 @@
   ros__parameters:
     use_sim_time: true
     sampling_time: 0.1          # s, guidance period T (Table 2)
-    attitude_rate: 100.0        # Hz, attitude PD loop and published-state rate (ours: as config/paper_mission.yaml; T a whole number of its steps)
+    attitude_rate: 500.0        # Hz, attitude PD loop and published-state rate (ours: as config/paper_mission.yaml, scripts/inner_loop_study.py; T a whole number of its steps)
     gravity: 9.81               # m/s^2, magnitude g of g_G = [0, 0, -g] (eq. 1)
     lockstep: true              # true: every node waits for the input stamped with the step it serves (deterministic)
     peer_timeout: 3.0           # s of wall time an awaited input may be missing before the silent node is named

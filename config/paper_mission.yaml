@@ -7,7 +7,7 @@
   ros__parameters:
     use_sim_time: true
     sampling_time: 0.1          # s, guidance period T (Table 2)
-    attitude_rate: 100.0        # Hz, attitude PD loop and published-state rate (ours; T a whole number of its steps). The inner-loop study's rule picks 500 Hz (README, 'The inner loop'); held at 100 Hz until the graph keeps a 500 Hz loop in real time on a 2-core machine (issue 11)
+    attitude_rate: 500.0        # Hz, attitude PD loop and published-state rate (ours: the lowest whole divisor of physics_rate whose 1000-mission band and TV(u) medians are within 3 points / 5 % of 1 kHz, scripts/inner_loop_study.py; T a whole number of its steps)
     gravity: 9.81               # m/s^2, magnitude g of g_G = [0, 0, -g] (eq. 1)
     lockstep: true              # true: every node waits for the input stamped with the step it serves (deterministic)
     peer_timeout: 3.0           # s of wall time an awaited input may be missing before the silent node is named

@@ -230,7 +230,16 @@ def test_batch_metrics_equal_a_direct_computation_from_the_single_history(paper_
                                        err_msg=f'{name}, seed {seed}')
     assert results['completed'].all()
 
-    # the README's figures for seed 0 on z: 44 % of the ticks in the band, |s^3| <= 4.5 delta_d
+
+def test_the_readme_seed_0_band_figures_of_the_100_hz_inner_loop(tmp_path):
+    # the README's Analysis figures for seed 0 on z, flown at the former 100 Hz attitude rate:
+    # 44 % of the ticks in the band (15 of 34), |s^3| <= 4.5 delta_d
+    text = PAPER_MISSION.read_text()
+    assert 'attitude_rate: 500.0' in text
+    config = tmp_path / 'paper_mission_100hz.yaml'
+    config.write_text(text.replace('attitude_rate: 500.0', 'attitude_rate: 100.0'))
+    batch, _ = fly_batch(MissionConfig.from_file(config), [0], MAX_DURATION)
+    results = batch.results()
     assert results['band_fraction'][0, 2] == 15 / 34
     assert 4.5 < results['band_ratio_max'][0, 2] < 4.6
 

@@ -27,8 +27,11 @@ from rclpy.qos import (
     DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy)
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
-STREAM_HISTORY = 100
-"""Messages a publisher keeps for TRANSIENT_LOCAL late joiners: 1 s of the 100 Hz state."""
+STREAM_HISTORY = 500
+"""Messages a publisher keeps: 1 s of the 500 Hz state. For TRANSIENT_LOCAL late joiners, and
+the slack a RELIABLE subscriber that falls behind (the recorder on a busy machine) has before
+KEEP_LAST overwrites what it has not acknowledged yet (at 100 messages, 0.2 s at 500 Hz, a
+loaded run lost states from the bag)."""
 
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_HISTORY,
                         reliability=ReliabilityPolicy.RELIABLE,

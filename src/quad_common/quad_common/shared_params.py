@@ -8,7 +8,7 @@ SAMPLING_TIME = ParamSpec(
     'sampling_time', 0.1, 's', 'guidance sampling time T (eqs. 6-10); ticks are its multiples',
     'Table 2', minimum=0.0, exclusive_minimum=True, maximum=10.0)
 ATTITUDE_RATE = ParamSpec(
-    'attitude_rate', 100.0, 'Hz',
+    'attitude_rate', 500.0, 'Hz',
     'attitude PD and published-state rate, a whole number of physics steps',
     'ours, scripts/inner_loop_study.py (README: the inner loop)',
     minimum=1.0, maximum=1.0e5)

@@ -134,20 +134,15 @@ def rate_loop_pole(rate: float) -> float:
     return 1.0 - PAPER.kd / rate / J_XX
 
 
-STUDY_RATE = 500.0
-"""Hz, the attitude rate the inner-loop study's rule picks (README, "The inner loop"); the
-config keeps 100 Hz until the graph keeps that rate in real time."""
-
-
-def test_the_sampled_pd_at_the_study_rate_does_not_chatter_after_a_setpoint_step():
-    rate = STUDY_RATE
+def test_the_sampled_pd_at_the_default_rate_does_not_chatter_after_a_setpoint_step():
+    rate = PAPER.attitude_rate
     # near continuous time (1, 2 and 10 kHz) the PD with the motor lag changes sign 3 times
     assert significant_sign_changes(sampled_step_torques(rate)) <= 4   # "a few": one more
     assert 0.0 < rate_loop_pole(rate) < 1.0   # no alternating overshoot of the rate loop
 
 
 def test_at_100_hz_the_sampled_pd_chatters():
-    # the 100 Hz of the config today: K_d h / J = 2 * 0.01 / 0.0171 = 1.17 > 1, the rate loop's
+    # regression of the old default: K_d h / J = 2 * 0.01 / 0.0171 = 1.17 > 1, the rate loop's
     # pole is -0.17 (it overshoots every step); with the motor lag the step response rings
     # at about 15 Hz for half a second
     assert rate_loop_pole(100.0) == pytest.approx(1.0 - 0.02 / 0.0171, rel=1e-12)
