@@ -137,13 +137,26 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
     fi
 }
 
-# leader_status <pid>: waits for a node's group leader; its exit status in $status. `ros2 run`
-# exits with 256 - N when its node died of signal N (it returns the child's return code -N):
-# given as the shell's 128 + N, as without the ros2 CLI.
+# leader_status <pid>: waits for a node's group leader (gone already); its exit status in
+# $status. `ros2 run` exits with 256 - N when its node died of signal N (it returns the child's
+# return code -N): given as the shell's 128 + N, as without the ros2 CLI. bash's `wait` for a
+# child that is gone can block until another child exits (seen with bash 5.2.15, 4 times in
+# about 60 restart tests on a loaded machine: the script sat in wait4 while the lockstep graph
+# stood still): a `sleep 2` beside it and a SIGCHLD trap end such a wait (a trapped signal
+# ends `wait` with 128 + its number), and the status is then "unknown".
 leader_status() {
+    local sleeper fired=''
     status=0
+    sleep 2 &
+    sleeper=$!
+    trap 'fired=1' CHLD
     wait "$1" 2>/dev/null || status=$?
-    if [ -n "$via_ros2" ] && [ "$status" -gt 192 ]; then
+    trap - CHLD
+    disown "$sleeper" 2>/dev/null   # no job notice for it
+    kill "$sleeper" 2>/dev/null
+    if [ -n "$fired" ] && [ "$status" -eq $((128 + 17)) ]; then
+        status=unknown
+    elif [ -n "$via_ros2" ] && [ "$status" -gt 192 ]; then
         status=$((128 + 256 - status))
     fi
 }
@@ -234,6 +247,10 @@ if kill -0 -- "$sim_pid" 2>/dev/null; then
 else
     leader_status "$sim_pid"
     sim_status=$status
+    if [ "$sim_status" = unknown ]; then
+        echo "$prog: quad_sim_node exited, its status unknown (see $out/logs/quad_sim_node.log)" >&2
+        sim_status=1
+    fi
     unset "pids[quad_sim_node]"
 fi
 ended=$(date +%s.%N)

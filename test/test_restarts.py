@@ -69,10 +69,12 @@ def kill_node(mission: LoggedProcess, node: str) -> None:
 
 
 def restart_command(mission: LoggedProcess, node: str) -> str:
-    """The command the script printed for starting ``node`` again."""
-    assert mission.wait_for_line(f'{node} exited (status 137', 20), logs(mission)
+    """The command the script printed for starting ``node`` again (after its exit status:
+    137, SIGKILL, or 'unknown' where bash's wait lost it, run_mission.sh's leader_status)."""
+    assert mission.wait_for_line(f'{node} exited (status ', 20), logs(mission)
     lines = mission.lines
-    at = next(i for i, line in enumerate(lines) if f'{node} exited (status 137' in line)
+    at = next(i for i, line in enumerate(lines) if f'{node} exited (status ' in line)
+    assert re.search(rf'{node} exited \(status (137|unknown),', lines[at]), lines[at]
     deadline = time.monotonic() + 5
     while len(mission.lines) <= at + 1 and time.monotonic() < deadline:
         time.sleep(0.05)

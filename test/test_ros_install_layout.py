@@ -235,8 +235,11 @@ def test_killed_node_is_gone_and_its_restart_completes_the_mission(ros_install):
         # What the pid named is gone, and no copy of the node runs on (an orphan).
         assert wait_for(lambda: not node_processes(ws, node), 10), \
             f'{node} still runs after SIGKILL to pid {pid}: {node_processes(ws, node)}'
-        assert mission.wait_for_line(f'{node} exited (status 137', 20), logs(mission)
+        assert mission.wait_for_line(f'{node} exited (status ', 20), logs(mission)
         at = next(i for i, line in enumerate(mission.lines) if f'{node} exited' in line)
+        # 137: SIGKILL; 'unknown' where bash's wait lost it (run_mission.sh's leader_status)
+        assert re.search(rf'{node} exited \(status (137|unknown),', mission.lines[at]), \
+            mission.lines[at]
         assert wait_for(lambda: len(mission.lines) > at + 1, 5), logs(mission)
         command = mission.lines[at + 1].strip()
         assert ' ros2 run waypoint_manager waypoint_manager_node ' in command, command
