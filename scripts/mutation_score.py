@@ -25,8 +25,8 @@ a mutant of it, so leaving those out changes no outcome, only the time.
   test_quadrotor_dynamics (quad_sim); rotor_allocation: those and test_rotor_allocation;
   wind: all of quad_sim/test (plant_params imports wind, so every quad_sim test does).
 - waypoint_sequence: all of waypoint_manager/test.
-- path_metrics, metrics: test_path_metrics; control_metrics: test_control_metrics and
-  test_path_metrics (mission_analysis). The other mission_analysis files that import them,
+- path_metrics, metrics: test_metrics, test_path_metrics; control_metrics: those and
+  test_control_metrics (mission_analysis). The other mission_analysis files that import them,
   test_analyze_cli (the CLI's files and messages) and test_figures_any_mission (figures
   render at their size, 1 min), assert no metric value.
 
@@ -66,7 +66,8 @@ _SIM = 'quad_sim/test/'
 _PLANT_TESTS = tuple(_SIM + f for f in (
     'test_batch_plant.py', 'test_ground_contact.py', 'test_plant_switches.py',
     'test_quadrotor_dynamics.py'))
-_PATH_TESTS = ('mission_analysis/test/test_path_metrics.py',)
+_PATH_TESTS = tuple('mission_analysis/test/' + f for f in (
+    'test_metrics.py', 'test_path_metrics.py'))
 MODULES = {
     'sliding_mode': ('smc_guidance/smc_guidance/sliding_mode.py', _GUIDANCE_TESTS),
     'guidance_law': ('smc_guidance/smc_guidance/guidance_law.py', _GUIDANCE_TESTS),

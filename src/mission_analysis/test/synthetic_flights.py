@@ -46,12 +46,13 @@ def sequence_active(tick_positions: np.ndarray, mission: Mission) -> np.ndarray:
 
 
 def make_record(mission: Mission, positions: np.ndarray, velocity: np.ndarray | None = None,
-                **overrides) -> FlightRecord:
-    """A record of the given state positions (n, 3), n a multiple of 10 plus 1; everything
-    else at rest values (identity attitude, hover thrust, u = 0, s = 0) unless overridden."""
+                start_ns: int = 0, **overrides) -> FlightRecord:
+    """A record of the given state positions (n, 3), n a multiple of 10 plus 1, the first
+    state at ``start_ns`` (a multiple of T); everything else at rest values (identity
+    attitude, hover thrust, u = 0, s = 0) unless overridden."""
     positions = np.asarray(positions, dtype=float)
     n = len(positions)
-    t = np.arange(n, dtype=np.int64) * STATE_NS
+    t = start_ns + np.arange(n, dtype=np.int64) * STATE_NS
     if velocity is None:
         velocity = np.gradient(positions, 0.01, axis=0) if n > 1 else np.zeros((n, 3))
     tick_t = t[t % TICK_NS == 0]
@@ -79,3 +80,12 @@ def polyline_path(points, seconds_per_leg: float) -> np.ndarray:
     legs = [points[i] + np.linspace(0.0, 1.0, steps, endpoint=False)[:, None]
             * (points[i + 1] - points[i]) for i in range(len(points) - 1)]
     return np.vstack(legs + [points[-1:]])
+
+
+def tick_held_record(mission: Mission, tick_positions, tick_speeds, **overrides) -> FlightRecord:
+    """States every 10 ms, each tick's position and speed (along x) held until the next tick,
+    the last tick's state the last state."""
+    positions = np.repeat(np.asarray(tick_positions, dtype=float), 10, axis=0)[:-9]
+    speeds = np.repeat(np.asarray(tick_speeds, dtype=float), 10)[:-9]
+    velocity = np.column_stack([speeds, np.zeros(len(speeds)), np.zeros(len(speeds))])
+    return make_record(mission, positions, velocity, **overrides)

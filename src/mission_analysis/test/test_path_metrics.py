@@ -8,7 +8,7 @@ import pytest
 
 from mission_analysis import path_metrics as pm
 from mission_analysis.metrics import compute_metrics, timing
-from synthetic_flights import make_mission, make_record, polyline_path
+from synthetic_flights import make_mission, make_record, polyline_path, tick_held_record
 
 
 def test_straight_path_along_the_segment_has_zero_cross_track_error():
@@ -155,3 +155,93 @@ def test_segments_and_waypoints_are_numbered_from_1():
 def test_final_hover_error_is_to_the_last_of_two_waypoints():
     # overshoot_flight ends at [2, 2.1, 0]: 0.1 m from w2 = [2, 2, 0] (2.1 m from w1)
     assert pm.final_hover_error(overshoot_flight()) == pytest.approx(0.1, rel=1e-12)
+
+
+def test_last_waypoint_is_detected_only_once_it_is_active():
+    # Out and back from w2 = the start: w1 = [0, 0, 2], w2 = [0, 0, 0], 1 m/s. The first tick
+    # lies inside w2's sphere while w1 is active: no detection of w2. z = 1.5 m (0.5 m from
+    # w1) at 1.5 s detects w1; on the way down z = 0.5 m at 3.5 s detects w2 (both exact in
+    # binary: 0.75 * 2 and 2 - 0.75 * 2).
+    mission = make_mission([[0.0, 0.0, 2.0], [0.0, 0.0, 0.0]])
+    record = make_record(mission, polyline_path([[0, 0, 0], [0, 0, 2], [0, 0, 0]], 2.0))
+    assert [record.tick_t_ns[t] for t in pm.detection_ticks(record)] == [
+        1_500_000_000, 3_500_000_000]
+
+
+def settle_flight(odd_tick: list[float], odd_speed: float):
+    """w1 = [0, 0, 1], w2 = [0, 0, 2] (lambda 0.5 m, settle below 0.1 m/s for 1 s: more than
+    ceil(1.0 / 0.1) = 10 ticks). Tick 0 at the start, tick 1 at z = 0.5 m (on w1's sphere:
+    detects w1), tick 2 at z = 2.5 m (on w2's sphere, 1.5 m from w1: detects w2), then on w2's
+    sphere at 0.05 m/s up to tick 20, except tick 7 at ``odd_tick`` with ``odd_speed``."""
+    mission = make_mission([[0.0, 0.0, 1.0], [0.0, 0.0, 2.0]])
+    positions = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]] + [[0.0, 0.0, 2.5]] * 19
+    speeds = [0.0, 1.0] + [0.05] * 19
+    positions[7], speeds[7] = odd_tick, odd_speed
+    record = tick_held_record(mission, positions, speeds)
+    assert pm.detection_ticks(record) == [1, 2]
+    return record
+
+
+@pytest.mark.parametrize('odd_tick, odd_speed, complete', [
+    # settled from the detection tick 2 (count 1) on: the count exceeds 10 at tick 12, the
+    # sphere's surface counting as inside (closed ball, as eq. 19)
+    ([0.0, 0.0, 2.5], 0.05, 12),
+    # tick 7 exactly at settle_speed is not below it: reset, 11 more ticks from tick 8 -> 18
+    ([0.0, 0.0, 2.5], 0.1, 18),
+    # tick 7 slow but 0.6 m from w2, outside its sphere: reset -> 18
+    ([0.0, 0.0, 2.6], 0.05, 18),
+])
+def test_settle_rule_counts_from_the_detection_tick_on_the_sphere(odd_tick, odd_speed, complete):
+    record = settle_flight(odd_tick, odd_speed)
+    assert pm.settle_completion_tick(record, 2) == complete
+
+
+def test_states_before_the_first_tick_fly_segment_0():
+    # States every 10 ms from 0 to 0.4 s, ticks at 50, 150, 250, 350 ms with the active index
+    # after judging 0, 1, 1, 2: the 5 states before 50 ms on segment 0 (w_0 -> w_1); each
+    # later state on the index of the latest tick at or before it (10, 10, 10, 6 states).
+    mission = make_mission([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0]])
+    record = make_record(mission, np.zeros((41, 3)),
+                         tick_t_ns=np.array([50, 150, 250, 350]) * 1_000_000,
+                         active_index=np.array([0, 1, 1, 2]))
+    assert pm.segment_of_states(record).tolist() == [0] * 15 + [1] * 20 + [2] * 6
+
+
+def test_overshoot_window_runs_to_the_last_state():
+    # Up through w1 = [0, 0, 1] at 1 m/s to z = 3 m, the last state (3 s): detected at z = 0.5 m
+    # (0.5 s), the furthest point past w1 is the last state, 3 - 1 = 2 m.
+    mission = make_mission([[0.0, 0.0, 1.0]])
+    positions = np.column_stack([np.zeros(301), np.zeros(301), np.arange(301) / 100.0])
+    record = make_record(mission, positions)
+    result = pm.overshoot(record, pm.detection_ticks(record))
+    assert result == [{'waypoint': 1, 'overshoot_m': 2.0, 'window_s': [0.5, 3.0]}]
+
+
+def test_overshoot_window_starts_at_the_detection_state():
+    # w1 = [1, 0, 0] from the start [0, 0, 0] (unit vector +x). Tick 0 at [2, 0.8, 0] (1 m past
+    # w1 but 1.28 m away: outside its sphere), tick 1 at [1.25, 0, 0] (inside: detection), then
+    # at w1. Only the detection state is past w1 within the window: 1.25 - 1 = 0.25 m; the
+    # state before the detection does not count.
+    mission = make_mission([[1.0, 0.0, 0.0]])
+    record = tick_held_record(mission, [[2.0, 0.8, 0.0], [1.25, 0.0, 0.0], [1.0, 0.0, 0.0],
+                                        [1.0, 0.0, 0.0]], [0.0] * 4)
+    ticks = pm.detection_ticks(record)
+    assert ticks == [1]
+    assert pm.overshoot(record, ticks) == [
+        {'waypoint': 1, 'overshoot_m': 0.25, 'window_s': [0.1, 0.3]}]
+
+
+def test_overshoot_of_a_mission_of_300_waypoints():
+    # w_j = [j, 0, 0], j = 1..300, each tick at the active waypoint (detected on that tick),
+    # then 0.5 m past w300 along +x for the last 10 states: every w_j < w300 has no overshoot
+    # (its window holds only states at w_j), w300 0.5 m (300.5 - 300, exact).
+    mission = make_mission([[j, 0.0, 0.0] for j in range(1, 301)])
+    positions = np.repeat(mission.waypoints, 10, axis=0)
+    positions = np.vstack([positions, [[300.5, 0.0, 0.0]]])
+    positions[-10:] = [300.5, 0.0, 0.0]
+    record = make_record(mission, positions, np.zeros((3001, 3)))
+    ticks = pm.detection_ticks(record)
+    assert ticks == list(range(300))
+    result = pm.overshoot(record, ticks)
+    assert [o['overshoot_m'] for o in result] == [0.0] * 299 + [0.5]
+    assert result[-1]['window_s'] == [29.9, 30.0]
