@@ -144,3 +144,139 @@ def test_chattering_of_a_known_alternating_command():
                                 'within_phases_per_second_m_s3': 20.0}
     assert result['u']['y']['total_m_s2'] == 0.0 and result['u']['z']['per_second_m_s3'] == 0.0
     assert result['u_applied']['x']['total_m_s2'] == 0.0
+
+
+def test_sliding_band_over_the_flight_and_per_reaching_phase():
+    # 6 ticks, w1 active on ticks 0-2 (segment 1), w2 on 3-5 (segment 2); delta_d = DELTA.
+    # x: s_bar = 0 on ticks 1, 2, 4, 5 with |s| = 0.01, 0.03, 0.02, 0: 3 of 4 inside (0.02 on
+    # the band counts), largest 0.03 / 0.02; y: |s| = 0.03 on tick 1 and 0.01 on tick 5;
+    # z: |s| = 0.04 on tick 3.
+    mission = make_mission([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]], delta_d=DELTA)
+    s_bar = np.zeros((6, 3))
+    s_bar[[0, 3], 0] = [1.0, 0.5]
+    s = np.array([[1.0, 0.0, 0.0], [0.01, 0.03, 0.0], [-0.03, 0.0, 0.0], [0.5, 0.0, 0.04],
+                  [0.02, 0.0, 0.0], [0.0, -0.01, 0.0]])
+    record = make_record(mission, np.zeros((51, 3)), active_index=np.array([0, 0, 0, 1, 1, 1]),
+                         sliding_surface=s, reaching_reference=s_bar)
+    result = cm.sliding_band(record)
+
+    def counts(ticks, inside, ratio):
+        return {'ticks': ticks, 'inside': inside, 'outside': ticks - inside,
+                'fraction_inside': pytest.approx(inside / ticks), 'max_ratio': pytest.approx(ratio)}
+
+    assert {a: result[a] for a in 'xyz'} == {
+        'x': counts(4, 3, 1.5), 'y': counts(6, 5, 1.5), 'z': counts(6, 5, 4.0)}
+    assert result['phases'] == [
+        {'segment': 1, 'x': counts(2, 1, 1.5), 'y': counts(3, 2, 1.5), 'z': counts(3, 3, 0.0)},
+        {'segment': 2, 'x': counts(2, 2, 1.0), 'y': counts(3, 3, 0.5), 'z': counts(3, 2, 4.0)}]
+
+
+def test_band_of_an_axis_without_disturbance_width_has_no_ratio():
+    # delta_d^y = 0 (F_min = F_max on y): only s^y = 0 is inside, and no ratio
+    s = np.array([[0.0, 0.0, 0.0], [0.01, 0.001, 0.0]])
+    result = cm.band_counts(s, np.zeros((2, 3)), np.array([0.02, 0.0, 0.01]))
+    assert result['y'] == {'ticks': 2, 'inside': 1, 'outside': 1, 'fraction_inside': 0.5,
+                           'max_ratio': None}
+    assert result['x']['max_ratio'] == pytest.approx(0.5)
+
+
+def test_condition_22_per_segment_reports_each_phase():
+    # delta_d = [0.25, 0, 0.125] m, tau = [3, 60, 3], ticks from k = 100 (10 s), w1 active on
+    # ticks 0-1, w2 on 2-3. Phase 1: s_0 = [0, 0, -1]: bound |s_0| / (2 delta_d) = [0, none,
+    # 4]: x, y not applicable (s_0 = 0), z 3 < 4 satisfied. Phase 2: s_0 = [-1, 0.5, 0]:
+    # [2, none, 0]: x 3 < 2 violated, y satisfied (delta_d = 0), z not applicable.
+    mission = make_mission([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]],
+                           delta_d=np.array([0.25, 0.0, 0.125]),
+                           convergence_steps=np.array([3, 60, 3]))
+    s = np.zeros((4, 3))
+    s[0], s[2] = [0.0, 0.0, -1.0], [-1.0, 0.5, 0.0]
+    record = make_record(mission, np.zeros((31, 3)), start_ns=10_000_000_000,
+                         active_index=np.array([0, 0, 1, 1]), sliding_surface=s,
+                         active_waypoint=mission.waypoints[[0, 0, 1, 1]])
+    assert cm.condition_22_per_segment(record) == [
+        {'segment': 1, 'waypoint_m': [0.0, 0.0, 1.0], 'k_start': 100, 's_0_m': [0.0, 0.0, -1.0],
+         'tau': [3, 60, 3], 'bound_samples': [0.0, None, 4.0],
+         'verdict': ['not applicable', 'not applicable', 'satisfied']},
+        {'segment': 2, 'waypoint_m': [1.0, 0.0, 1.0], 'k_start': 102, 's_0_m': [-1.0, 0.5, 0.0],
+         'tau': [3, 60, 3], 'bound_samples': [2.0, None, 0.0],
+         'verdict': ['violated', 'satisfied', 'not applicable']}]
+
+
+def test_limits_below_one_are_configured_and_attributed():
+    # a 50 g vehicle: |u| bounds 0.5 and 0.75 m/s^2 on x and y, tilt 0.5 rad (28.6479 deg),
+    # thrust 0.25..0.75 N. Tick 1: u_z = 8 limited to 5.19 m/s^2, F = 0.05 (5.19 + 9.81) =
+    # 0.75 N, vertical: at thrust_max, not at the tilt bound, no u bound on z.
+    mission = make_mission([[0.0, 0.0, 1.0]], mass=0.05,
+                           control_input_limit=np.array([0.5, 0.75, 0.0]), max_tilt=0.5,
+                           thrust_min=0.25, thrust_max=0.75)
+    u = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 8.0]])
+    applied = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 5.19]])
+    result = cm.limit_usage(u, applied, limited_record(mission, u, applied))
+    assert result['configured'] == {'control_input_limit_m_s2': [0.5, 0.75, None],
+                                    'max_tilt_deg': pytest.approx(28.6479, abs=1e-4),  # 4 dp
+                                    'thrust_min_n': 0.25, 'thrust_max_n': 0.75}
+    assert [result[k]['ticks'] for k in ('u_bound', 'tilt', 'thrust', 'any')] == [0, 0, 1, 1]
+
+
+def test_a_lower_thrust_bound_alone_is_attributed():
+    # only thrust_min = 0.25 N on the 50 g vehicle: u_z = -6 raised to 0.25 / 0.05 - 9.81 =
+    # -4.81 m/s^2, |F| = 0.25 N
+    mission = make_mission([[0.0, 0.0, 1.0]], mass=0.05, thrust_min=0.25)
+    u, applied = np.array([[0.0, 0.0, -6.0]]), np.array([[0.0, 0.0, -4.81]])
+    result = cm.limit_usage(u, applied, limited_record(mission, u, applied))
+    assert result['thrust'] == {'ticks': 1, 'fraction': 1.0, 'seconds': pytest.approx(0.1)}
+    assert result['configured']['thrust_max_n'] is None
+
+
+def test_zero_thrust_is_not_at_an_unset_thrust_bound():
+    # thrust_max 20 N only; u_z = -12 clipped to -9.81 m/s^2 by its bound: F = 1 kg (-9.81 +
+    # 9.81) = 0 N, which no configured thrust bound is (thrust_min 0 means none)
+    mission = make_mission([[0.0, 0.0, 1.0]], control_input_limit=np.array([0.0, 0.0, 9.81]),
+                           thrust_max=20.0)
+    u, applied = np.array([[0.0, 0.0, -12.0]]), np.array([[0.0, 0.0, -9.81]])
+    result = cm.limit_usage(u, applied, limited_record(mission, u, applied))
+    assert [result[k]['ticks'] for k in ('u_bound_z', 'thrust', 'any')] == [1, 0, 1]
+
+
+def test_no_limits_configured_are_all_none():
+    # and an empty command history: no tick, no fraction
+    mission = make_mission([[0.0, 0.0, 1.0]])
+    u = np.zeros((0, 3))
+    result = cm.limit_usage(u, u, limited_record(mission, np.zeros((1, 3)), np.zeros((1, 3))))
+    assert result == {'configured': {'control_input_limit_m_s2': [None, None, None],
+                                     'max_tilt_deg': None, 'thrust_min_n': None,
+                                     'thrust_max_n': None},
+                      'any': {'ticks': 0, 'fraction': None, 'seconds': 0.0}}
+
+
+def test_chattering_with_a_switch_and_a_limited_command():
+    # 6 ticks from 10 s (span 0.5 s), w1 active on ticks 0-1, w2 on 2-5. u_x = 0, 1, -1, 0.5,
+    # 0.5, 0: steps 1, 2, 1.5, 0, 0.5 -> 5 m/s^2, 10 m/s^3; without the step 1 -> 2 across the
+    # switch 3 m/s^2, 6 m/s^3. Applied u_x = 0, 0.5, -0.5, 0.5, 0.5, 0: steps 0.5, 1, 1, 0,
+    # 0.5 -> 3 (6 per s), within the phases 2 (4 per s).
+    mission = make_mission([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]])
+    u, applied = np.zeros((6, 3)), np.zeros((6, 3))
+    u[:, 0] = [0.0, 1.0, -1.0, 0.5, 0.5, 0.0]
+    applied[:, 0] = [0.0, 0.5, -0.5, 0.5, 0.5, 0.0]
+    record = make_record(mission, np.zeros((51, 3)), start_ns=10_000_000_000,
+                         active_index=np.array([0, 0, 1, 1, 1, 1]), control_input=u,
+                         applied_control_input=applied)
+    result = cm.chattering(record)
+    assert result['u']['x'] == {'total_m_s2': 5.0, 'per_second_m_s3': 10.0,
+                                'within_phases_m_s2': 3.0, 'within_phases_per_second_m_s3': 6.0}
+    assert result['u_applied']['x'] == {'total_m_s2': 3.0, 'per_second_m_s3': 6.0,
+                                        'within_phases_m_s2': 2.0,
+                                        'within_phases_per_second_m_s3': 4.0}
+
+
+def test_chattering_of_one_and_two_ticks():
+    # two ticks 0.1 s apart: one step of 1 m/s^2, 10 m/s^3; one tick: no span, no rate
+    mission = make_mission([[0.0, 0.0, 1.0]])
+    u = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    two = cm.chattering(make_record(mission, np.zeros((11, 3)), start_ns=10_000_000_000,
+                                    control_input=u))
+    assert two['u']['x']['per_second_m_s3'] == 10.0
+    one = cm.chattering(make_record(mission, np.zeros((1, 3)), start_ns=10_000_000_000,
+                                    control_input=u[:1]))
+    assert one['u']['x'] == {'total_m_s2': 0.0, 'per_second_m_s3': None,
+                             'within_phases_m_s2': 0.0, 'within_phases_per_second_m_s3': None}
