@@ -162,7 +162,8 @@ def test_sliding_band_over_the_flight_and_per_reaching_phase():
 
     def counts(ticks, inside, ratio):
         return {'ticks': ticks, 'inside': inside, 'outside': ticks - inside,
-                'fraction_inside': pytest.approx(inside / ticks), 'max_ratio': pytest.approx(ratio)}
+                'fraction_inside': pytest.approx(inside / ticks),
+                'max_ratio': pytest.approx(ratio)}
 
     assert {a: result[a] for a in 'xyz'} == {
         'x': counts(4, 3, 1.5), 'y': counts(6, 5, 1.5), 'z': counts(6, 5, 4.0)}
