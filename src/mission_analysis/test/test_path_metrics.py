@@ -218,13 +218,16 @@ def test_overshoot_window_runs_to_the_last_state():
 
 
 def test_overshoot_window_starts_at_the_detection_state():
-    # w1 = [1, 0, 0] from the start [0, 0, 0] (unit vector +x). Tick 0 at [2, 0.8, 0] (1 m past
-    # w1 but 1.28 m away: outside its sphere), tick 1 at [1.25, 0, 0] (inside: detection), then
-    # at w1. Only the detection state is past w1 within the window: 1.25 - 1 = 0.25 m; the
-    # state before the detection does not count.
+    # w1 = [1, 0, 0] from the start [0, 0, 0] (unit vector +x). States 0-9 at [2, 0.8, 0] (1 m
+    # past w1 but 1.28 m away: tick 0 outside its sphere), state 10 = tick 1 at [1.25, 0, 0]
+    # (inside: detection), states 11-30 at w1. Only the detection state is past w1 within the
+    # window: 1.25 - 1 = 0.25 m; the states before the detection do not count.
     mission = make_mission([[1.0, 0.0, 0.0]])
-    record = tick_held_record(mission, [[2.0, 0.8, 0.0], [1.25, 0.0, 0.0], [1.0, 0.0, 0.0],
-                                        [1.0, 0.0, 0.0]], [0.0] * 4)
+    positions = np.zeros((31, 3))
+    positions[:10] = [2.0, 0.8, 0.0]
+    positions[10] = [1.25, 0.0, 0.0]
+    positions[11:] = [1.0, 0.0, 0.0]
+    record = make_record(mission, positions, np.zeros((31, 3)))
     ticks = pm.detection_ticks(record)
     assert ticks == [1]
     assert pm.overshoot(record, ticks) == [

@@ -37,6 +37,8 @@ def test_batch_refuses_bad_inputs():
     batch = QuadrotorBatch(CONFIG, 3)
     with pytest.raises(ValueError, match='rotor_speed_commands'):
         batch.advance(np.zeros((2, 4)), np.zeros((3, 3)), CONFIG.attitude_step_ns)
+    with pytest.raises(ValueError, match='rotor_speed_commands'):   # five rotors a row
+        batch.advance(np.zeros((3, 5)), np.zeros((3, 3)), CONFIG.attitude_step_ns)
     with pytest.raises(ValueError, match='wind_forces'):
         batch.advance(np.zeros((3, 4)), np.full((3, 3), np.nan), CONFIG.attitude_step_ns)
     with pytest.raises(ValueError, match='duration_ns'):

@@ -92,6 +92,21 @@ def test_a_2_kg_vehicle_stays_down_under_the_thrust_that_lifts_1_kg(paper_values
     np.testing.assert_array_equal(quad.body_rates, ZERO3)
 
 
+@pytest.mark.parametrize('speed, wind_z, lifts', [
+    # 1.5 kg: m g = 14.715 N. 4 k_f 320^2 = 12.82 N alone stays down, with a 2 N updraft the
+    # net force is 12.82 + 2 - 14.715 = +0.105 N: it lifts off
+    (320.0, 2.0, True),
+    # 4 k_f 350^2 = 15.337 N alone would lift it; a 1 N downdraft leaves 15.337 - 1 - 14.715 =
+    # -0.378 N: it stays down
+    (350.0, -1.0, False),
+])
+def test_the_vertical_wind_counts_in_the_lift_off_force(paper_values, speed, wind_z, lifts):
+    quad = Quadrotor(PlantConfig.from_params({**paper_values, 'mass': 1.5}))
+    quad.advance(np.full(4, speed), np.array([0.0, 0.0, wind_z]), 500 * MS)  # 50 time constants
+    assert quad.on_ground is not lifts
+    assert bool(quad.position[2] > 0.0) is lifts
+
+
 def test_zero_duration_changes_nothing(paper_values):
     quad = Quadrotor(PlantConfig.from_params(paper_values))
     quad.advance(np.full(4, 500.0), ZERO3, 0)
@@ -103,6 +118,8 @@ def test_zero_duration_changes_nothing(paper_values):
     (ZERO4, ZERO3, -MS),
     (ZERO4, ZERO3, 1e6),                # a float, not integer ns
     (np.zeros(3), ZERO3, MS),
+    (np.zeros(5), ZERO3, MS),           # one rotor speed too many
+    (ZERO4, np.zeros(4), MS),           # a wind of four components
     (ZERO4, np.array([0.0, np.nan, 0.0]), MS),
     (np.array([0.0, np.inf, 0.0, 0.0]), ZERO3, MS),
 ])
