@@ -63,3 +63,45 @@ def test_batched_allocation_equals_single_calls_including_clipped_requests():
         np.testing.assert_array_equal(moments[i], single_moments)
     with pytest.raises(ValueError):
         allocation.rotor_speeds(thrust[:3], torque)
+
+
+def test_a_batch_of_one_plant_is_a_batch():
+    assert QuadrotorBatch(CONFIG, 1).size == 1
+
+
+def test_keep_shrinks_the_batch_to_the_rows_in_their_order():
+    # three plants whose rotors were commanded 100, 200 and 300 rad/s for 10 ms: three
+    # different states; keep([2, 0]) leaves the 300 then the 100 one
+    batch = QuadrotorBatch(CONFIG, 3)
+    batch.advance(np.repeat([[100.0], [200.0], [300.0]], 4, axis=1), np.zeros((3, 3)),
+                  CONFIG.attitude_step_ns)
+    before = batch.state
+    batch.keep(np.array([2, 0]))
+    assert batch.size == 2
+    np.testing.assert_array_equal(batch.state, before[[2, 0]])
+    with pytest.raises(ValueError, match='keep: expected at least one plant'):
+        batch.keep(np.array([], dtype=int))
+
+
+def test_batch_commands_are_clipped_to_zero_from_below():
+    # a command of 0 or below leaves motors that are off at exactly 0 rad/s ([0, w_max])
+    batch = QuadrotorBatch(CONFIG, 2)
+    batch.advance(np.array([[0.0] * 4, [-50.0] * 4]), np.zeros((2, 3)), CONFIG.attitude_step_ns)
+    np.testing.assert_array_equal(batch.rotor_speeds, np.zeros((2, 4)))
+
+
+def test_batch_refusals_name_the_expected_shape():
+    batch = QuadrotorBatch(CONFIG, 3)
+    with pytest.raises(ValueError, match=r'finite numbers of shape \(3, 4\)'):
+        batch.advance(np.zeros((2, 4)), np.zeros((3, 3)), CONFIG.attitude_step_ns)
+    with pytest.raises(ValueError, match='rotor_speed_command: expected 4 finite numbers'):
+        Quadrotor(CONFIG).advance(np.zeros(3), np.zeros(3), CONFIG.attitude_step_ns)
+
+
+def test_ideal_attitude_batch_needs_one_thrust_per_plant():
+    config = PlantConfig.from_params({'ideal_attitude': True})
+    batch = QuadrotorBatch(config, 3)
+    level = np.tile([0.0, 0.0, 0.0, 1.0], (3, 1))
+    with pytest.raises(ValueError, match='thrust_command: expected 3 finite numbers'):
+        batch.advance(np.zeros((3, 4)), np.zeros((3, 3)), config.attitude_step_ns,
+                      np.full(2, 9.81), level)

@@ -77,6 +77,16 @@ def test_ideal_attitude_on_the_ground_lifts_only_when_the_thrust_command_exceeds
     assert math.isclose(quad.position[2], 0.5 * 1.0 * 0.1 ** 2, rel_tol=1e-12)
 
 
+def test_ideal_attitude_at_exactly_the_weight_stays_held_on_the_ground():
+    # thrust command m g = 1.5 kg x 9.81 m/s^2: the net vertical force is 0, not upward, so the
+    # ground keeps holding the vehicle and the 0.2 N sideways wind does not slide it
+    level = np.array([0.0, 0.0, 0.0, 1.0])
+    quad = plant(ideal_attitude=True, mass=1.5)
+    quad.advance(np.zeros(4), np.array([0.2, 0.0, 0.0]), 100 * MS, 1.5 * G, level)
+    np.testing.assert_array_equal(quad.position, ZERO3)
+    np.testing.assert_array_equal(quad.velocity, ZERO3)
+
+
 def test_without_ground_contact_the_vehicle_falls_through_z_0():
     quad = plant(ground_contact=False)
     quad.advance(np.zeros(4), ZERO3, 100 * MS)

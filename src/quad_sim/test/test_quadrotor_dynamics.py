@@ -179,3 +179,11 @@ def test_advance_in_free_flight_is_plain_rk4(paper_values):
     np.testing.assert_array_equal(quad.position, state[POSITION])
     np.testing.assert_array_equal(quad.quaternion, state[QUATERNION])
     np.testing.assert_array_equal(quad.rotor_speeds, state[ROTOR_SPEEDS])
+
+
+def test_dynamics_constants_default_to_the_motor_lag_and_the_ground():
+    constants = DynamicsConstants(mass=1.0, gravity=9.81, inertia=(1.0, 1.0, 1.0),
+                                  inverse_inertia=(1.0, 1.0, 1.0),
+                                  inverse_motor_time_constant=100.0,
+                                  allocation_matrix=np.eye(4))
+    assert constants.instant_motors is False and constants.ground_contact is True
