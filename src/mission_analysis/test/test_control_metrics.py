@@ -281,3 +281,23 @@ def test_chattering_of_one_and_two_ticks():
                                     control_input=u[:1]))
     assert one['u']['x'] == {'total_m_s2': 0.0, 'per_second_m_s3': None,
                              'within_phases_m_s2': 0.0, 'within_phases_per_second_m_s3': None}
+
+
+def test_a_negative_reaching_reference_is_not_settled():
+    # s_0 < 0: s_bar = (tau + k_start - k) / tau s_0 is negative until it reaches 0 (eq. 21);
+    # only the tick with s_bar^x = 0 counts on x
+    s_bar = np.array([[-0.5, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    result = cm.band_counts(np.array([[-0.5, 0.0, 0.0], [0.01, 0.0, 0.0]]), s_bar, DELTA)
+    assert result['x'] == {'ticks': 1, 'inside': 1, 'outside': 0, 'fraction_inside': 1.0,
+                           'max_ratio': pytest.approx(0.5)}
+
+
+@pytest.mark.parametrize('excess, at_bound', [(5e-10, True), (2e-9, False)])
+def test_thrust_bound_tolerance_is_relative(excess, at_bound):
+    # thrust_max 20 N, |F| = 1 kg |u_applied + g| = 20 (1 + excess) N: within 1e-9 relative
+    # (2e-8 N) it sits at the bound, beyond it does not (the command changed on x)
+    mission = make_mission([[0.0, 0.0, 1.0]], thrust_max=20.0)
+    applied = np.array([[0.0, 0.0, 20.0 * (1.0 + excess) - 9.81]])
+    u = applied + [1.0, 0.0, 0.0]
+    result = cm.limit_usage(u, applied, limited_record(mission, u, applied))
+    assert result['thrust']['ticks'] == int(at_bound)
