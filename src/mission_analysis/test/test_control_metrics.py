@@ -40,6 +40,8 @@ def test_band_without_settled_ticks_has_no_fraction():
      ['not applicable', 'satisfied', 'violated']),     # 3 / 0.042 = 71.4; 0.5 / 0.042 = 11.9
     ([-3.0, 30.0, 1.0], [60, 60, 60], [0.021, 0.25, 0.0],
      ['satisfied', 'violated', 'satisfied']),           # 30 / 0.5 = 60: not < 60; delta 0
+    ([2.0, 0.0, 0.0], [60, 60, 60], [1.0, 1.0, 1.0],
+     ['violated', 'not applicable', 'not applicable']),  # 2 / 2 = 1: 60 not < 1
 ])
 def test_condition_22_verdicts(s_0, tau, delta, expected):
     assert cm.condition_22(np.array(s_0), np.array(tau), np.array(delta)) == expected
@@ -219,14 +221,21 @@ def test_limits_below_one_are_configured_and_attributed():
     assert [result[k]['ticks'] for k in ('u_bound', 'tilt', 'thrust', 'any')] == [0, 0, 1, 1]
 
 
-def test_a_lower_thrust_bound_alone_is_attributed():
+@pytest.mark.parametrize('bounds, u_z, applied_z', [
     # only thrust_min = 0.25 N on the 50 g vehicle: u_z = -6 raised to 0.25 / 0.05 - 9.81 =
     # -4.81 m/s^2, |F| = 0.25 N
-    mission = make_mission([[0.0, 0.0, 1.0]], mass=0.05, thrust_min=0.25)
-    u, applied = np.array([[0.0, 0.0, -6.0]]), np.array([[0.0, 0.0, -4.81]])
+    ({'thrust_min': 0.25}, -6.0, -4.81),
+    # only thrust_max = 0.75 N: u_z = 8 lowered to 0.75 / 0.05 - 9.81 = 5.19 m/s^2
+    ({'thrust_max': 0.75}, 8.0, 5.19),
+])
+def test_a_single_thrust_bound_below_one_newton_is_attributed(bounds, u_z, applied_z):
+    mission = make_mission([[0.0, 0.0, 1.0]], mass=0.05, **bounds)
+    u, applied = np.array([[0.0, 0.0, u_z]]), np.array([[0.0, 0.0, applied_z]])
     result = cm.limit_usage(u, applied, limited_record(mission, u, applied))
     assert result['thrust'] == {'ticks': 1, 'fraction': 1.0, 'seconds': pytest.approx(0.1)}
-    assert result['configured']['thrust_max_n'] is None
+    configured = result['configured']
+    assert [configured['thrust_min_n'], configured['thrust_max_n']] == [
+        bounds.get('thrust_min'), bounds.get('thrust_max')]
 
 
 def test_zero_thrust_is_not_at_an_unset_thrust_bound():
@@ -270,8 +279,8 @@ def test_chattering_with_a_switch_and_a_limited_command():
                                         'within_phases_per_second_m_s3': 4.0}
 
 
-def test_chattering_of_one_and_two_ticks():
-    # two ticks 0.1 s apart: one step of 1 m/s^2, 10 m/s^3; one tick: no span, no rate
+def test_chattering_of_no_one_and_two_ticks():
+    # two ticks 0.1 s apart: one step of 1 m/s^2, 10 m/s^3; one tick or none: no span, no rate
     mission = make_mission([[0.0, 0.0, 1.0]])
     u = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     two = cm.chattering(make_record(mission, np.zeros((11, 3)), start_ns=10_000_000_000,
@@ -301,3 +310,7 @@ def test_thrust_bound_tolerance_is_relative(excess, at_bound):
     u = applied + [1.0, 0.0, 0.0]
     result = cm.limit_usage(u, applied, limited_record(mission, u, applied))
     assert result['thrust']['ticks'] == int(at_bound)
+    none = cm.chattering(make_record(mission, np.zeros((1, 3)), tick_t_ns=np.zeros(0, np.int64),
+                                     active_index=np.zeros(0, int), control_input=u[:0],
+                                     applied_control_input=u[:0]))
+    assert none['u']['x'] == one['u']['x']
