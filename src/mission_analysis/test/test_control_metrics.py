@@ -290,6 +290,10 @@ def test_chattering_of_no_one_and_two_ticks():
                                     control_input=u[:1]))
     assert one['u']['x'] == {'total_m_s2': 0.0, 'per_second_m_s3': None,
                              'within_phases_m_s2': 0.0, 'within_phases_per_second_m_s3': None}
+    none = cm.chattering(make_record(mission, np.zeros((1, 3)), tick_t_ns=np.zeros(0, np.int64),
+                                     active_index=np.zeros(0, int), control_input=u[:0],
+                                     applied_control_input=u[:0]))
+    assert none['u']['x'] == one['u']['x']
 
 
 def test_a_negative_reaching_reference_is_not_settled():
@@ -310,7 +314,3 @@ def test_thrust_bound_tolerance_is_relative(excess, at_bound):
     u = applied + [1.0, 0.0, 0.0]
     result = cm.limit_usage(u, applied, limited_record(mission, u, applied))
     assert result['thrust']['ticks'] == int(at_bound)
-    none = cm.chattering(make_record(mission, np.zeros((1, 3)), tick_t_ns=np.zeros(0, np.int64),
-                                     active_index=np.zeros(0, int), control_input=u[:0],
-                                     applied_control_input=u[:0]))
-    assert none['u']['x'] == one['u']['x']
