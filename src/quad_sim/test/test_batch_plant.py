@@ -67,6 +67,9 @@ def test_batched_allocation_equals_single_calls_including_clipped_requests():
 
 def test_a_batch_of_one_plant_is_a_batch():
     assert QuadrotorBatch(CONFIG, 1).size == 1
+    for n in (True, 2.5):                # a bool or a float is not a number of plants
+        with pytest.raises(ValueError, match='n: expected a positive number of plants'):
+            QuadrotorBatch(CONFIG, n)
 
 
 def test_keep_shrinks_the_batch_to_the_rows_in_their_order():
@@ -79,6 +82,7 @@ def test_keep_shrinks_the_batch_to_the_rows_in_their_order():
     batch.keep(np.array([2, 0]))
     assert batch.size == 2
     np.testing.assert_array_equal(batch.state, before[[2, 0]])
+    np.testing.assert_array_equal(batch.quaternions, before[[2, 0], 6:10])
     with pytest.raises(ValueError, match='keep: expected at least one plant'):
         batch.keep(np.array([], dtype=int))
 
@@ -102,6 +106,7 @@ def test_ideal_attitude_batch_needs_one_thrust_per_plant():
     config = PlantConfig.from_params({'ideal_attitude': True})
     batch = QuadrotorBatch(config, 3)
     level = np.tile([0.0, 0.0, 0.0, 1.0], (3, 1))
-    with pytest.raises(ValueError, match='thrust_command: expected 3 finite numbers'):
-        batch.advance(np.zeros((3, 4)), np.zeros((3, 3)), config.attitude_step_ns,
-                      np.full(2, 9.81), level)
+    for count in (2, 4):
+        with pytest.raises(ValueError, match='thrust_command: expected 3 finite numbers'):
+            batch.advance(np.zeros((3, 4)), np.zeros((3, 3)), config.attitude_step_ns,
+                          np.full(count, 9.81), level)

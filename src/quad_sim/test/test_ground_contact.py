@@ -7,7 +7,7 @@ import pytest
 
 from quad_common.rotations import yaw_quaternion
 from quad_sim.plant_params import PlantConfig
-from quad_sim.quadrotor import Quadrotor
+from quad_sim.quadrotor import QUATERNION, DynamicsConstants, Quadrotor, initial_state, lifts_off
 
 MS = 1_000_000  # ns
 ZERO3, ZERO4 = np.zeros(3), np.zeros(4)
@@ -105,6 +105,28 @@ def test_the_vertical_wind_counts_in_the_lift_off_force(paper_values, speed, win
     quad.advance(np.full(4, speed), np.array([0.0, 0.0, wind_z]), 500 * MS)  # 50 time constants
     assert quad.on_ground is not lifts
     assert bool(quad.position[2] > 0.0) is lifts
+
+
+@pytest.mark.parametrize('thrust, lifts', [
+    (20.0, False),    # 20 N x cos 60 deg = 10 N < m g = 14.715 N
+    (40.0, True),     # 40 N x cos 60 deg = 20 N > 14.715 N
+])
+def test_a_tilted_vehicle_on_the_ground_lifts_off_on_its_vertical_thrust(paper_values, thrust,
+                                                                         lifts):
+    # resting rolled by 60 deg (it landed so: the ground does not tip it), 1.5 kg: only
+    # T R_zz = T cos 60 deg counts against the weight
+    heavier = PlantConfig.from_params({**paper_values, 'mass': 1.5})
+    constants = DynamicsConstants.from_config(heavier)
+    state = initial_state(PlantConfig.from_params(paper_values))
+    state[QUATERNION] = [math.sin(math.pi / 6), 0.0, 0.0, math.cos(math.pi / 6)]
+    assert bool(lifts_off(state, ZERO3, constants, thrust)) is lifts
+
+
+def test_a_negative_command_leaves_the_motors_off(paper_values):
+    # clipped to [0, w_max]: -50 rad/s is 0, the rotors stay at exactly 0
+    quad = Quadrotor(PlantConfig.from_params(paper_values))
+    quad.advance(np.full(4, -50.0), ZERO3, 10 * MS)
+    np.testing.assert_array_equal(quad.rotor_speeds, ZERO4)
 
 
 def test_zero_duration_changes_nothing(paper_values):

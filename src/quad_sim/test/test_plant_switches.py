@@ -64,8 +64,13 @@ def test_ideal_attitude_needs_the_setpoint():
     quad = plant(ideal_attitude=True, **ALOFT)
     with pytest.raises(ValueError, match='required by an ideal_attitude plant'):
         quad.advance(np.zeros(4), ZERO3, 10 * MS)
-    with pytest.raises(ValueError, match='thrust_command'):
-        quad.advance(np.zeros(4), ZERO3, 10 * MS, math.nan, np.array([0.0, 0.0, 0.0, 1.0]))
+    level = np.array([0.0, 0.0, 0.0, 1.0])
+    for thrust, attitude in ((9.81, None), (None, level)):       # one of the two missing
+        with pytest.raises(ValueError, match='required by an ideal_attitude plant'):
+            quad.advance(np.zeros(4), ZERO3, 10 * MS, thrust, attitude)
+    for thrust in (math.nan, np.array([9.81])):        # not finite; an array, not a number
+        with pytest.raises(ValueError, match='thrust_command: expected a finite number'):
+            quad.advance(np.zeros(4), ZERO3, 10 * MS, thrust, level)
 
 
 def test_ideal_attitude_on_the_ground_lifts_only_when_the_thrust_command_exceeds_the_weight():

@@ -187,3 +187,12 @@ def test_dynamics_constants_default_to_the_motor_lag_and_the_ground():
                                   inverse_motor_time_constant=100.0,
                                   allocation_matrix=np.eye(4))
     assert constants.instant_motors is False and constants.ground_contact is True
+
+
+def test_dynamics_constants_are_frozen_and_equal_only_to_themselves(paper_values):
+    # an array field has no single truth value: equality is identity, and it hashes
+    config = PlantConfig.from_params(paper_values)
+    constants = DynamicsConstants.from_config(config)
+    assert constants != DynamicsConstants.from_config(config) and {constants: 1}[constants] == 1
+    with pytest.raises(AttributeError):
+        constants.mass = 2.0
