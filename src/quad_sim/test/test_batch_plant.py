@@ -82,7 +82,10 @@ def test_keep_shrinks_the_batch_to_the_rows_in_their_order():
     batch.keep(np.array([2, 0]))
     assert batch.size == 2
     np.testing.assert_array_equal(batch.state, before[[2, 0]])
-    np.testing.assert_array_equal(batch.quaternions, before[[2, 0], 6:10])
+    for value, columns in ((batch.positions, slice(0, 3)), (batch.velocities, slice(3, 6)),
+                           (batch.quaternions, slice(6, 10)), (batch.body_rates, slice(10, 13)),
+                           (batch.rotor_speeds, slice(13, 17))):   # the module's slices
+        np.testing.assert_array_equal(value, before[[2, 0], columns])
     with pytest.raises(ValueError, match='keep: expected at least one plant'):
         batch.keep(np.array([], dtype=int))
 
