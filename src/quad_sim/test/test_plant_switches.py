@@ -98,6 +98,7 @@ def test_without_ground_contact_the_vehicle_falls_through_z_0():
     # free fall from rest: z = -g t^2 / 2 = -0.04905 m, v_z = -g t = -0.981 m/s at t = 0.1 s
     assert math.isclose(quad.position[2], -0.5 * G * 0.1 ** 2, rel_tol=1e-12)
     assert math.isclose(quad.velocity[2], -G * 0.1, rel_tol=1e-12)
+    assert not quad.on_ground                       # below z = 0 is not on the ground
     grounded = plant()
     grounded.advance(np.zeros(4), ZERO3, 100 * MS)
     np.testing.assert_array_equal(grounded.position, ZERO3)

@@ -106,13 +106,14 @@ def test_a_2_kg_vehicle_hovers_at_its_weight_and_falls_at_g(paper_values):
     derivative = state_derivative(state, np.full(4, hover), ZERO3, constants)
     # the thrust sums to m g up to a few ulps of 19.62 N, / m: ~1e-15 m/s^2
     np.testing.assert_allclose(derivative, 0.0, atol=1e-12)
-    # 9.81 N of thrust (1 kg's weight) and F_G^d = [0.5, -1, 0] N on 2 kg:
-    # r_ddot = ([0.5, -1, 9.81]) / 2 + [0, 0, -9.81] = [0.25, -0.5, -4.905] m/s^2
+    # 9.81 N of thrust (1 kg's weight) and F_G^d = [0.3, -1, 0] N on 2 kg:
+    # r_ddot = ([0.3, -1, 9.81]) / 2 + [0, 0, -9.81] = [0.15, -0.5, -4.905] m/s^2 (0.3, not
+    # 0.5: 0.5 / 2 = 0.5^2 would not tell / m from ** m)
     half = math.sqrt(9.81 / 1.252e-4)
     state[ROTOR_SPEEDS] = half
-    derivative = state_derivative(state, np.full(4, half), np.array([0.5, -1.0, 0.0]), constants)
+    derivative = state_derivative(state, np.full(4, half), np.array([0.3, -1.0, 0.0]), constants)
     # 1e-12 relative: the four k_f w^2 rounded once each
-    np.testing.assert_allclose(derivative[VELOCITY], [0.25, -0.5, -4.905], rtol=1e-12)
+    np.testing.assert_allclose(derivative[VELOCITY], [0.15, -0.5, -4.905], rtol=1e-12)
     # motors off: free fall at g, whatever the mass (RK4 exact for a quadratic, as above)
     quad = Quadrotor(config)
     quad.advance(ZERO4, ZERO3, 1_000_000_000)
