@@ -64,8 +64,13 @@ def test_ideal_attitude_needs_the_setpoint():
     quad = plant(ideal_attitude=True, **ALOFT)
     with pytest.raises(ValueError, match='required by an ideal_attitude plant'):
         quad.advance(np.zeros(4), ZERO3, 10 * MS)
-    with pytest.raises(ValueError, match='thrust_command'):
-        quad.advance(np.zeros(4), ZERO3, 10 * MS, math.nan, np.array([0.0, 0.0, 0.0, 1.0]))
+    level = np.array([0.0, 0.0, 0.0, 1.0])
+    for thrust, attitude in ((9.81, None), (None, level)):       # one of the two missing
+        with pytest.raises(ValueError, match='required by an ideal_attitude plant'):
+            quad.advance(np.zeros(4), ZERO3, 10 * MS, thrust, attitude)
+    for thrust in (math.nan, np.array([9.81])):        # not finite; an array, not a number
+        with pytest.raises(ValueError, match='thrust_command: expected a finite number'):
+            quad.advance(np.zeros(4), ZERO3, 10 * MS, thrust, level)
 
 
 def test_ideal_attitude_on_the_ground_lifts_only_when_the_thrust_command_exceeds_the_weight():
@@ -77,12 +82,23 @@ def test_ideal_attitude_on_the_ground_lifts_only_when_the_thrust_command_exceeds
     assert math.isclose(quad.position[2], 0.5 * 1.0 * 0.1 ** 2, rel_tol=1e-12)
 
 
+def test_ideal_attitude_at_exactly_the_weight_stays_held_on_the_ground():
+    # thrust command m g = 1.5 kg x 9.81 m/s^2: the net vertical force is 0, not upward, so the
+    # ground keeps holding the vehicle and the 0.2 N sideways wind does not slide it
+    level = np.array([0.0, 0.0, 0.0, 1.0])
+    quad = plant(ideal_attitude=True, mass=1.5)
+    quad.advance(np.zeros(4), np.array([0.2, 0.0, 0.0]), 100 * MS, 1.5 * G, level)
+    np.testing.assert_array_equal(quad.position, ZERO3)
+    np.testing.assert_array_equal(quad.velocity, ZERO3)
+
+
 def test_without_ground_contact_the_vehicle_falls_through_z_0():
     quad = plant(ground_contact=False)
     quad.advance(np.zeros(4), ZERO3, 100 * MS)
     # free fall from rest: z = -g t^2 / 2 = -0.04905 m, v_z = -g t = -0.981 m/s at t = 0.1 s
     assert math.isclose(quad.position[2], -0.5 * G * 0.1 ** 2, rel_tol=1e-12)
     assert math.isclose(quad.velocity[2], -G * 0.1, rel_tol=1e-12)
+    assert not quad.on_ground                       # below z = 0 is not on the ground
     grounded = plant()
     grounded.advance(np.zeros(4), ZERO3, 100 * MS)
     np.testing.assert_array_equal(grounded.position, ZERO3)
