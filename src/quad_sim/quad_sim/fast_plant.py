@@ -159,7 +159,7 @@ def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
                     free[i] = 0.0
                 for i in range(10, 13):
                     free[i] = 0.0
-        if free[2] < 0.0:
+        if free[2] <= 0.0:   # on or below the ground: no downward speed
             free[5] = max(free[5], 0.0)
             free[2] = 0.0
         for i in range(17):

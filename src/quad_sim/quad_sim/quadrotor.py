@@ -193,7 +193,7 @@ def physics_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force:
             kept[..., BODY_RATES] = 0.0
             kept[..., ROTOR_SPEEDS] = free[..., ROTOR_SPEEDS]
             free = np.where(held[..., None], kept, free)
-    below = free[..., _Z] < 0.0
+    below = free[..., _Z] <= 0.0   # on or below the ground: no downward speed
     if below.any():
         free[..., _VZ] = np.where(below, np.maximum(free[..., _VZ], 0.0), free[..., _VZ])
         free[..., _Z] = np.where(below, 0.0, free[..., _Z])

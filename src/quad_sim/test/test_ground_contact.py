@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from quad_common.rotations import yaw_quaternion
+from quad_sim.fast_plant import FastQuadrotor
 from quad_sim.plant_params import PlantConfig
 from quad_sim.quadrotor import QUATERNION, DynamicsConstants, Quadrotor, initial_state, lifts_off
 
@@ -156,3 +157,22 @@ def test_accessors_return_copies(paper_values):
     quad.position[2] = -5.0
     quad.quaternion[3] = 0.0
     assert quad.position[2] == 0.0 and quad.quaternion[3] == 1.0
+
+
+def test_a_step_that_ends_exactly_on_the_ground_leaves_no_downward_speed(paper_values):
+    """Dropped (motors off, level, h = 1 ms) from the z0 that one RK4 step brings exactly to
+    0.0: the z stages' slopes are the velocities 0, -g h/2, -g h/2, -g h, so the step adds
+    (((-g h/2 - g h/2) 2 + 0) - g h) h/6 = -g h^2 / 2, in this float order; z0 is that sum
+    negated. The step that touches down must stop the fall (it kept v_z = -g h = -0.00981 m/s
+    before: the mutation pass found it)."""
+    g, h = 9.81, 1e-3
+    half = 0.0 + 0.5 * h * -g
+    z0 = -(((half + half) * 2.0 + 0.0) + (0.0 + h * -g)) * (h / 6.0)
+    for plant in (Quadrotor, FastQuadrotor):
+        quad = plant(PlantConfig.from_params({**paper_values, 'initial_position': [0, 0, z0]}))
+        if plant is Quadrotor:
+            quad.advance(np.zeros(4), ZERO3, MS)
+        else:
+            quad.advance(0.0, ZERO3, ZERO3, MS)
+        assert quad.position[2] == 0.0, plant      # exactly on the ground after the step
+        assert quad.velocity[2] == 0.0, plant
