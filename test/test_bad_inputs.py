@@ -212,7 +212,7 @@ def test_pd_in_real_time_holds_level_at_hover_thrust_once_setpoints_stop(start_n
         else:
             assert_wrench(wrench, 6.0, held_torque)
     assert_logged(pd, 'no setpoints since t = 0.00 s (timeout 0.5 s): holding a level attitude '
-                      'at hover thrust 9.81 N from t = 0.51 s')
+                      'at hover thrust 9.81 N from t = 0.510 s')
     # The hold lasted from 0.51 s to 1.3 s.
     assert_logged(pd, 'setpoints back at t = 1.30 s: failsafe hold of 0.79 s ended')
 
@@ -254,7 +254,7 @@ def test_pd_in_real_time_warns_of_late_setpoints_and_sums_up_their_latency(start
     first_5, first_6 = (min(k for k, f in thrusts.items() if f == v) for v in (5.0, 6.0))
     assert first_6 >= 15 and all(thrusts[k] == 6.0 for k in thrusts if k >= first_6), thrusts
     late_ms = (first_6 * STEP_NS - TICK_NS) / 1e6        # >= 50 ms: above the 30 ms warning
-    assert_logged(pd, f'setpoints stamped 0.10 s first applied at {first_6 / 100:.2f} s: '
+    assert_logged(pd, f'setpoints stamped 0.10 s first applied at {first_6 / 100:.3f} s: '
                       f'{late_ms:.0f} ms late (warning above 30 ms')
     assert pd.interrupt(REPLY_TIMEOUT_S) == 0, logs(pd)
     latencies_ms = [first_5 * STEP_NS / 1e6, late_ms]

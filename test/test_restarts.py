@@ -19,11 +19,13 @@ import time
 import pytest
 
 from quad_common import topics
+from quad_common.shared_params import ATTITUDE_RATE
 from mcap_bag.bag_reading import read_topics
 from support.processes import LoggedProcess, logs
 
 RUN_TIMEOUT_S = 400.0  # a lockstep mission takes ~10-20 s on 2 cores; generous for CI load
 PAPER_DETECTIONS_S = [6.1, 12.1, 18.1, 24.2, 30.2]   # seed 0, undisturbed (README figures)
+STEP_NS = round(1e9 / ATTITUDE_RATE.default)   # the paper config's attitude step (PD states)
 
 
 @pytest.fixture
@@ -171,7 +173,7 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     assert hold and back and mid, text + logs(restarted)
     pd_last_ns, hold_ns, back_ns, first_ns = (
         round(float(v) * 1e9) for v in (*hold.groups(), back.group(1), mid.group(1)))
-    assert hold_ns == pd_last_ns + 510_000_000   # the first state more than 0.5 s after it
+    assert hold_ns == pd_last_ns + 500_000_000 + STEP_NS   # the first state > 0.5 s after it
     assert pd_last_ns < hold_ns < first_ns <= back_ns, (pd_last_ns, hold_ns, first_ns, back_ns)
     bag = read_topics(out / 'bag', (topics.THRUST_SETPOINT, topics.WRENCH_COMMAND))
     ticks = [r.log_time_ns for r in bag[topics.THRUST_SETPOINT]]
@@ -182,7 +184,7 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     wrench = {r.log_time_ns: r.message.wrench.force.z for r in bag[topics.WRENCH_COMMAND]}
     held = [f for t, f in wrench.items() if hold_ns <= t < first_ns]
     assert held and all(f == 9.81 for f in held), held  # hover_thrust from the hold on
-    assert wrench[hold_ns - 10_000_000] != 9.81          # ... not before: the last setpoint
+    assert wrench[hold_ns - STEP_NS] != 9.81             # ... not before: the last setpoint
     # The summary lists the spans without setpoints (on a busy machine also ticks missed at the
     # start, or while the restarted node's subscriptions match); one is the time it was away.
     listed = re.search(r'/guidance/thrust_setpoint: none from (.+?) s '

@@ -61,26 +61,29 @@ def test_bad_wrenches_are_rejected_and_a_stopped_stream_is_given_up_on(sim):
     assert step(0, wrench(0, 12.0)) is not None, logs(process)          # valid
     after_nan = step(STEP_NS, wrench(STEP_NS, math.nan))                 # the 12 N stands in
     assert after_nan is not None, logs(process)
-    assert process.wait_for_line('rejected /attitude/wrench_command: non-finite values '
-                                 '[nan, 0.0, 0.0, 0.0] stamped 0.010 s: keeping the last valid',
-                                 REPLY_TIMEOUT_S), logs(process)
+    assert process.wait_for_line(f'rejected /attitude/wrench_command: non-finite values '
+                                 f'[nan, 0.0, 0.0, 0.0] stamped {STEP_NS / 1e9:.3f} s: '
+                                 f'keeping the last valid', REPLY_TIMEOUT_S), logs(process)
     state = after_nan.pose.pose
     assert all(math.isfinite(v) for v in (state.position.z, state.orientation.w))
     # Warnings are throttled to one a second per topic: this one is counted, not printed yet.
     assert step(2 * STEP_NS, wrench(2 * STEP_NS, 12.0, frame='world')) is not None
     assert process.wait_for_line('no /attitude/wrench_command (is attitude_pd_node running?) '
-                                 'stamped 0.03 s', REPLY_TIMEOUT_S), logs(process)  # >= 1 s on
+                                 f'stamped {3 * STEP_NS / 1e9:.3f} s',
+                                 REPLY_TIMEOUT_S), logs(process)  # >= 1 s on
     driver.publish(topics.WRENCH_COMMAND, wrench(0, 12.0))                 # backwards: dropped
-    assert process.wait_for_line('rejected /attitude/wrench_command: stamp 0.000 s goes '
-                                 'backwards (last 0.020 s): dropped (1 more rejected since the '
-                                 'last warning)', REPLY_TIMEOUT_S), logs(process)
+    assert process.wait_for_line(f'rejected /attitude/wrench_command: stamp 0.000 s goes '
+                                 f'backwards (last {2 * STEP_NS / 1e9:.3f} s): dropped (1 more '
+                                 f'rejected since the last warning)',
+                                 REPLY_TIMEOUT_S), logs(process)
     last_sent = time.monotonic()   # before the last wrench: the sim's wait starts after it
     assert step(3 * STEP_NS, wrench(3 * STEP_NS, 12.0)) is not None, logs(process)
     assert driver.stamps(topics.ODOMETRY) == [k * STEP_NS for k in range(5)]  # no extra step
 
     # No more wrenches: named after peer_timeout, given up on after the grace period.
     assert process.wait_for_line('no /attitude/wrench_command (is attitude_pd_node running?) '
-                                 'stamped 0.04 s', REPLY_TIMEOUT_S), logs(process)
+                                 f'stamped {4 * STEP_NS / 1e9:.3f} s',
+                                 REPLY_TIMEOUT_S), logs(process)
     assert process.wait(GRACE_S + 15.0) == 3, logs(process)
     assert time.monotonic() - last_sent > GRACE_S, logs(process)
     assert f'giving up after {GRACE_S:g} s of wall time' in process.log

@@ -317,7 +317,7 @@ class QuadSimNode(GraphNode):
         if not missing:
             return None
         names = ', '.join(f'{topic} (is {peers[topic]} running?)' for topic in missing)
-        return self.waiting_since, f'no {names} stamped {self.time_ns / 1e9:.2f} s'
+        return self.waiting_since, f'no {names} stamped {self.time_ns / 1e9:.3f} s'
 
 
 def main(argv: list[str] | None = None) -> int:

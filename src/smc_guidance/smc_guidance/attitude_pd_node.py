@@ -151,7 +151,7 @@ class AttitudePdNode(GraphNode):
             self.failsafe_since = t
             log.warn(f'no setpoints since t = {self.held.stamp_ns / 1e9:.2f} s (timeout '
                      f'{config.setpoint_timeout_ns / 1e9:g} s): holding a level attitude at '
-                     f'hover thrust {config.hover_thrust:g} N from t = {t / 1e9:.2f} s')
+                     f'hover thrust {config.hover_thrust:g} N from t = {t / 1e9:.3f} s')
         elif not stale and self.failsafe_since is not None:
             log.info(f'setpoints back at t = {self.held.stamp_ns / 1e9:.2f} s: failsafe hold '
                      f'of {(t - self.failsafe_since) / 1e9:.2f} s ended')
@@ -185,7 +185,7 @@ class AttitudePdNode(GraphNode):
         late = self.latency.add(taken, t)
         if late is not None:
             self.get_logger().warn(
-                f'setpoints stamped {taken / 1e9:.2f} s first applied at {t / 1e9:.2f} s: '
+                f'setpoints stamped {taken / 1e9:.2f} s first applied at {t / 1e9:.3f} s: '
                 f'{late / 1e6:.0f} ms late (warning above {self.latency.warning_ns / 1e6:g} ms; '
                 f'eq. 23 assumes none: lower the real-time factor or the load)',
                 throttle_duration_sec=1.0)
