@@ -47,6 +47,11 @@ CATCH_UP_AGAIN_S = 1.0
 """Wall s a node waits for an input in flight before it catches up again (CatchUp)."""
 ACK_TIMEOUT_S = 2.0
 """Wall s a lockstep publisher waits for its subscribers' acknowledgements (then goes on)."""
+ACK_EVERY = STREAM_HISTORY - STREAM_HISTORY // 10
+"""Messages between two waits for acknowledgements: fewer than the history holds, so none
+is overwritten unacknowledged. Each wait costs the 500 Hz graph about 25 ms (same VM, one
+run each: 2.45-2.61x real time waiting every 250, 3.14-3.49x not waiting; every 450:
+2.58-3.01x)."""
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 """For wall-clock timers: a node on sim time would not fire a ROS-time timer while sim time
 stands still."""
@@ -126,15 +131,16 @@ class GraphNode(Node):
             self.exit_code = code
 
     def publish_acked(self, publisher: Any, message: Any, count: int) -> None:
-        """Publish ``message``, the ``count``-th on ``publisher``; every half history, wait
-        until its reliable subscribers acknowledged what it published (at most
+        """Publish ``message``, the ``count``-th on ``publisher``; every ``ACK_EVERY``
+        messages, wait until its reliable subscribers acknowledged all it published (at most
         ``ACK_TIMEOUT_S``). Lockstep flow control for the inner loop's streams: a reader
         starved of CPU (the recorder on a busy machine) then slows the loop instead of losing
         what the KEEP_LAST history of ``STREAM_HISTORY`` messages could no longer hold
-        (measured: 50 of 16 401 odometry messages and wrenches of a 500 Hz flight lost at a
-        load average of 26 without it). Wall-clock pacing only: the results do not change."""
+        (measured at a history of 100: 50 of 16 401 odometry messages and wrenches of a
+        500 Hz flight lost at a load average of 26 without it). Wall-clock pacing only: the
+        results do not change."""
         publisher.publish(message)
-        if count % (STREAM_HISTORY // 2) == 0:
+        if count % ACK_EVERY == 0:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(ACK_TIMEOUT_S * 1e9)))
 
     def flush_publishers(self, timeout_s: float = 2.0) -> None:
