@@ -140,21 +140,22 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
 # leader_status <pid>: waits for a node's group leader (gone already); its exit status in
 # $status. `ros2 run` exits with 256 - N when its node died of signal N (it returns the child's
 # return code -N): given as the shell's 128 + N, as without the ros2 CLI. bash's `wait` for a
-# child that is gone can block until another child exits (seen with bash 5.2.15, 4 times in
-# about 60 restart tests on a loaded machine: the script sat in wait4 while the lockstep graph
-# stood still): a `sleep 2` beside it and a SIGCHLD trap end such a wait (a trapped signal
-# ends `wait` with 128 + its number), and the status is then "unknown".
+# child that is gone can block until another child exits (bash 5.2.15: 4 times in about 60
+# restart tests on a loaded machine the script sat in wait4, SIGCHLD blocked, while the
+# lockstep graph stood still): a watchdog of its own process group sends SIGUSR1 after 2 s,
+# which ends such a wait (a trapped signal ends `wait`), and the status is then "unknown".
+watchdog_fired=''
+trap 'watchdog_fired=1' USR1
 leader_status() {
-    local sleeper fired=''
+    local watchdog
     status=0
-    sleep 2 &
-    sleeper=$!
-    trap 'fired=1' CHLD
+    watchdog_fired=''
+    setsid bash -c "sleep 2; kill -USR1 $$" >/dev/null 2>&1 </dev/null &
+    watchdog=$!
     wait "$1" 2>/dev/null || status=$?
-    trap - CHLD
-    disown "$sleeper" 2>/dev/null   # no job notice for it
-    kill "$sleeper" 2>/dev/null
-    if [ -n "$fired" ] && [ "$status" -eq $((128 + 17)) ]; then
+    kill -- "-$watchdog" 2>/dev/null   # the watchdog and its sleep, once it is a group
+    kill "$watchdog" 2>/dev/null        # or before its setsid
+    if [ -n "$watchdog_fired" ]; then
         status=unknown
     elif [ -n "$via_ros2" ] && [ "$status" -gt 192 ]; then
         status=$((128 + 256 - status))
@@ -192,7 +193,7 @@ stop_node() {  # stop_node <executable> <seconds>: SIGINT to its group, SIGKILL 
         echo "$prog: $exe did not stop within $grace s: killed" >&2
         kill -KILL -- "-$pid" 2>/dev/null
     fi
-    wait "$pid" 2>/dev/null
+    leader_status "$pid"
     unset "pids[$exe]"
 }
 
