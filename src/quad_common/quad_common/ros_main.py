@@ -115,6 +115,9 @@ class GraphNode(Node):
         self._inputs: list[tuple[type, str, Callable[[Any], None], dict]] = []  # catch_up
         self._catch_of: dict[int, CatchUp] = {}       # input index: its running catch-up
         self._outputs: list[Any] = []                 # the publishers made by publisher()
+        self._acked_counts: dict[int, int] = {}       # id(publisher): messages publish_acked
+        self._audience_heard = False                  # the first reply's (never re-checked)
+        self._audience_reported = False
         self.create_timer(0.1, self._end_catch_up, clock=STEADY_CLOCK)
 
     def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
@@ -130,16 +133,17 @@ class GraphNode(Node):
         if self.exit_code is None:
             self.exit_code = code
 
-    def publish_acked(self, publisher: Any, message: Any, count: int) -> None:
-        """Publish ``message``, the ``count``-th on ``publisher``; every ``ACK_EVERY``
-        messages, wait until its reliable subscribers acknowledged all it published (at most
-        ``ACK_TIMEOUT_S``). Lockstep flow control for the inner loop's streams: a reader
-        starved of CPU (the recorder on a busy machine) then slows the loop instead of losing
-        what the KEEP_LAST history of ``STREAM_HISTORY`` messages could no longer hold
-        (measured at a history of 100: 50 of 16 401 odometry messages and wrenches of a
-        500 Hz flight lost at a load average of 26 without it). Wall-clock pacing only: the
-        results do not change."""
+    def publish_acked(self, publisher: Any, message: Any) -> None:
+        """Publish ``message`` on ``publisher``; every ``ACK_EVERY`` messages on it, wait until
+        its reliable subscribers acknowledged all it published (at most ``ACK_TIMEOUT_S``).
+        Lockstep flow control for the inner loop's streams: a reader starved of CPU (the
+        recorder on a busy machine) then slows the loop instead of losing what the KEEP_LAST
+        history of ``STREAM_HISTORY`` messages could no longer hold (measured at a history of
+        100: 50 of 16 401 odometry messages and wrenches of a 500 Hz flight lost at a load
+        average of 26 without it). Wall-clock pacing only: the results do not change."""
         publisher.publish(message)
+        count = self._acked_counts.get(id(publisher), 0) + 1
+        self._acked_counts[id(publisher)] = count
         if count % ACK_EVERY == 0:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(ACK_TIMEOUT_S * 1e9)))
 
@@ -164,9 +168,11 @@ class GraphNode(Node):
             for info in self.get_subscriptions_info_by_topic(publisher.topic_name))
             for publisher in self._outputs)
 
-    def heard_by(self, nodes: Iterable[str], publishers: Iterable[Any]) -> bool:
-        """Whether every node of ``nodes`` subscribes to the topic of each of ``publishers``
-        and every publisher of this node has matched each subscription the graph shows.
+    def audience_heard(self, nodes: Iterable[str], publishers: Iterable[Any], what: str) -> bool:
+        """Whether the node's first reply may go out: every node of ``nodes`` subscribes to
+        the topic of each of ``publishers`` and every publisher of this node has matched each
+        subscription the graph shows. Once true it stays true; while false, one line says
+        what is awaited (``what``: the topics, in words).
 
         The first reply of a lockstep node waits for it: a plant that publishes its first
         state once it has matched our publishers may still be unknown to them, and what we
@@ -174,10 +180,26 @@ class GraphNode(Node):
         waited 11 ms after the first state of an external plant for the plant's
         subscriptions).
         """
-        wanted = set(nodes)
-        return all(wanted <= {info.node_name for info in
-                              self.get_subscriptions_info_by_topic(publisher.topic_name)}
-                   for publisher in publishers) and self.outputs_matched()
+        if not self._audience_heard:
+            wanted = set(nodes)
+            self._audience_heard = all(
+                wanted <= {info.node_name for info in
+                           self.get_subscriptions_info_by_topic(publisher.topic_name)}
+                for publisher in publishers) and self.outputs_matched()
+            if not self._audience_heard and not self._audience_reported:
+                self._audience_reported = True
+                self.get_logger().info(f'waiting for {sorted(wanted)} to subscribe to {what} '
+                                       f'before the first tick')
+        return self._audience_heard
+
+    def serve_until_heard(self, serve: Callable[[], None], period_s: float) -> None:
+        """Call ``serve`` every ``period_s`` of wall time until :meth:`audience_heard` holds
+        (a first tick that waited for its audience is served then)."""
+        def retry() -> None:
+            serve()
+            if self._audience_heard:
+                timer.cancel()
+        timer = self.create_timer(period_s, retry, clock=STEADY_CLOCK)
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
                      qos: QoSProfile = INPUT_QOS, catch_up: bool = True, **kwargs: Any) -> Any:

@@ -244,7 +244,7 @@ class QuadSimNode(GraphNode):
         odometry = odometry_bytes(t, quad.position.tolist(), quad.quaternion.tolist(),
                                   quad.body_velocity, quad.body_rates.tolist())
         if self.run.lockstep:
-            self.publish_acked(self.odometry_pub, odometry, t // self.plant.attitude_step_ns)
+            self.publish_acked(self.odometry_pub, odometry)
         else:
             self.odometry_pub.publish(odometry)
         if t % self.run.observation_period_ns == 0:

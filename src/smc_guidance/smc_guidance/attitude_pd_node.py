@@ -75,7 +75,6 @@ class AttitudePdNode(GraphNode):
             'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
         self.wrench_pub = self.publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
-        self.wrench_pub_count = 0
         self.subscription(Odometry, topics.ODOMETRY, self.on_odometry, raw=True)
         self.subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude)
         self.subscription(Vector3Stamped, topics.THRUST_SETPOINT, self.on_thrust)
@@ -137,8 +136,7 @@ class AttitudePdNode(GraphNode):
             self.states.drop_through(t)
             wrench = wrench_bytes(t, thrust, torque)
             if config.lockstep:
-                self.wrench_pub_count += 1
-                self.publish_acked(self.wrench_pub, wrench, self.wrench_pub_count)
+                self.publish_acked(self.wrench_pub, wrench)
             else:
                 self.wrench_pub.publish(wrench)
 

@@ -27,7 +27,7 @@ from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import seconds_to_ns
 from quad_common.ros_conversions import quaternion, ros_time, vector3, xyz
-from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
+from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import STREAM_QOS
@@ -53,8 +53,6 @@ class SmcGuidanceNode(GraphNode):
             ('pose', topics.POSE), ('twist', topics.TWIST), ('waypoint', topics.ACTIVE_WAYPOINT))}
         self.last_tick_ns = -1
         self.last_tick_wall = 0.0
-        self.consumers_heard = False     # setpoint_consumers matched (then never re-checked)
-        self.consumers_reported = False
         self.attitude_pub = self.publisher(QuaternionStamped, topics.ATTITUDE_SETPOINT,
                                            STREAM_QOS)
         self.thrust_pub = self.publisher(Vector3Stamped, topics.THRUST_SETPOINT, STREAM_QOS)
@@ -64,7 +62,7 @@ class SmcGuidanceNode(GraphNode):
         self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
         self.subscribe_at_ticks(PointStamped, topics.ACTIVE_WAYPOINT, self.on_waypoint)
         self.report_silent_peers(lambda: self.params.config.peer_timeout, self.awaited)
-        self.retry_timer = self.create_timer(0.05, self.retry, clock=STEADY_CLOCK)
+        self.serve_until_heard(self.serve, 0.05)
         self.log_controller()
 
     def log_controller(self) -> None:
@@ -120,7 +118,9 @@ class SmcGuidanceNode(GraphNode):
         applied, not seconds before (in lockstep only one tick is ever pending).
         """
         complete = [t for t in self.inputs.stamps('pose') if self.inputs.complete(t)]
-        if not complete or not self.consumers_matched():
+        if not complete or not self.audience_heard(
+                self.params.config.setpoint_consumers, (self.attitude_pub, self.thrust_pub),
+                'the setpoints'):
             return
         t = complete[-1]
         if self.last_tick_ns < 0 and t > 0:
@@ -133,27 +133,6 @@ class SmcGuidanceNode(GraphNode):
                                        self.inputs.get('waypoint', t))
         self.inputs.drop_through(t)
         self.publish(t, command)
-
-    def retry(self) -> None:
-        """Serve a tick that waited for the consumers; stop retrying once they are heard."""
-        self.serve()
-        if self.consumers_heard:
-            self.retry_timer.cancel()
-
-    def consumers_matched(self) -> bool:
-        """Whether the nodes of ``setpoint_consumers`` subscribe to both setpoints and every
-        output has matched the subscriptions the graph shows (GraphNode.heard_by)."""
-        if self.consumers_heard:
-            return True
-        wanted = self.params.config.setpoint_consumers
-        if not self.heard_by(wanted, (self.attitude_pub, self.thrust_pub)):
-            if not self.consumers_reported:
-                self.consumers_reported = True
-                self.get_logger().info(f'waiting for {sorted(wanted)} to subscribe to the '
-                                       f'setpoints before the first tick')
-            return False
-        self.consumers_heard = True
-        return True
 
     def awaited(self) -> tuple[float, str] | None:
         """Once flying: what the next tick lacks, since the last tick (report_silent_peers)."""

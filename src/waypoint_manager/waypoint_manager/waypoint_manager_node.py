@@ -32,7 +32,7 @@ from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError, resolve, seconds_to_ns
 from quad_common.ros_conversions import point, ros_time, xyz
-from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
+from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
@@ -87,9 +87,7 @@ class WaypointManagerNode(GraphNode):
         self.status_pub = self.publisher(DiagnosticArray, topics.MISSION_STATUS, STREAM_QOS)
         self.path_pub = self.publisher(Path, topics.PATH, LATCHED_QOS)
         self.markers_pub = self.publisher(MarkerArray, topics.MARKERS, LATCHED_QOS)
-        self.consumers_heard = False      # the first tick's audience (then never re-checked)
-        self.consumers_reported = False
-        self.retry_timer = self.create_timer(0.01, self.serve, clock=STEADY_CLOCK)
+        self.serve_until_heard(self.serve, 0.01)
         self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)
         self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
         self.publish_path()
@@ -171,29 +169,15 @@ class WaypointManagerNode(GraphNode):
 
         Before the first tick, the nodes of ``status_consumers`` must subscribe to the active
         waypoint and the status, and every output must have matched the subscriptions the
-        graph shows (``GraphNode.heard_by``); a timer retries meanwhile.
+        graph shows (``GraphNode.audience_heard``); a timer retries meanwhile.
         """
         complete = [t for t in self.inputs.stamps('pose') if self.inputs.complete(t)]
-        if not complete:
-            return
-        if not self.heard():
-            if not self.consumers_reported:
-                self.consumers_reported = True
-                self.get_logger().info(
-                    f'waiting for {sorted(self.params.config.status_consumers)} to subscribe '
-                    f'to {topics.ACTIVE_WAYPOINT} and {topics.MISSION_STATUS} before the '
-                    f'first tick')
+        if not complete or not self.audience_heard(
+                self.params.config.status_consumers, (self.active_pub, self.status_pub),
+                f'{topics.ACTIVE_WAYPOINT} and {topics.MISSION_STATUS}'):
             return
         for t in complete:
             self.judge(t)
-
-    def heard(self) -> bool:
-        if not self.consumers_heard:
-            self.consumers_heard = self.heard_by(self.params.config.status_consumers,
-                                                 (self.active_pub, self.status_pub))
-            if self.consumers_heard:
-                self.retry_timer.cancel()
-        return self.consumers_heard
 
     def judge(self, t: int) -> None:
         k = t // self.period_ns
