@@ -245,8 +245,11 @@ def test_pd_in_real_time_warns_of_late_setpoints_and_sums_up_their_latency(start
         if k == 15:                 # the setpoints of tick 1 come after the state of 0.14 s
             feed_pd_setpoints(driver, TICK_NS, LEVEL, 6.0)
         feed_pd_state(driver, k * STEP_NS)
+        # Before the first wrench (discovery): the setpoints of 0 may come only by the PD's
+        # catch-up, 0.5 s (wall) late; at 0.2 s a state, four states went by first once in a
+        # fresh-clone run (40 ms late: a warning, which throttled the one this test reads).
         served = driver.wait_for(topics.WRENCH_COMMAND, k * STEP_NS,
-                                 REPLY_TIMEOUT_S if served else 0.2) is not None  # discovery
+                                 REPLY_TIMEOUT_S if served else 1.0) is not None
     # Every wrench is in once the last one is (one topic, reliable, in order).
     thrusts = {t // STEP_NS: driver.wait_for(topics.WRENCH_COMMAND, t, 0.0).wrench.force.z
                for t in driver.stamps(topics.WRENCH_COMMAND)}
