@@ -25,14 +25,14 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.qos_overriding_options import InvalidQosOverridesError
 from rclpy.signals import SignalHandlerOptions
 
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import at_ticks, type_name
-from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, STREAM_HISTORY, serves
+from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, serves
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor
@@ -47,11 +47,6 @@ CATCH_UP_AGAIN_S = 1.0
 """Wall s a node waits for an input in flight before it catches up again (CatchUp)."""
 ACK_TIMEOUT_S = 2.0
 """Wall s a lockstep publisher waits for its subscribers' acknowledgements (then goes on)."""
-ACK_EVERY = STREAM_HISTORY - STREAM_HISTORY // 10
-"""Messages between two waits for acknowledgements: fewer than the history holds, so none
-is overwritten unacknowledged. Each wait costs the 500 Hz graph about 25 ms (same VM, one
-run each: 2.45-2.61x real time waiting every 250, 3.14-3.49x not waiting; every 450:
-2.58-3.01x)."""
 STEADY_CLOCK = Clock(clock_type=ClockType.STEADY_TIME)
 """For wall-clock timers: a node on sim time would not fire a ROS-time timer while sim time
 stands still."""
@@ -134,17 +129,30 @@ class GraphNode(Node):
             self.exit_code = code
 
     def publish_acked(self, publisher: Any, message: Any) -> None:
-        """Publish ``message`` on ``publisher``; every ``ACK_EVERY`` messages on it, wait until
-        its reliable subscribers acknowledged all it published (at most ``ACK_TIMEOUT_S``).
-        Lockstep flow control for the inner loop's streams: a reader starved of CPU (the
-        recorder on a busy machine) then slows the loop instead of losing what the KEEP_LAST
-        history of ``STREAM_HISTORY`` messages could no longer hold (measured at a history of
-        100: 50 of 16 401 odometry messages and wrenches of a 500 Hz flight lost at a load
-        average of 26 without it). Wall-clock pacing only: the results do not change."""
+        """Publish ``message`` on ``publisher``; each time that makes its KEEP_LAST history
+        full (every ``depth`` messages on it), wait until its reliable subscribers acknowledged
+        all it published (at most ``ACK_TIMEOUT_S``), so the next message overwrites nothing
+        unacknowledged. Lockstep flow control for the inner loop's streams: a reader starved
+        of CPU (the recorder on a busy machine) then slows the loop instead of losing messages
+        (measured at a history of 100: 50 of 16 401 odometry messages and wrenches of a 500 Hz
+        flight lost at a load average of 26 without it). Wall-clock pacing only: the results
+        do not change.
+
+        At a full history and not before: a Fast DDS reliable writer asks its readers for
+        acknowledgements with every sample only once its history is full; before that, only
+        its periodic heartbeat asks (every 3 s by default). Measured with one writer (depth
+        500) and one reader on this VM: a wait after 30, 100 or 499 messages took 2.2-3.0 s,
+        after 500 or 1000 messages 0.04-5.7 ms. Waiting at 90 % of the history, as this did
+        before, timed out (2 s) on both lockstep streams in each of 3 runs checked, and cost 2 s
+        of a 13 s flight.
+        A KEEP_ALL writer blocks by itself when its resources are full: no wait here."""
         publisher.publish(message)
+        qos = publisher.qos_profile
+        if qos.history != HistoryPolicy.KEEP_LAST or qos.depth < 1:
+            return
         count = self._acked_counts.get(id(publisher), 0) + 1
         self._acked_counts[id(publisher)] = count
-        if count % ACK_EVERY == 0:
+        if count % qos.depth == 0:
             publisher.wait_for_all_acked(Duration(nanoseconds=int(ACK_TIMEOUT_S * 1e9)))
 
     def flush_publishers(self, timeout_s: float = 2.0) -> None:
