@@ -231,22 +231,16 @@ class QuadSimNode(GraphNode):
         self.publish_state()
 
     def publish_state(self) -> None:
+        """Publish the state of step ``time_ns``: what a tick's chain waits for first.
+
+        Order by who waits: at an observation step the pose and twist go out first (the
+        waypoint manager and the guidance answer them, and the PD waits for the guidance at
+        a tick), then the odometry (the PD's input), then ``/clock`` (six time sources, the
+        dearest publish) and the wind (the recorder's only).
+        """
         t = self.time_ns
         stamp = ros_time(t)
-        if t % self.plant.wind_period_ns == 0:
-            self.wind_force = self.wind.sample()
-            self.wind_pub.publish(Vector3Stamped(
-                header=Header(stamp=stamp, frame_id=topics.WORLD_FRAME),
-                vector=vector3(self.wind_force)))
-        if t % self.run.clock_period_ns == 0:
-            self.clock_pub.publish(ClockMsg(clock=stamp))
         quad = self.quad
-        odometry = odometry_bytes(t, quad.position.tolist(), quad.quaternion.tolist(),
-                                  quad.body_velocity, quad.body_rates.tolist())
-        if self.run.lockstep:
-            self.publish_acked(self.odometry_pub, odometry)
-        else:
-            self.odometry_pub.publish(odometry)
         if t % self.run.observation_period_ns == 0:
             header = Header(stamp=stamp, frame_id=topics.WORLD_FRAME)
             pose = PoseStamped(header=header)
@@ -257,6 +251,19 @@ class QuadSimNode(GraphNode):
             twist.twist.linear = vector3(quad.velocity)
             twist.twist.angular = vector3(quad.body_rates)
             self.twist_pub.publish(twist)
+        odometry = odometry_bytes(t, quad.position.tolist(), quad.quaternion.tolist(),
+                                  quad.body_velocity, quad.body_rates.tolist())
+        if self.run.lockstep:
+            self.publish_acked(self.odometry_pub, odometry)
+        else:
+            self.odometry_pub.publish(odometry)
+        if t % self.run.clock_period_ns == 0:
+            self.clock_pub.publish(ClockMsg(clock=stamp))
+        if t % self.plant.wind_period_ns == 0:
+            self.wind_force = self.wind.sample()
+            self.wind_pub.publish(Vector3Stamped(
+                header=Header(stamp=stamp, frame_id=topics.WORLD_FRAME),
+                vector=vector3(self.wind_force)))
         self.waiting_since = time.monotonic()
 
     def stop(self, t: int, why: str) -> None:

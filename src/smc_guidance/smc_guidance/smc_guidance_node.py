@@ -149,12 +149,13 @@ class SmcGuidanceNode(GraphNode):
     def publish(self, t: int, c: GuidanceCommand) -> None:
         world = Header(stamp=ros_time(t), frame_id=topics.WORLD_FRAME)
         body = Header(stamp=world.stamp, frame_id=topics.BODY_FRAME)
-        self.surface_pub.publish(Vector3Stamped(header=world, vector=vector3(c.sliding_surface)))
-        self.input_pub.publish(Vector3Stamped(header=world, vector=vector3(c.control_input)))
+        # The setpoints first: the PD waits for them at a tick; s_k and u_k are for viewers.
         self.thrust_pub.publish(Vector3Stamped(header=body,
                                                vector=vector3([0.0, 0.0, c.thrust])))
         self.attitude_pub.publish(QuaternionStamped(header=world,
                                                     quaternion=quaternion(c.attitude)))
+        self.surface_pub.publish(Vector3Stamped(header=world, vector=vector3(c.sliding_surface)))
+        self.input_pub.publish(Vector3Stamped(header=world, vector=vector3(c.control_input)))
         if c.new_phase is not None and not c.new_phase.condition_22:  # the PID: no (22)
             self.get_logger().info(
                 f'pursuing {c.new_phase.waypoint.tolist()} from k = {c.k}, '
