@@ -68,7 +68,9 @@ def settle_completion_tick(record: FlightRecord, last_detection: int | None) -> 
 
 def segment_of_states(record: FlightRecord) -> np.ndarray:
     """0-based index j of the segment w_{j-1} -> w_j each state is flying: the waypoint active
-    after the latest tick at or before the state (states before the first tick: segment 0)."""
+    after the latest tick at or before the state; states before the first tick take the first
+    tick's (a flight starts at tick 0, so that is segment 0; a record that starts later, e.g.
+    a bag whose first ticks were lost, is on the first tick's segment, not on w_0 -> w_1)."""
     latest = np.searchsorted(record.tick_t_ns, record.state_t_ns, side='right') - 1
     return np.asarray(record.active_index)[np.clip(latest, 0, None)]
 

@@ -207,6 +207,18 @@ def test_states_before_the_first_tick_fly_segment_0():
     assert pm.segment_of_states(record).tolist() == [0] * 15 + [1] * 20 + [2] * 6
 
 
+def test_states_before_a_later_first_tick_fly_that_tick_s_segment():
+    # A record whose first tick (50 ms) already has w_3 active (index 2), as a bag that lost
+    # the mission's first ticks: its 5 earlier states (0-40 ms) are on segment 2 too, not on
+    # segment 0 (w_0 -> w_1, which that flight left long before); the 36 later ones on the
+    # index of the latest tick at or before them.
+    mission = make_mission([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0]])
+    record = make_record(mission, np.zeros((41, 3)),
+                         tick_t_ns=np.array([50, 150]) * 1_000_000,
+                         active_index=np.array([2, 2]))
+    assert pm.segment_of_states(record).tolist() == [2] * 41
+
+
 def test_overshoot_window_runs_to_the_last_state():
     # Up through w1 = [0, 0, 1] at 1 m/s to z = 3 m, the last state (3 s): detected at z = 0.5 m
     # (0.5 s), the furthest point past w1 is the last state, 3 - 1 = 2 m.
