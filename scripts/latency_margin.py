@@ -4,10 +4,11 @@
     python scripts/latency_margin.py [--seeds N] [--max-steps D] [--workers W]
 
 Flies the paper mission offline (``ClosedLoop``, seeds 0..N-1) with the setpoints of every
-tick reaching the attitude PD d = 0..D attitude steps (10 ms each) late, as they do in the
-real-time graph (``attitude_pd_node`` measures its latency there), and prints per latency how
-many missions completed within ``--max-duration`` of sim time and their mission times. The
-figures are sim-time results, the same on any machine.
+tick reaching the attitude PD d = 0..D attitude steps late (1 / attitude_rate each: 2 ms at
+the 500 Hz default), as they do in the real-time graph (``attitude_pd_node`` measures its
+latency there), and prints per latency how many missions completed within
+``--max-duration`` of sim time and their mission times. The figures are sim-time results,
+the same on any machine.
 """
 
 from __future__ import annotations
