@@ -1,17 +1,24 @@
 #!/usr/bin/env python3
-"""Benchmark the lockstep node graph on the paper mission (a benchmark, not a test).
+"""Benchmark the node graph on the paper mission (a benchmark, not a test).
 
     python scripts/benchmark_graph.py [--runs N] [--seed S] [--attitude-rates 500 100]
                                       [--config FILE]
+    python scripts/benchmark_graph.py --realtime 1 2 [--seed S] [--config FILE]
 
-For each attitude rate (the config's ``attitude_rate`` replaced, everything else as in the
-config), flies the mission N times with scripts/run_mission.sh (recorder on) and once with
-the offline runner, then prints, per run: the lockstep real-time factor measured by
-quad_sim_node from step 0 to the last step, the state-to-wrench round trip of the attitude
-loop (median and 95th percentile), the CPU seconds of every node (where the time goes), the
-bag's size per second of sim time and whether bag_summary found every stream complete. It
-ends with a README-ready table of the medians. Figures are wall-clock measurements of this
-machine: quote them with it.
+Lockstep (the default): for each attitude rate (the config's ``attitude_rate`` replaced,
+everything else as in the config), flies the mission N times with scripts/run_mission.sh
+(recorder on) and once with the offline runner, then prints, per run: the lockstep real-time
+factor measured by quad_sim_node from step 0 to the last step, the state-to-wrench round
+trip of the attitude loop (median and 95th percentile), the CPU seconds of every node (where
+the time goes), the bag's size per second of sim time and whether bag_summary found every
+stream complete. It ends with a README-ready table of the medians.
+
+``--realtime F ...``: flies the config as it is at each real-time factor F, once on the
+machine as it is and once with one core kept busy by a spinning process of this script,
+and prints the attitude PD's setpoint latency summary of each run (median / p99 / max, sim
+time) with the pace the simulator kept, as a README-ready table.
+
+Figures are wall-clock measurements of this machine: quote them with it.
 """
 
 from __future__ import annotations
@@ -31,7 +38,9 @@ from quad_common.run_output import describe_machine
 
 ROOT = Path(__file__).resolve().parent.parent
 PACE = re.compile(r'([\d.]+) s of sim time in ([\d.]+) s of wall time: ([\d.]+)x real time'
-                  r'; state-to-wrench round trip median ([\d.]+) ms, p95 ([\d.]+) ms')
+                  r'(?:; state-to-wrench round trip median ([\d.]+) ms, p95 ([\d.]+) ms)?')
+LATENCY = re.compile(r'setpoint latency over (\d+) setpoints: median (\d+) ms, p99 (\d+) ms, '
+                     r'max (\d+) ms of sim time; (\d+) above')
 CPU = re.compile(r'([\d.]+) s of CPU time')
 OFFLINE = re.compile(r'([\d.]+) s wall time, ([\d.]+)x real time')
 NODES = ('quad_sim_node', 'attitude_pd_node', 'smc_guidance_node', 'waypoint_manager_node',
@@ -47,14 +56,15 @@ def config_at(rate: float, base: Path, folder: Path) -> Path:
     return path
 
 
-def fly(config: Path, out: Path, seed: int) -> dict:
+def fly(config: Path, out: Path, seed: int, realtime: float | None = None) -> dict:
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)
+    pace_args = [] if realtime is None else ['--realtime', f'{realtime:g}']
     result = subprocess.run([str(ROOT / 'scripts/run_mission.sh'), '--config', str(config),
-                             '--seed', str(seed), '--out', str(out)],
+                             '--seed', str(seed), '--out', str(out), *pace_args],
                             capture_output=True, text=True, env=env)
     complete = 'MISSING' not in result.stdout and 'GAPS' not in result.stdout
-    if result.returncode != 0 and complete:   # a lost message is reported in the table
+    if result.returncode != 0 and complete and realtime is None:  # a lost message: in the table
         sys.exit(f'benchmark_graph: run_mission.sh failed ({result.returncode}):\n'
                  f'{result.stdout}{result.stderr}')
     sim_log = (out / 'logs/quad_sim_node.log').read_text()
@@ -65,11 +75,46 @@ def fly(config: Path, out: Path, seed: int) -> dict:
     for node in NODES:
         found = CPU.findall((out / 'logs' / f'{node}.log').read_text())
         cpu[node] = float(found[-1]) if found else float('nan')
-    sim_s, wall_s, factor, median_ms, p95_ms = (float(g) for g in pace.groups())
+    sim_s, wall_s, factor, median_ms, p95_ms = (float(g or 'nan') for g in pace.groups())
     bag_bytes = sum(f.stat().st_size for f in (out / 'bag').iterdir())
+    latency = LATENCY.search((out / 'logs/attitude_pd_node.log').read_text())
     return {'sim_s': sim_s, 'wall_s': wall_s, 'factor': factor, 'median_ms': median_ms,
             'p95_ms': p95_ms, 'cpu': cpu, 'kb_per_sim_s': bag_bytes / 1e3 / sim_s,
-            'complete': complete}
+            'complete': complete, 'mission_ok': result.returncode == 0,
+            'latency': None if latency is None else tuple(int(g) for g in latency.groups())}
+
+
+def fly_realtime(config: Path, folder: Path, seed: int, factors: list[float]) -> int:
+    """The real-time latency table: each factor idle and with one core kept busy."""
+    rows = []
+    for factor in factors:
+        row = []
+        for busy in (False, True):
+            spinner = (subprocess.Popen([sys.executable, '-c', 'while True: pass'])
+                       if busy else None)
+            try:
+                run = fly(config, folder / f'x{factor:g}_{"busy" if busy else "idle"}', seed,
+                          factor)
+            finally:
+                if spinner is not None:
+                    spinner.kill()
+                    spinner.wait()
+            if run['latency'] is None:
+                sys.exit(f'benchmark_graph: no setpoint latency summary in the PD log '
+                         f'(x{factor:g})')
+            count, median, p99, worst, above = run['latency']
+            row.append(f"{median} / {p99} / {worst} ({above} above 30 ms; "
+                       f"{run['factor']:.2f}x; {'completed' if run['mission_ok'] else 'FAILED'})")
+            print(f"x{factor:g} {'one core busy' if busy else 'as it is'}: latency over {count} "
+                  f"setpoints median {median} ms, p99 {p99} ms, max {worst} ms; simulator at "
+                  f"{run['factor']:.2f}x real time; run_mission.sh "
+                  f"{'completed' if run['mission_ok'] else 'FAILED'}")
+        rows.append((factor, row))
+    print('\n| `--realtime` | machine as it is: median / p99 / max (ms) | one core kept busy |')
+    print('|---|---|---|')
+    for factor, (idle, busy) in rows:
+        print(f'| {factor:g} | {idle} | {busy} |')
+    return 0
 
 
 def offline_factor(config: Path, out: Path, seed: int) -> float:
@@ -90,11 +135,18 @@ def main() -> int:
                         help='attitude rates (Hz) to fly (default 500 100)')
     parser.add_argument('--config', type=Path, default=ROOT / 'config/paper_mission.yaml',
                         help='mission config (default config/paper_mission.yaml)')
+    parser.add_argument('--realtime', type=float, nargs='+', metavar='F',
+                        help='instead: real-time runs at these factors, idle and one core busy')
     args = parser.parse_args()
     if args.runs < 1:
         parser.error('--runs: expected an integer >= 1')
+    if args.realtime and min(args.realtime) <= 0:
+        parser.error('--realtime: expected factors > 0')
     machine = describe_machine()
     print(f'machine: {machine}')
+    if args.realtime:
+        with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
+            return fly_realtime(args.config, Path(tmp), args.seed, args.realtime)
     rows = []
     with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
         for rate in args.attitude_rates:
