@@ -111,6 +111,10 @@ command -v ros2 >/dev/null 2>&1 && via_ros2=1
 # pids[exe]: what the script started, the leader of the node's process group (`ros2 run`, or
 # the node itself without the ros2 CLI); its exit status is the node's.
 declare -A pids=() commands=()
+# Every process a node command starts carries this mark in its environment, so stop_all can
+# find what its pids no longer name (a node still running after its group was stopped: seen
+# once in a test run, an attitude_pd_node left running after a completed mission).
+run_mark="$$-$(date +%s%N)"
 start_node() {  # start_node <package> <executable> [extra ros args...]
     local pkg=$1 exe=$2 cmd leader node=''
     shift 2
@@ -121,7 +125,7 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
     fi
     cmd+=(--ros-args --params-file "$config" "$@")
     commands[$exe]="ROS_DOMAIN_ID=$ROS_DOMAIN_ID ROS_AUTOMATIC_DISCOVERY_RANGE=$ROS_AUTOMATIC_DISCOVERY_RANGE$(printf ' %q' "${cmd[@]}")"
-    setsid "${cmd[@]}" >"$out/logs/$exe.log" 2>&1 </dev/null &
+    QUAD_MISSION_RUN=$run_mark setsid "${cmd[@]}" >"$out/logs/$exe.log" 2>&1 </dev/null &
     leader=$!
     pids[$exe]=$leader
     if [ -n "$via_ros2" ]; then
@@ -197,11 +201,36 @@ stop_node() {  # stop_node <executable> <seconds>: SIGINT to its group, SIGKILL 
     unset "pids[$exe]"
 }
 
+marked_pids() {  # the live processes marked with this run's QUAD_MISSION_RUN
+    local file
+    for file in $(grep -lzx "QUAD_MISSION_RUN=$run_mark" /proc/[0-9]*/environ 2>/dev/null); do
+        file=${file#/proc/}
+        echo "${file%/environ}"
+    done
+}
+
+stop_strays() {  # whatever the run started that still runs: named, SIGINT, SIGKILL after 5 s
+    local strays pid
+    strays=$(marked_pids)
+    [ -n "$strays" ] || return 0
+    for pid in $strays; do
+        echo "$prog: error: pid $pid still ran after its node was stopped: $(tr '\0' ' ' \
+            < "/proc/$pid/cmdline" 2>/dev/null | cut -c1-160); stopping it" >&2
+    done
+    kill -INT $strays 2>/dev/null
+    for _ in $(seq 50); do
+        [ -n "$(marked_pids)" ] || return 0
+        sleep 0.1
+    done
+    kill -KILL $(marked_pids) 2>/dev/null
+}
+
 stop_all() {
     for exe in quad_sim_node attitude_pd_node smc_guidance_node waypoint_manager_node; do
         stop_node "$exe" 10
     done
     stop_node mcap_recorder 30   # last: it drains what is still in flight, then closes the bag
+    stop_strays
 }
 trap 'echo "$prog: interrupted: stopping the nodes" >&2; stop_all; exit 130' INT TERM
 
