@@ -75,6 +75,8 @@ MODULES = {
     'attitude_pd': ('smc_guidance/smc_guidance/attitude_pd.py', tuple(_SMC + f for f in (
         'test_attitude_pd.py', 'test_batch_guidance.py', 'test_guidance_params.py'))),
     'quadrotor': ('quad_sim/quad_sim/quadrotor.py', _PLANT_TESTS),
+    'fast_plant': ('quad_sim/quad_sim/fast_plant.py', tuple(_SIM + f for f in (
+        'test_fast_plant.py', 'test_ground_contact.py'))),
     'rotor_allocation': ('quad_sim/quad_sim/rotor_allocation.py',
                          _PLANT_TESTS + (_SIM + 'test_rotor_allocation.py',)),
     'wind': ('quad_sim/quad_sim/wind.py', (_SIM,)),
@@ -84,9 +86,17 @@ MODULES = {
     'control_metrics': ('mission_analysis/mission_analysis/control_metrics.py',
                         ('mission_analysis/test/test_control_metrics.py',) + _PATH_TESTS),
     'metrics': ('mission_analysis/mission_analysis/metrics.py', _PATH_TESTS),
+    'cdr': ('quad_common/quad_common/cdr.py', ('quad_common/test/test_cdr.py',)),
 }
 """Module name -> (path under src/, the unit-test files or folders under src/ that it runs).
 The first folder of the path is the package whose copy must be the one imported."""
+
+MODULE_ENV = {'fast_plant': {'NUMBA_DISABLE_JIT': '1'}}
+"""Environment variables set for a module's runs (the baseline and every mutant). fast_plant's
+@njit functions run as plain Python: numba compiles each mutant anew (the source changed), 3 s
+of a 10 s run here, so 1188 mutants would take over 3 h; uncompiled, a killed mutant takes 1 s.
+The source run is the same; what the compiled code does differently (no bounds check on an
+index, no exception from ``math.sqrt`` of a negative) is checked on each survivor by hand."""
 
 _ARITHMETIC = '(Add|Sub|Mul|Div|Pow|FloorDiv|Mod)'
 EXCLUDED_OPERATORS = (
@@ -196,6 +206,7 @@ def _report(name: str, session: Path, seconds: float) -> tuple[int, int]:
 
 def _run_module(name: str, work: Path, env: dict[str, str]) -> tuple[int, int]:
     relative, tests = MODULES[name]
+    env = {**env, **MODULE_ENV.get(name, {})}
     package = relative.split('/', 1)[0]
     module = work / 'src' / relative
     print(f'{name}: tests {" ".join(tests)}', flush=True)

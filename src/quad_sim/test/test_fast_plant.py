@@ -16,34 +16,8 @@ TOLERANCE_M = 1e-9
 the same IEEE operations in the same order, so they agree far closer (to the last bit here);
 1e-9 m leaves room for a compiler that orders a sum differently."""
 
-
-@pytest.mark.parametrize('rate', [100.0, 500.0, 1000.0])
-def test_fast_plant_flies_as_a_batch_row_through_ground_contact(rate):
-    config = PlantConfig.from_params({'attitude_rate': rate})
-    rng = np.random.default_rng(3)
-    n = 4
-    batch = QuadrotorBatch(config, n)
-    singles = [FastQuadrotor(config) for _ in range(n)]
-    allocation = RotorAllocation(config)
-    steps = int(3e9 // config.attitude_step_ns)   # 3 s: lift-off, flight, landing
-    for step in range(steps):
-        late = 0.8 if step > steps // 2 else 1.0   # a lower thrust: the first two land
-        level = np.array([0.95, 1.04, 1.1]) * HOVER_THRUST * late
-        level = np.append(level, 15.0 * HOVER_THRUST)   # > 4 k_f w_max^2 = 137 N
-        thrusts = level + rng.normal(0.0, 0.3, n)
-        torques = rng.normal(0.0, 0.02, (n, 3))
-        winds = rng.uniform(-0.2, 0.2, (n, 3))
-        batch.advance(allocation.rotor_speeds(thrusts, torques), winds,
-                      config.attitude_step_ns)
-        for quad, thrust, torque, wind in zip(singles, thrusts, torques, winds):
-            quad.advance(float(thrust), torque, wind, config.attitude_step_ns)
-        for i, quad in enumerate(singles):
-            assert np.abs(batch.positions[i] - quad.position).max() <= TOLERANCE_M
-            np.testing.assert_allclose(batch.state[i], quad.state, rtol=0, atol=1e-9)
-    heights = batch.positions[:, 2]
-    assert heights[0] == 0.0 and heights[3] > 1.0   # resting and flying were both exercised
-    # the commands were clipped to w_max: after 300 motor time constants the rotors sit there
-    np.testing.assert_allclose(batch.rotor_speeds[3], CONFIG.max_rotor_speed, rtol=1e-9)
+# The cheap tests come first, the flights last: the mutation run (scripts/mutation_score.py)
+# stops at the first failure, so a mutant only they catch is judged in a second.
 
 
 def test_hover_wrench_gives_the_hover_rotor_speed_after_the_motor_lag():
@@ -73,6 +47,41 @@ def test_fast_plant_refuses_bad_inputs():
         quad.advance(1.0, np.zeros(3), [0.0, np.inf, 0.0], CONFIG.attitude_step_ns)
     with pytest.raises(ValueError, match='duration_ns'):
         quad.advance(1.0, np.zeros(3), np.zeros(3), 1)
+
+
+def test_ideal_attitude_plant_needs_the_setpoint():
+    quad = FastQuadrotor(PlantConfig.from_params({'ideal_attitude': True}))
+    with pytest.raises(ValueError, match='attitude_setpoint: required'):
+        quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), CONFIG.attitude_step_ns)
+
+
+@pytest.mark.parametrize('rate', [100.0, 500.0, 1000.0])
+def test_fast_plant_flies_as_a_batch_row_through_ground_contact(rate):
+    config = PlantConfig.from_params({'attitude_rate': rate})
+    rng = np.random.default_rng(3)
+    n = 4
+    batch = QuadrotorBatch(config, n)
+    singles = [FastQuadrotor(config) for _ in range(n)]
+    allocation = RotorAllocation(config)
+    steps = int(3e9 // config.attitude_step_ns)   # 3 s: lift-off, flight, landing
+    for step in range(steps):
+        late = 0.8 if step > steps // 2 else 1.0   # a lower thrust: the first two land
+        level = np.array([0.95, 1.04, 1.1]) * HOVER_THRUST * late
+        level = np.append(level, 15.0 * HOVER_THRUST)   # > 4 k_f w_max^2 = 137 N
+        thrusts = level + rng.normal(0.0, 0.3, n)
+        torques = rng.normal(0.0, 0.02, (n, 3))
+        winds = rng.uniform(-0.2, 0.2, (n, 3))
+        batch.advance(allocation.rotor_speeds(thrusts, torques), winds,
+                      config.attitude_step_ns)
+        for quad, thrust, torque, wind in zip(singles, thrusts, torques, winds):
+            quad.advance(float(thrust), torque, wind, config.attitude_step_ns)
+        for i, quad in enumerate(singles):
+            assert np.abs(batch.positions[i] - quad.position).max() <= TOLERANCE_M
+            np.testing.assert_allclose(batch.state[i], quad.state, rtol=0, atol=1e-9)
+    heights = batch.positions[:, 2]
+    assert heights[0] == 0.0 and heights[3] > 1.0   # resting and flying were both exercised
+    # the commands were clipped to w_max: after 300 motor time constants the rotors sit there
+    np.testing.assert_allclose(batch.rotor_speeds[3], CONFIG.max_rotor_speed, rtol=1e-9)
 
 
 @pytest.mark.parametrize('switches', [{'motor_time_constant': 0.0}, {'ground_contact': False},
@@ -111,9 +120,3 @@ def test_each_plant_switch_flies_as_in_the_batch_row(switches):
 def rotate_about_x(angle: float) -> np.ndarray:
     """[x, y, z, w] of a roll by ``angle`` (rad)."""
     return np.array([np.sin(angle / 2), 0.0, 0.0, np.cos(angle / 2)])
-
-
-def test_ideal_attitude_plant_needs_the_setpoint():
-    quad = FastQuadrotor(PlantConfig.from_params({'ideal_attitude': True}))
-    with pytest.raises(ValueError, match='attitude_setpoint: required'):
-        quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), CONFIG.attitude_step_ns)
