@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch, guidance_step
+from smc_guidance.guidance_law import (
+    SmcGuidance, SmcGuidanceBatch, guidance_step, guidance_step_floats)
 from smc_guidance.guidance_params import GuidanceConfig
 from smc_guidance.sliding_mode import (
     SIGMA, Condition22, DiscreteModel, DisturbanceBounds, check_condition_22, control_input,
@@ -155,6 +156,40 @@ def test_new_waypoint_starts_new_reaching_phase():
     guidance.restart()
     again = guidance.update(3, np.zeros(3), np.zeros(3), np.array([3.0, 0.0, 3.0]))
     assert again.new_phase.k_start == 3 and len(guidance.phases) == 3
+
+
+@pytest.mark.parametrize('values, on_floats', [
+    ({}, True), ({'control_input_limit': [0.8, 0.8, 0.0]}, True),
+    # below 1 (rad, N): a bound of 0.5 is a limit, as much as one of 5 is
+    ({'max_tilt': 0.5}, False), ({'thrust_min': 0.5}, False), ({'thrust_max': 0.5}, False)])
+def test_the_single_law_runs_on_floats_exactly_when_no_tilt_or_thrust_limit_is_set(
+        values, on_floats):
+    # guidance_step_floats' contract: a GuidanceStep without those limits (the u bound is
+    # applied on floats too), None with one of them (the numpy path then applies it).
+    guidance = SmcGuidance(GuidanceConfig.from_params(values))
+    x, x_ref = np.zeros(6), reference_state([0.0, 0.0, 3.0])
+    step = guidance_step_floats(guidance, 0, x, x_ref, 0, sliding_variable(x, x_ref))
+    assert (step is not None) is on_floats
+
+
+def test_single_law_of_a_2_kg_vehicle_with_asymmetric_bounds_by_hand():
+    # Eq. 23 with d_0 != 0 and eq. 5 with m = 2 kg, on the single law (floats). F^d_min =
+    # [-0.1, -0.2, -0.3] N, F^d_max = [0.3, 0.2, 0.1] N: d_0 = sigma^T B (F_min + F_max) / 2m
+    # = 0.105 [0.1, 0, -0.1] / 2 = [0.00525, 0, -0.00525] (eqs. 15-17). At rest at O towards
+    # w1 = [0, 0, 3] at k = 0: s_0 = [0, 0, -3], s_bar_1 = 59/60 s_0 = [0, 0, -2.95], so
+    # u = (s_bar_1 + w - d_0) / 0.105 = [-0.05, 0, (0.05 + 0.00525) / 0.105]; no limit, so
+    # the applied u is u, and F_bar = m (u + [0, 0, g]).
+    config = GuidanceConfig.from_params({'mass': 2.0,
+                                         'disturbance_force_min': [-0.1, -0.2, -0.3],
+                                         'disturbance_force_max': [0.3, 0.2, 0.1]})
+    command = SmcGuidance(config).update(0, np.zeros(3), np.zeros(3), np.array([0.0, 0.0, 3.0]))
+    u = np.array([-0.05, 0.0, 0.05525 / 0.105])
+    # 1e-12 (and 1e-15 m/s^2 for the zero): a handful of roundings of O(1) terms
+    np.testing.assert_allclose(command.control_input, u, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(command.applied_control_input, u, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(command.force, 2.0 * (u + [0.0, 0.0, 9.81]), rtol=1e-12,
+                               atol=1e-15)
+    assert not command.limits.control_input
 
 
 def test_model_and_bounds_are_frozen():

@@ -113,6 +113,41 @@ def test_body_frame_by_hand(force, yaw, frame):
     np.testing.assert_allclose(quat_to_matrix(q), np.array(frame).T, rtol=0, atol=1e-15)
 
 
+# The single law's own Section 3.5 (guidance_step_floats) at the two degenerate forces. A u
+# bound of g on z clips a falling command to u_z = -g, so F_z = m (-g + g) = 0 exactly; at
+# x = w, y = w at rest with d_0 = 0 (symmetric bounds) u_x = u_y = 0 exactly (eq. 23).
+# From r = [r_x, 0, 0], v = [0, 0, 10] towards w = O at k = 0: s_0 = [r_x, 0, 10],
+# u_z = (59/60 10 - 1.1 10) / 0.105 = -11.1 < -g.
+FALLING = np.array([0.0, 0.0, 10.0])
+
+
+def test_a_zero_force_gives_the_level_attitude_at_the_yaw_reference():
+    # F_bar = 0: no direction to point z_b at, so z_b stays vertical; x_b is the heading, the
+    # setpoint the yaw rotation [0, 0, sin(psi/2), cos(psi/2)].
+    config = GuidanceConfig.from_params({'control_input_limit': [1.0, 1.0, 9.81],
+                                         'yaw_reference': 0.7})
+    command = SmcGuidance(config).update(0, np.zeros(3), FALLING, np.zeros(3))
+    assert command.thrust == 0.0 and command.limits.control_input
+    np.testing.assert_array_equal(command.force, [0.0, 0.0, 0.0])
+    # 1e-15: sin, cos and the normalisation round each component (a few ulps)
+    np.testing.assert_allclose(command.attitude, [0.0, 0.0, np.sin(0.35), np.cos(0.35)],
+                               rtol=0, atol=1e-15)
+
+
+def test_a_force_along_the_heading_takes_the_frame_without_projection():
+    # From r_x = -1: u_x = (59/60 (-1) + 1) / 0.105 = 1 / 6.3 > 0, so F_bar = [1 / 6.3, 0, 0]
+    # lies along the heading x_G (yaw 0): z_b x heading = 0, the floats hand it to the numpy
+    # path, whose frame is test_body_frame_by_hand's for [1, 0, 0]: x_b = [0, 0, -1],
+    # y_b = [0, 1, 0], z_b = [1, 0, 0] (a 90 deg pitch).
+    config = GuidanceConfig.from_params({'control_input_limit': [0.0, 0.0, 9.81]})
+    command = SmcGuidance(config).update(0, np.array([-1.0, 0.0, 0.0]), FALLING, np.zeros(3))
+    # 1e-15: a handful of roundings of O(1) terms
+    np.testing.assert_allclose(command.force, [1.0 / 6.3, 0.0, 0.0], rtol=1e-12, atol=1e-15)
+    frame = [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
+    np.testing.assert_allclose(quat_to_matrix(command.attitude), np.array(frame).T, rtol=0,
+                               atol=1e-15)
+
+
 def test_limit_flags_default_to_no_limit_and_any_is_any_single_flag():
     assert LimitFlags() == LimitFlags(False, False, False) and not LimitFlags().any
     for flags in ([True, False, False], [False, True, False], [False, False, True]):
