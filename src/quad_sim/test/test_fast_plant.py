@@ -55,6 +55,46 @@ def test_ideal_attitude_plant_needs_the_setpoint():
         quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), CONFIG.attitude_step_ns)
 
 
+def test_zero_duration_changes_nothing():
+    # duration_ns = 0 is a whole number (0) of physics steps: accepted, no step taken, so the
+    # rotors stay at rest (0 rad/s) although the wrench asks for them to spin
+    quad = FastQuadrotor(CONFIG)
+    before = quad.state
+    quad.advance(2.0 * HOVER_THRUST, np.zeros(3), np.zeros(3), 0)
+    np.testing.assert_array_equal(quad.state, before)
+
+
+def test_the_quaternion_is_a_unit_one_after_every_step_of_a_fast_roll():
+    # RK4 does not keep |q| = 1 (on q_dot = q [w / 2, 0] its norm grows by about
+    # (w h / 2)^6 / 144 a step: 1e-10 at 100 rad/s); the step divides all four components by
+    # the norm. A 40 N thrust with an 8 N m roll torque request (one rotor off, its opposite
+    # near 30 N: about 6 N m, J_x = 0.0171 kg m^2) spins it up to about 100 rad/s in 0.3 s.
+    quad = FastQuadrotor(PlantConfig.from_params({'ground_contact': False}))
+    for _ in range(300):   # 1 ms physics steps
+        quad.advance(40.0, np.array([8.0, 0.0, 0.0]), np.zeros(3), CONFIG.physics_step_ns)
+        # 1e-14: the division rounds each component (|q| = 1 to a few ulps)
+        assert abs(np.linalg.norm(quad.quaternion) - 1.0) < 1e-14
+    assert abs(quad.body_rates[0]) > 50.0   # the rate the bound is about was reached
+
+
+@pytest.mark.parametrize('axis', [0, 1], ids=['about x', 'about y'])
+@pytest.mark.parametrize('thrust, lifts', [
+    (20.0, False),    # 20 N x cos 60 deg = 10 N < m g = 14.715 N
+    (40.0, True),     # 40 N x cos 60 deg = 20 N > 14.715 N
+])
+def test_a_tilted_vehicle_on_the_ground_lifts_off_on_its_vertical_thrust(axis, thrust, lifts):
+    # quad_sim.quadrotor's rule in the compiled plant: resting, only T R_zz = T (1 - 2 (x^2 +
+    # y^2)) = T cos 60 deg counts against the weight of 1.5 kg. The ideal attitude response
+    # holds the body at the setpoint, rolled or pitched by 60 deg, with the thrust command.
+    quad = FastQuadrotor(PlantConfig.from_params({'ideal_attitude': True, 'mass': 1.5}))
+    tilt = np.zeros(4)
+    tilt[axis], tilt[3] = np.sin(np.pi / 6), np.cos(np.pi / 6)
+    quad.advance(thrust, np.zeros(3), np.zeros(3), 100 * CONFIG.physics_step_ns, tilt)
+    assert bool(quad.position[2] > 0.0) is lifts
+    if not lifts:
+        np.testing.assert_array_equal(quad.velocity, np.zeros(3))   # held still
+
+
 @pytest.mark.parametrize('rate', [100.0, 500.0, 1000.0])
 def test_fast_plant_flies_as_a_batch_row_through_ground_contact(rate):
     config = PlantConfig.from_params({'attitude_rate': rate})
