@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from quad_common.rotations import quat_to_matrix
-from smc_guidance.guidance_law import SmcGuidance
+from smc_guidance.guidance_law import SmcGuidance, _shepperd, guidance_step_floats
 from smc_guidance.guidance_params import GuidanceConfig
+from smc_guidance.sliding_mode import reference_state, sliding_variable
 from smc_guidance.thrust_attitude import (
     CommandLimits, LimitFlags, limit_command, thrust_and_attitude)
 
@@ -126,12 +127,17 @@ def test_a_zero_force_gives_the_level_attitude_at_the_yaw_reference():
     # setpoint the yaw rotation [0, 0, sin(psi/2), cos(psi/2)].
     config = GuidanceConfig.from_params({'control_input_limit': [1.0, 1.0, 9.81],
                                          'yaw_reference': 0.7})
-    command = SmcGuidance(config).update(0, np.zeros(3), FALLING, np.zeros(3))
+    guidance = SmcGuidance(config)
+    command = guidance.update(0, np.zeros(3), FALLING, np.zeros(3))
     assert command.thrust == 0.0 and command.limits.control_input
     np.testing.assert_array_equal(command.force, [0.0, 0.0, 0.0])
+    level = [0.0, 0.0, np.sin(0.35), np.cos(0.35)]
     # 1e-15: sin, cos and the normalisation round each component (a few ulps)
-    np.testing.assert_allclose(command.attitude, [0.0, 0.0, np.sin(0.35), np.cos(0.35)],
-                               rtol=0, atol=1e-15)
+    np.testing.assert_allclose(command.attitude, level, rtol=0, atol=1e-15)
+    # and on floats: a zero force is none of the cases guidance_step_floats hands on
+    x, x_ref = np.concatenate([np.zeros(3), FALLING]), reference_state(np.zeros(3))
+    step = guidance_step_floats(guidance, 0, x, x_ref, 0, sliding_variable(x, x_ref))
+    np.testing.assert_allclose(step.attitude, level, rtol=0, atol=1e-15)
 
 
 def test_a_force_along_the_heading_takes_the_frame_without_projection():
@@ -145,6 +151,22 @@ def test_a_force_along_the_heading_takes_the_frame_without_projection():
     np.testing.assert_allclose(command.force, [1.0 / 6.3, 0.0, 0.0], rtol=1e-12, atol=1e-15)
     frame = [[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]
     np.testing.assert_allclose(quat_to_matrix(command.attitude), np.array(frame).T, rtol=0,
+                               atol=1e-15)
+
+
+@pytest.mark.parametrize('axis', [[1.0, 1e-6, 1e-7], [1e-6, 1.0, 1e-7], [1e-7, 1e-6, 1.0],
+                                  [1.0, 2.0, 3.0]],
+                         ids=['x', 'y, |x| > |z|', 'z', '1 2 3'])
+def test_shepperd_of_half_turns_by_hand(axis):
+    # A half turn about the unit axis n is R = 2 n n^T - I, its quaternion (n, 0): trace -1,
+    # so Shepperd takes the branch of the largest diagonal entry 2 n_i^2 - 1, whose component
+    # comes out positive (0.25 r), and w = (R_jk - R_kj) / r = 0 keeps that sign. A near-axis
+    # turn tells the branches apart: the branch of a small component, 1 + R_ii - R_jj - R_kk
+    # = 4 n_i^2 = 4e-12 from O(1) entries, gets n_i with a relative error near 1e-4.
+    n = np.array(axis) / np.linalg.norm(axis)
+    rot = 2.0 * np.outer(n, n) - np.eye(3)
+    # 1e-15: each component a few roundings of O(1) terms
+    np.testing.assert_allclose(_shepperd(*rot.ravel().tolist()), [*n, 0.0], rtol=0,
                                atol=1e-15)
 
 
