@@ -69,12 +69,48 @@ def test_the_quaternion_is_a_unit_one_after_every_step_of_a_fast_roll():
     # (w h / 2)^6 / 144 a step: 1e-10 at 100 rad/s); the step divides all four components by
     # the norm. A 40 N thrust with an 8 N m roll torque request (one rotor off, its opposite
     # near 30 N: about 6 N m, J_x = 0.0171 kg m^2) spins it up to about 100 rad/s in 0.3 s.
-    quad = FastQuadrotor(PlantConfig.from_params({'ground_contact': False}))
+    # Only the quaternion is divided: the batch row, which does the same, keeps the velocities
+    # equal (a mutant that also divided v_z by the norm drifts by 1e-8 m/s in 0.3 s).
+    config = PlantConfig.from_params({'ground_contact': False})
+    quad, batch = FastQuadrotor(config), QuadrotorBatch(config, 1)
+    torque = np.array([8.0, 0.0, 0.0])
+    speeds = RotorAllocation(config).rotor_speeds(np.array([40.0]), torque[None, :])
     for _ in range(300):   # 1 ms physics steps
-        quad.advance(40.0, np.array([8.0, 0.0, 0.0]), np.zeros(3), CONFIG.physics_step_ns)
+        quad.advance(40.0, torque, np.zeros(3), config.physics_step_ns)
+        batch.advance(speeds, np.zeros((1, 3)), config.physics_step_ns)
         # 1e-14: the division rounds each component (|q| = 1 to a few ulps)
         assert abs(np.linalg.norm(quad.quaternion) - 1.0) < 1e-14
+        # 1e-12: the same operations in the same order (equal to the last bit here); the
+        # margin is for a compiler that orders a sum differently
+        np.testing.assert_allclose(quad.state, batch.state[0], rtol=1e-12, atol=1e-12)
     assert abs(quad.body_rates[0]) > 50.0   # the rate the bound is about was reached
+
+
+def test_falling_with_the_motors_off_it_follows_wind_and_gravity_by_hand():
+    # Motors off (no wrench: every rotor command 0), no ground, 2 kg, a constant wind F: the
+    # acceleration is a = F / m + g_G = [0.15, -0.25, 0.1 - 9.81] m/s^2 (eq. 1), and RK4 is
+    # exact on a constant acceleration: after t = 0.5 s, r = a t^2 / 2, v = a t.
+    config = PlantConfig.from_params({'mass': 2.0, 'ground_contact': False})
+    quad = FastQuadrotor(config)
+    quad.advance(0.0, np.zeros(3), np.array([0.3, -0.5, 0.2]), 500 * config.physics_step_ns)
+    a = np.array([0.15, -0.25, 0.1 - 9.81])
+    # 1e-12: 500 steps, each rounding O(1) terms
+    np.testing.assert_allclose(quad.position, a * 0.5 ** 2 / 2, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(quad.velocity, a * 0.5, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(quad.rotor_speeds, np.zeros(4))
+
+
+def test_a_vehicle_with_a_unit_thrust_coefficient_hovers_on_m_g():
+    # k_f = 1 N s^2 (a coefficient of exactly 1 must count like any other), motors without
+    # lag: the hover wrench m g gives w = sqrt(m g / 4 k_f) = 1.566 rad/s per rotor, whose
+    # thrust 4 k_f w^2 is m g again, so from rest at z = 1 m it stays there.
+    config = PlantConfig.from_params({'thrust_coefficient': 1.0, 'motor_time_constant': 0.0,
+                                      'ground_contact': False, 'initial_position': [0, 0, 1]})
+    quad = FastQuadrotor(config)
+    quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), 1_000_000_000)
+    np.testing.assert_allclose(quad.rotor_speeds, np.sqrt(9.81 / 4.0), rtol=1e-15)
+    # 1e-12 m: the square root rounds w, so 4 k_f w^2 - m g is a few ulps of 9.81 N
+    np.testing.assert_allclose(quad.position, [0.0, 0.0, 1.0], rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize('axis', [0, 1], ids=['about x', 'about y'])
