@@ -45,8 +45,11 @@ def test_fast_plant_refuses_bad_inputs():
         quad.advance(1.0, np.zeros(2), np.zeros(3), CONFIG.attitude_step_ns)
     with pytest.raises(ValueError, match='finite thrust'):
         quad.advance(1.0, np.zeros(3), [0.0, np.inf, 0.0], CONFIG.attitude_step_ns)
-    with pytest.raises(ValueError, match='duration_ns'):
-        quad.advance(1.0, np.zeros(3), np.zeros(3), 1)
+    with pytest.raises(ValueError, match='finite thrust'):
+        quad.advance(1.0, np.zeros(3), np.zeros(4), CONFIG.attitude_step_ns)  # 4 components
+    for duration in (1, -CONFIG.physics_step_ns, float(CONFIG.physics_step_ns), True):
+        with pytest.raises(ValueError, match='duration_ns'):   # not a count of whole steps
+            quad.advance(1.0, np.zeros(3), np.zeros(3), duration)
 
 
 def test_ideal_attitude_plant_needs_the_setpoint():
@@ -100,17 +103,20 @@ def test_falling_with_the_motors_off_it_follows_wind_and_gravity_by_hand():
     np.testing.assert_array_equal(quad.rotor_speeds, np.zeros(4))
 
 
-def test_a_vehicle_with_a_unit_thrust_coefficient_hovers_on_m_g():
-    # k_f = 1 N s^2 (a coefficient of exactly 1 must count like any other), motors without
-    # lag: the hover wrench m g gives w = sqrt(m g / 4 k_f) = 1.566 rad/s per rotor, whose
-    # thrust 4 k_f w^2 is m g again, so from rest at z = 1 m it stays there.
-    config = PlantConfig.from_params({'thrust_coefficient': 1.0, 'motor_time_constant': 0.0,
-                                      'ground_contact': False, 'initial_position': [0, 0, 1]})
+def test_a_vehicle_with_unit_coefficients_hovers_on_m_g():
+    # k_f = 1 N s^2 and k_t = 1 N m s^2 (allocation entries of exactly 1 and -1 must count like
+    # any other), motors without lag: the hover wrench m g gives w = sqrt(m g / 4 k_f) = 1.566
+    # rad/s per rotor, whose thrust 4 k_f w^2 is m g again and whose drag moments cancel
+    # (k_t (w1^2 - w2^2 + w3^2 - w4^2) = 0), so from rest at z = 1 m it stays there, unturned.
+    config = PlantConfig.from_params({'thrust_coefficient': 1.0, 'moment_coefficient': 1.0,
+                                      'motor_time_constant': 0.0, 'ground_contact': False,
+                                      'initial_position': [0, 0, 1]})
     quad = FastQuadrotor(config)
     quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), 1_000_000_000)
     np.testing.assert_allclose(quad.rotor_speeds, np.sqrt(9.81 / 4.0), rtol=1e-15)
     # 1e-12 m: the square root rounds w, so 4 k_f w^2 - m g is a few ulps of 9.81 N
     np.testing.assert_allclose(quad.position, [0.0, 0.0, 1.0], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(quad.body_rates, np.zeros(3))   # equal squares: exactly 0
 
 
 @pytest.mark.parametrize('axis', [0, 1], ids=['about x', 'about y'])
