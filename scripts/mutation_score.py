@@ -23,7 +23,9 @@ a mutant of it, so leaving those out changes no outcome, only the time.
 - attitude_pd: test_attitude_pd, test_batch_guidance, test_guidance_params.
 - quadrotor: test_batch_plant, test_ground_contact, test_plant_switches,
   test_quadrotor_dynamics (quad_sim); rotor_allocation: those and test_rotor_allocation;
-  wind: all of quad_sim/test (plant_params imports wind, so every quad_sim test does).
+  wind: all of quad_sim/test (plant_params imports wind, so every quad_sim test does);
+  fast_plant: test_fast_plant, test_ground_contact (run uncompiled: MODULE_ENV).
+- cdr: test_cdr (quad_common).
 - waypoint_sequence: all of waypoint_manager/test.
 - path_metrics, metrics: test_metrics, test_path_metrics; control_metrics: those and
   test_control_metrics (mission_analysis). The other mission_analysis files that import them,
@@ -93,10 +95,13 @@ The first folder of the path is the package whose copy must be the one imported.
 
 MODULE_ENV = {'fast_plant': {'NUMBA_DISABLE_JIT': '1'}}
 """Environment variables set for a module's runs (the baseline and every mutant). fast_plant's
-@njit functions run as plain Python: numba compiles each mutant anew (the source changed), 3 s
-of a 10 s run here, so 1188 mutants would take over 3 h; uncompiled, a killed mutant takes 1 s.
-The source run is the same; what the compiled code does differently (no bounds check on an
-index, no exception from ``math.sqrt`` of a negative) is checked on each survivor by hand."""
+@njit functions run as plain Python: numba compiles each mutant anew (its source changed), 3 s
+of an 11 s run here, so its 1188 mutants would take over 3 h; uncompiled, a killed mutant takes
+about 1 s. The same source runs. Compiled code differs in what it does not check: an index past
+an array's end reads or writes memory, ``math.sqrt`` of a negative number is NaN, where Python
+raises; a mutant killed by such an exception is counted killed (compiled, it is a fault just
+the same). The survivors are to be run compiled too (a removed @njit of a helper, say, does not
+compile); the README gives how they were."""
 
 _ARITHMETIC = '(Add|Sub|Mul|Div|Pow|FloorDiv|Mod)'
 EXCLUDED_OPERATORS = (
