@@ -45,8 +45,9 @@ def test_fast_plant_refuses_bad_inputs():
         quad.advance(1.0, np.zeros(2), np.zeros(3), CONFIG.attitude_step_ns)
     with pytest.raises(ValueError, match='finite thrust'):
         quad.advance(1.0, np.zeros(3), [0.0, np.inf, 0.0], CONFIG.attitude_step_ns)
-    with pytest.raises(ValueError, match='finite thrust'):
-        quad.advance(1.0, np.zeros(3), np.zeros(4), CONFIG.attitude_step_ns)  # 4 components
+    for wind in (np.zeros(2), np.zeros(4)):   # a component short or too many
+        with pytest.raises(ValueError, match='finite thrust'):
+            quad.advance(1.0, np.zeros(3), wind, CONFIG.attitude_step_ns)
     for duration in (1, -CONFIG.physics_step_ns, float(CONFIG.physics_step_ns), True):
         with pytest.raises(ValueError, match='duration_ns'):   # not a count of whole steps
             quad.advance(1.0, np.zeros(3), np.zeros(3), duration)
