@@ -90,6 +90,27 @@ def test_the_quaternion_is_a_unit_one_after_every_step_of_a_fast_roll():
     assert abs(quad.body_rates[0]) > 50.0   # the rate the bound is about was reached
 
 
+def test_a_torque_free_spin_keeps_its_energy_and_angular_momentum():
+    # Euler's equations with J_x != J_y: torque-free, J w_dot = -w x J w keeps the kinetic
+    # energy w^T J w / 2 and |J w| (the world-frame angular momentum's length). Motors
+    # without lag, the wrench's torque first 0.05 N m about x and y for 0.2 s, then 0: four
+    # equal rotor speeds, whose torques cancel exactly.
+    config = PlantConfig.from_params({'inertia': [0.0171, 0.03, 0.0286],
+                                      'motor_time_constant': 0.0, 'ground_contact': False})
+    j = np.array([0.0171, 0.03, 0.0286])
+    quad = FastQuadrotor(config)
+    quad.advance(HOVER_THRUST, np.array([0.05, 0.05, 0.0]), np.zeros(3), 200_000_000)
+    w = quad.body_rates
+    energy, momentum = w @ (j * w) / 2, np.linalg.norm(j * w)
+    assert abs(w[0]) > 0.5 and abs(w[2]) > 1e-3   # spinning, and coupled into z
+    for _ in range(10):   # 1 s
+        quad.advance(HOVER_THRUST, np.zeros(3), np.zeros(3), 100_000_000)
+        w = quad.body_rates
+        # 1e-10: RK4 at (w h)^5 = 1e-15 a step, and the rounding of 1000 steps
+        assert w @ (j * w) / 2 == pytest.approx(energy, rel=1e-10)
+        assert np.linalg.norm(j * w) == pytest.approx(momentum, rel=1e-10)
+
+
 def test_falling_with_the_motors_off_it_follows_wind_and_gravity_by_hand():
     # Motors off (no wrench: every rotor command 0), no ground, 2 kg, a constant wind F: the
     # acceleration is a = F / m + g_G = [0.15, -0.25, 0.1 - 9.81] m/s^2 (eq. 1), and RK4 is
