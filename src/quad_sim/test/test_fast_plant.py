@@ -45,9 +45,11 @@ def test_fast_plant_refuses_bad_inputs():
         quad.advance(1.0, np.zeros(2), np.zeros(3), CONFIG.attitude_step_ns)
     with pytest.raises(ValueError, match='finite thrust'):
         quad.advance(1.0, np.zeros(3), [0.0, np.inf, 0.0], CONFIG.attitude_step_ns)
-    for wind in (np.zeros(2), np.zeros(4)):   # a component short or too many
+    for size in (2, 4):   # a component short or too many
         with pytest.raises(ValueError, match='finite thrust'):
-            quad.advance(1.0, np.zeros(3), wind, CONFIG.attitude_step_ns)
+            quad.advance(1.0, np.zeros(3), np.zeros(size), CONFIG.attitude_step_ns)
+        with pytest.raises(ValueError, match='finite thrust'):
+            quad.advance(1.0, np.zeros(size), np.zeros(3), CONFIG.attitude_step_ns)
     for duration in (1, -CONFIG.physics_step_ns, float(CONFIG.physics_step_ns), True):
         with pytest.raises(ValueError, match='duration_ns'):   # not a count of whole steps
             quad.advance(1.0, np.zeros(3), np.zeros(3), duration)
@@ -88,6 +90,18 @@ def test_the_quaternion_is_a_unit_one_after_every_step_of_a_fast_roll():
         # margin is for a compiler that orders a sum differently
         np.testing.assert_allclose(quad.state, batch.state[0], rtol=1e-12, atol=1e-12)
     assert abs(quad.body_rates[0]) > 50.0   # the rate the bound is about was reached
+
+
+def test_at_exactly_its_weight_it_stays_held_on_the_ground():
+    # Lift-off needs T R_zz + F_z - m g > 0: level (R_zz = 1), thrust 1 kg x 9.81 m/s^2 =
+    # 9.81 N exactly (the ideal attitude response makes it the force), no vertical wind: 0,
+    # so it is held, and a sideways wind does not slide it (held still: no free step).
+    quad = FastQuadrotor(PlantConfig.from_params({'ideal_attitude': True}))
+    level = np.array([0.0, 0.0, 0.0, 1.0])
+    quad.advance(9.81, np.zeros(3), np.array([0.1, 0.0, 0.0]), 100 * CONFIG.physics_step_ns,
+                 level)
+    np.testing.assert_array_equal(quad.position, np.zeros(3))
+    np.testing.assert_array_equal(quad.velocity, np.zeros(3))
 
 
 def test_a_torque_free_spin_keeps_its_energy_and_angular_momentum():
