@@ -21,6 +21,8 @@ from typing import Callable, Dict, Iterator, List
 
 import pytest
 
+from support.processes import environment_values
+
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 # Domain ids that Fast DDS can use on Linux without port clashes are 0..101 and 215..232; 0 is
@@ -119,19 +121,8 @@ os.environ[_RUN_MARK] = _add_mark(_RUN_MARK, str(os.getpid()))
 def _marked_processes(variable: str, mark: str) -> List[int]:
     """Pids of live processes (of this user) whose environment's ``variable`` holds ``mark``;
     not this process (its environment is that of its start) nor zombies (theirs reads empty)."""
-    found = []
-    wanted = f'{variable}='.encode()
-    for entry in Path('/proc').iterdir():
-        if not entry.name.isdigit() or int(entry.name) == os.getpid():
-            continue
-        try:
-            environ = (entry / 'environ').read_bytes().split(b'\0')
-        except OSError:   # another user's process, or gone meanwhile
-            continue
-        for item in environ:
-            if item.startswith(wanted) and mark in item[len(wanted):].decode().split(':'):
-                found.append(int(entry.name))
-    return found
+    return [pid for pid, value in environment_values(variable).items()
+            if pid != os.getpid() and mark in value.split(':')]
 
 
 def _command_line(pid: int) -> str:

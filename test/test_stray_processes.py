@@ -9,7 +9,8 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
+
+from support.processes import environment_values
 
 MARK = 'QUAD_MISSION_RUN'
 FIND_MARK_WITHIN_S = 60.0   # the script starts its nodes within seconds; a loaded VM is slower
@@ -18,18 +19,8 @@ FIND_MARK_WITHIN_S = 60.0   # the script starts its nodes within seconds; a load
 def run_mark(script_pid: int) -> str | None:
     """The mark of the run of ``script_pid`` (it begins with that pid), from a node's
     environment, or None while no node of it is up."""
-    for entry in Path('/proc').iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            environ = (entry / 'environ').read_bytes().split(b'\0')
-        except OSError:
-            continue
-        for item in environ:
-            name, _, value = item.decode(errors='replace').partition('=')
-            if name == MARK and value.startswith(f'{script_pid}-'):
-                return value
-    return None
+    return next((value for value in environment_values(MARK).values()
+                 if value.startswith(f'{script_pid}-')), None)
 
 
 def test_a_marked_process_that_outlives_the_nodes_is_named_and_stopped(repo_root, tmp_path):

@@ -110,6 +110,26 @@ def descendants(pid: int) -> list[int]:
     return found
 
 
+def environment_values(variable: str) -> dict[int, str]:
+    """pid -> the value of ``variable`` in the environment of each live process (of this user;
+    a zombie's environment reads empty) that sets it. A process's environment is that of its
+    start: what it set in itself later is not there."""
+    found = {}
+    wanted = f'{variable}='.encode()
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f'/proc/{entry}/environ', 'rb') as environ:
+                items = environ.read().split(b'\0')
+        except OSError:   # another user's process, or gone meanwhile
+            continue
+        for item in items:
+            if item.startswith(wanted):
+                found[int(entry)] = item[len(wanted):].decode(errors='replace')
+    return found
+
+
 def logs(*processes: LoggedProcess) -> str:
     """Every process's command line, exit status and output, for a failing test's message."""
     parts = []
