@@ -2,16 +2,18 @@
 """Benchmark the node graph on the paper mission (a benchmark, not a test).
 
     python scripts/benchmark_graph.py [--runs N] [--seed S] [--attitude-rates 500 100]
-                                      [--config FILE]
+                                      [--config FILE] [--inner-loop composed processes]
     python scripts/benchmark_graph.py --realtime 1 2 [--seed S] [--config FILE]
 
 Lockstep (the default): for each attitude rate (the config's ``attitude_rate`` replaced,
 everything else as in the config), flies the mission N times with scripts/run_mission.sh
 (recorder on) and once with the offline runner, then prints, per run: the lockstep real-time
 factor measured by quad_sim_node from step 0 to the last step, the state-to-wrench round
-trip of the attitude loop (median and 95th percentile), the CPU seconds of every node (where
-the time goes), the bag's size per second of sim time and whether bag_summary found every
-stream complete. It ends with a README-ready table of the medians.
+trip of the attitude loop (median and 95th percentile), the CPU seconds of every process
+(where the time goes), the bag's size per second of sim time and whether bag_summary found
+every stream complete. It ends with a README-ready table of the medians. ``--inner-loop``
+flies each rate once per way of running the inner loop (run_mission.sh's option: ``composed``,
+the default, and/or ``processes``), the runs of the two ways alternated.
 
 ``--realtime F ...``: flies the config as it is at each real-time factor F, once on the
 machine as it is and once with one core kept busy by a spinning process of this script,
@@ -43,8 +45,10 @@ LATENCY = re.compile(r'setpoint latency over (\d+) setpoints: median (\d+) ms, p
                      r'max (\d+) ms of sim time; (\d+) above')
 CPU = re.compile(r'([\d.]+) s of CPU time')
 OFFLINE = re.compile(r'([\d.]+) s wall time, ([\d.]+)x real time')
-NODES = ('quad_sim_node', 'attitude_pd_node', 'smc_guidance_node', 'waypoint_manager_node',
-         'mcap_recorder')
+PROCESSES = {'composed': ('inner_loop', 'smc_guidance_node', 'waypoint_manager_node',
+                          'mcap_recorder'),
+             'processes': ('quad_sim_node', 'attitude_pd_node', 'smc_guidance_node',
+                           'waypoint_manager_node', 'mcap_recorder')}
 
 
 def config_at(rate: float, base: Path, folder: Path) -> Path:
@@ -56,28 +60,32 @@ def config_at(rate: float, base: Path, folder: Path) -> Path:
     return path
 
 
-def fly(config: Path, out: Path, seed: int, realtime: float | None = None) -> dict:
+def fly(config: Path, out: Path, seed: int, realtime: float | None = None,
+        inner_loop: str = 'composed') -> dict:
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)
     pace_args = [] if realtime is None else ['--realtime', f'{realtime:g}']
     result = subprocess.run([str(ROOT / 'scripts/run_mission.sh'), '--config', str(config),
-                             '--seed', str(seed), '--out', str(out), *pace_args],
-                            capture_output=True, text=True, env=env)
+                             '--seed', str(seed), '--out', str(out), '--inner-loop', inner_loop,
+                             *pace_args], capture_output=True, text=True, env=env)
     complete = 'MISSING' not in result.stdout and 'GAPS' not in result.stdout
     if result.returncode != 0 and complete and realtime is None:  # a lost message: in the table
         sys.exit(f'benchmark_graph: run_mission.sh failed ({result.returncode}):\n'
                  f'{result.stdout}{result.stderr}')
-    sim_log = (out / 'logs/quad_sim_node.log').read_text()
-    pace = PACE.search(sim_log)
+    processes = PROCESSES[inner_loop]
+    sim_log = out / 'logs' / f'{processes[0]}.log'
+    pace = PACE.search(sim_log.read_text())
     if pace is None:
-        sys.exit(f'benchmark_graph: no pace line in {out}/logs/quad_sim_node.log')
+        sys.exit(f'benchmark_graph: no pace line in {sim_log}')
     cpu = {}
-    for node in NODES:
-        found = CPU.findall((out / 'logs' / f'{node}.log').read_text())
-        cpu[node] = float(found[-1]) if found else float('nan')
+    for process in processes:
+        found = CPU.findall((out / 'logs' / f'{process}.log').read_text())
+        cpu[process] = float(found[-1]) if found else float('nan')
+    pd_log = out / 'logs' / ('inner_loop.log' if inner_loop == 'composed'
+                             else 'attitude_pd_node.log')
     sim_s, wall_s, factor, median_ms, p95_ms = (float(g or 'nan') for g in pace.groups())
     bag_bytes = sum(f.stat().st_size for f in (out / 'bag').iterdir())
-    latency = LATENCY.search((out / 'logs/attitude_pd_node.log').read_text())
+    latency = LATENCY.search(pd_log.read_text())
     return {'sim_s': sim_s, 'wall_s': wall_s, 'factor': factor, 'median_ms': median_ms,
             'p95_ms': p95_ms, 'cpu': cpu, 'kb_per_sim_s': bag_bytes / 1e3 / sim_s,
             'complete': complete, 'mission_ok': result.returncode == 0,
@@ -135,6 +143,9 @@ def main() -> int:
                         help='attitude rates (Hz) to fly (default 500 100)')
     parser.add_argument('--config', type=Path, default=ROOT / 'config/paper_mission.yaml',
                         help='mission config (default config/paper_mission.yaml)')
+    parser.add_argument('--inner-loop', nargs='+', choices=tuple(PROCESSES),
+                        default=['composed'],
+                        help="run_mission.sh's --inner-loop: the ways to fly (default composed)")
     parser.add_argument('--realtime', type=float, nargs='+', metavar='F',
                         help='instead: real-time runs at these factors, idle and one core busy')
     args = parser.parse_args()
@@ -151,31 +162,36 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
         for rate in args.attitude_rates:
             config = config_at(rate, args.config, Path(tmp))
-            runs = [fly(config, Path(tmp) / f'{rate:g}Hz_run{i}', args.seed)
-                    for i in range(args.runs)]
+            runs: dict[str, list[dict]] = {mode: [] for mode in args.inner_loop}
+            for i in range(args.runs):       # the ways alternated: the same hour for each
+                for mode in args.inner_loop:
+                    runs[mode].append(fly(config, Path(tmp) / f'{rate:g}Hz_{mode}_run{i}',
+                                          args.seed, inner_loop=mode))
             offline = offline_factor(config, Path(tmp) / f'{rate:g}Hz_offline', args.seed)
-            print(f'\npaper mission, seed {args.seed}, attitude loop {rate:g} Hz, lockstep, '
-                  f'recorder on, {args.runs} runs:')
-            print('run | sim s | wall s | x real time | round trip median ms | p95 ms | '
-                  'kB per sim s | streams complete | CPU s: ' + ', '.join(NODES))
-            for i, r in enumerate(runs):
-                cpu = ', '.join(f"{r['cpu'][n]:.2f}" for n in NODES)
-                print(f"{i + 1} | {r['sim_s']:.2f} | {r['wall_s']:.2f} | {r['factor']:.2f} | "
-                      f"{r['median_ms']:.3f} | {r['p95_ms']:.3f} | {r['kb_per_sim_s']:.1f} | "
-                      f"{'yes' if r['complete'] else 'NO'} | {cpu}")
+            for mode, flown in runs.items():
+                print(f'\npaper mission, seed {args.seed}, attitude loop {rate:g} Hz, lockstep, '
+                      f'recorder on, inner loop {mode}, {args.runs} runs:')
+                print('run | sim s | wall s | x real time | round trip median ms | p95 ms | '
+                      'kB per sim s | streams complete | CPU s: ' + ', '.join(PROCESSES[mode]))
+                for i, r in enumerate(flown):
+                    cpu = ', '.join(f"{r['cpu'][n]:.2f}" for n in PROCESSES[mode])
+                    print(f"{i + 1} | {r['sim_s']:.2f} | {r['wall_s']:.2f} | {r['factor']:.2f} | "
+                          f"{r['median_ms']:.3f} | {r['p95_ms']:.3f} | {r['kb_per_sim_s']:.1f} | "
+                          f"{'yes' if r['complete'] else 'NO'} | {cpu}")
+                rows.append((rate, mode, flown, offline))
             print(f'offline runner: {offline:.1f}x real time')
-            rows.append((rate, runs, offline))
     print(f'\nREADME table (medians of {args.runs} runs; {machine}):\n')
-    print('| attitude loop | graph x real time | round trip median / p95 (ms) | CPU s: '
-          'sim, PD, guidance, waypoints, recorder | bag kB per sim s | every stream complete '
+    print('| attitude loop | inner loop | graph x real time | round trip median / p95 (ms) | '
+          'CPU s of each process | bag kB per sim s | every stream complete '
           '| offline runner x real time |')
-    print('|---|---|---|---|---|---|---|')
-    for rate, runs, offline in rows:
-        med = {key: statistics.median(r[key] for r in runs)
+    print('|---|---|---|---|---|---|---|---|')
+    for rate, mode, flown, offline in rows:
+        med = {key: statistics.median(r[key] for r in flown)
                for key in ('factor', 'median_ms', 'p95_ms', 'kb_per_sim_s')}
-        cpu = ', '.join(f"{statistics.median(r['cpu'][n] for r in runs):.2f}" for n in NODES)
-        complete = 'yes' if all(r['complete'] for r in runs) else 'NO'
-        print(f"| {rate:g} Hz | {med['factor']:.2f} | {med['median_ms']:.2f} / "
+        cpu = ', '.join(f"{n} {statistics.median(r['cpu'][n] for r in flown):.2f}"
+                        for n in PROCESSES[mode])
+        complete = 'yes' if all(r['complete'] for r in flown) else 'NO'
+        print(f"| {rate:g} Hz | {mode} | {med['factor']:.2f} | {med['median_ms']:.2f} / "
               f"{med['p95_ms']:.2f} | {cpu} | {med['kb_per_sim_s']:.0f} | {complete} | "
               f'{offline:.1f} |')
     return 0

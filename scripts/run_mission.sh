@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Fly a mission through the ROS 2 node graph and record it:
 #   scripts/run_mission.sh [--config FILE] [--seed N] [--out DIR] [--realtime FACTOR]
-# Starts mcap_recorder, waypoint_manager_node, smc_guidance_node, attitude_pd_node and
-# quad_sim_node, each with `ros2 run <package> <executable> --ros-args --params-file FILE`
+#                          [--inner-loop composed|processes]
+# Starts mcap_recorder, waypoint_manager_node, smc_guidance_node and the inner loop:
+# attitude_pd_node and quad_sim_node composed in one process (`inner_loop` of mission_runner,
+# the default) or, with --inner-loop processes, as two; each with
+# `ros2 run <package> <executable> --ros-args --params-file FILE`
 # (without the ros2 CLI: the same installed executable from install/<package>/lib/<package>,
 # which is what `ros2 run` starts), each in a process group of its own, on a ROS_DOMAIN_ID of
 # its own. The pid printed for a node is the node's own: `ros2 run` starts the node as its
@@ -12,7 +15,7 @@
 # wall-clock pace for watching live. When the mission is complete (or fails) it stops every
 # node cleanly, the recorder last, and prints a summary.
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
-# logs/<node>.log, config.yaml (the config flown, with its seed), and the analysis: figures,
+# logs/<executable>.log (inner_loop.log holds both of its nodes' lines), config.yaml (the config flown, with its seed), and the analysis: figures,
 # metrics.json, report.md; mission_progress.yaml (what a restarted waypoint manager resumes).
 # A node of the loop that dies (waypoint manager, guidance, PD) may be started again, by hand,
 # with the command printed: the run waits peer_grace_period s for it, then stops everything.
@@ -27,6 +30,7 @@ config="$root/config/paper_mission.yaml"
 seed=''
 out=''
 realtime=''
+inner_loop=composed
 wall_limit=600   # s: a run taking longer than this is stopped (a hung peer, not a slow machine)
 
 die() { echo "$prog: error: $*" >&2; exit 2; }
@@ -38,8 +42,9 @@ while [ "$#" -gt 0 ]; do
         --seed) need_value "$@"; seed=$2; shift 2 ;;
         --out) need_value "$@"; out=$2; shift 2 ;;
         --realtime) need_value "$@"; realtime=$2; shift 2 ;;
-        -h | --help) sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
-        *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime)" ;;
+        --inner-loop) need_value "$@"; inner_loop=$2; shift 2 ;;
+        -h | --help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime, --inner-loop)" ;;
     esac
 done
 if [ -n "$seed" ] && ! [[ "$seed" =~ ^[0-9]+$ ]]; then
@@ -49,6 +54,10 @@ if [ -n "$realtime" ] && ! [[ "$realtime" =~ ^([0-9]+\.?[0-9]*|\.[0-9]+)$ ]] ||
     { [ -n "$realtime" ] && awk "BEGIN { exit !($realtime <= 0 || $realtime > 1000) }"; }; then
     die "--realtime: expected a factor > 0 and <= 1000 (1.0 = wall-clock pace), got '$realtime'"
 fi
+case "$inner_loop" in
+    composed | processes) ;;
+    *) die "--inner-loop: expected composed or processes, got '$inner_loop'" ;;
+esac
 [ -f "$config" ] || die "--config $config: no such file"
 config=$(cd -- "$(dirname -- "$config")" && pwd -P)/$(basename -- "$config")
 
@@ -226,7 +235,7 @@ stop_strays() {  # whatever the run started that still runs: named, SIGINT, SIGK
 }
 
 stop_all() {
-    for exe in quad_sim_node attitude_pd_node smc_guidance_node waypoint_manager_node; do
+    for exe in inner_loop quad_sim_node attitude_pd_node smc_guidance_node waypoint_manager_node; do
         stop_node "$exe" 10
     done
     stop_node mcap_recorder 30   # last: it drains what is still in flight, then closes the bag
@@ -248,22 +257,29 @@ if [ -n "$realtime" ]; then
     sim_args+=(-p quad_sim_node:lockstep:=false -p "quad_sim_node:realtime_factor:=$realtime")
 fi
 
-echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode"
+echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode, inner loop $inner_loop"
 start_node mcap_bag mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
 start_node waypoint_manager waypoint_manager_node "${wm_args[@]}"
 start_node smc_guidance smc_guidance_node
-start_node smc_guidance attitude_pd_node "${pd_args[@]}"
-started=$(date +%s.%N)
-start_node quad_sim quad_sim_node "${sim_args[@]}"
+if [ "$inner_loop" = composed ]; then
+    sim_exe=inner_loop
+    started=$(date +%s.%N)
+    start_node mission_runner inner_loop "${pd_args[@]}" "${sim_args[@]}"
+else
+    sim_exe=quad_sim_node
+    start_node smc_guidance attitude_pd_node "${pd_args[@]}"
+    started=$(date +%s.%N)
+    start_node quad_sim quad_sim_node "${sim_args[@]}"
+fi
 
 # The simulator ends the run: exit 0 when the mission completed, 1 when it did not, 3 when
 # it gave up waiting for a node.
-sim_pid=${pids[quad_sim_node]}
+sim_pid=${pids[$sim_exe]}
 for _ in $(seq $((wall_limit * 10))); do
     kill -0 -- "$sim_pid" 2>/dev/null || break
     for exe in "${!pids[@]}"; do
         # Gone when nothing of its process group is left (ros2 run and the node).
-        if [ "$exe" != quad_sim_node ] && ! kill -0 -- "-${pids[$exe]}" 2>/dev/null; then
+        if [ "$exe" != "$sim_exe" ] && ! kill -0 -- "-${pids[$exe]}" 2>/dev/null; then
             node_exited "$exe"
         fi
     done
@@ -273,15 +289,15 @@ done
 if kill -0 -- "$sim_pid" 2>/dev/null; then
     echo "$prog: the run did not end within $wall_limit s of wall time" >&2
     sim_status=1
-    stop_node quad_sim_node 10
+    stop_node "$sim_exe" 10
 else
     leader_status "$sim_pid"
     sim_status=$status
     if [ "$sim_status" = unknown ]; then
-        echo "$prog: quad_sim_node exited, its status unknown (see $out/logs/quad_sim_node.log)" >&2
+        echo "$prog: quad_sim_node exited, its status unknown (see $out/logs/$sim_exe.log)" >&2
         sim_status=1
     fi
-    unset "pids[quad_sim_node]"
+    unset "pids[$sim_exe]"
 fi
 ended=$(date +%s.%N)
 stop_all
@@ -291,7 +307,7 @@ if [ "$sim_status" -eq 3 ]; then
     if [ "${#lost[@]}" -gt 0 ]; then
         echo "$prog: error: ${lost[*]} did not come back within $grace s: the run was stopped" >&2
     else
-        echo "$prog: error: quad_sim_node gave up waiting: $(grep -o 'giving up.*' "$out/logs/quad_sim_node.log" | tail -n 1)" >&2
+        echo "$prog: error: quad_sim_node gave up waiting: $(grep -o 'giving up.*' "$out/logs/$sim_exe.log" | tail -n 1)" >&2
     fi
 elif [ "${#lost[@]}" -gt 0 ]; then
     echo "$prog: ${lost[*]} exited during the run and came back" >&2

@@ -1,8 +1,9 @@
 """System tests of the node graph: scripts/run_mission.sh with real processes and real DDS.
 
 One module-scoped set of flights serves every test: the paper mission twice with seed 3
-(determinism), and the offline runner with seed 3 (the graph must be that runner split
-across processes).
+(determinism), once more with the inner loop's two nodes as separate processes
+(``--inner-loop processes``: the same flight however the graph is deployed), and the offline
+runner with seed 3 (the graph must be that runner split across nodes).
 """
 
 from __future__ import annotations
@@ -42,12 +43,11 @@ EXPECTED_FRAMES = {
 }
 
 
-def fly(repo_root: Path, out: Path, config: Path | None = None) -> subprocess.CompletedProcess:
+def fly(repo_root: Path, out: Path, *options: str) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)  # the script picks a free one of its own
-    chosen = ['--config', str(config)] if config is not None else []
     result = subprocess.run([str(repo_root / 'scripts/run_mission.sh'), '--seed', SEED,
-                             '--out', str(out), *chosen], capture_output=True, text=True,
+                             '--out', str(out), *options], capture_output=True, text=True,
                             env=env, timeout=600)
     if result.returncode != 0:
         logs = ''.join(f'\n--- {log.name}\n{log.read_text()[-3000:]}'
@@ -62,13 +62,14 @@ def flights(repo_root, ros_executable, tmp_path_factory):
     base = tmp_path_factory.mktemp('graph')
     first = fly(repo_root, base / 'first')
     fly(repo_root, base / 'second')
+    fly(repo_root, base / 'processes', '--inner-loop', 'processes')
     offline = subprocess.run(
         [str(ros_executable('mission_runner', 'offline_runner')), '--config',
          str(repo_root / 'config/paper_mission.yaml'), '--seed', SEED, '--out',
          str(base / 'offline')], capture_output=True, text=True, timeout=300)
     assert offline.returncode == 0, offline.stderr
-    return {'first': base / 'first', 'second': base / 'second', 'offline': base / 'offline',
-            'stdout': first.stdout}
+    return {'first': base / 'first', 'second': base / 'second', 'processes': base / 'processes',
+            'offline': base / 'offline', 'stdout': first.stdout}
 
 
 @pytest.fixture(scope='module')
@@ -155,8 +156,9 @@ def test_stamps_follow_the_contract(first_bag):
         assert r.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-def test_same_seed_gives_identical_poses(flights, first_bag):
-    second = read_topics(flights['second'] / 'bag', [topics.ODOMETRY])
+@pytest.mark.parametrize('other', ['second', 'processes'])
+def test_same_seed_gives_identical_poses(flights, first_bag, other):
+    second = read_topics(flights[other] / 'bag', [topics.ODOMETRY])
     stamps_a, positions_a = poses(first_bag)
     stamps_b, positions_b = poses(second)
     np.testing.assert_array_equal(stamps_a, stamps_b)
@@ -197,7 +199,7 @@ def test_other_observation_and_clock_rates_fly_the_same_mission(flights, repo_ro
     sections['quad_sim_node']['ros__parameters'].update(observation_rate=20.0, clock_rate=25.0)
     config = tmp_path / 'rates.yaml'
     config.write_text(yaml.safe_dump(sections))
-    fly(repo_root, tmp_path / 'run', config)
+    fly(repo_root, tmp_path / 'run', '--config', str(config))
     recorded = read_topics(tmp_path / 'run' / 'bag')
     stamps, positions = poses(recorded)
     history = np.load(flights['offline'] / 'history.npz')

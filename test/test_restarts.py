@@ -130,7 +130,7 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
     assert ('run_mission.sh: error: smc_guidance_node did not come back within 4 s: '
             'the run was stopped') in mission.log
     assert time.monotonic() - killed_at > 4.0   # it did wait the grace period
-    sim_log = (out / 'logs/quad_sim_node.log').read_text()
+    sim_log = (out / 'logs/inner_loop.log').read_text()   # the simulator and the PD composed
     assert 'giving up after 4 s of wall time' in sim_log, sim_log
     assert (out / 'bag/metadata.yaml').exists()   # the bag was closed all the same
 
@@ -155,7 +155,7 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected', RUN_TIMEOUT_S), \
         logs(mission)
     kill_node(mission, 'smc_guidance_node')
-    pd_log = out / 'logs/attitude_pd_node.log'
+    pd_log = out / 'logs/inner_loop.log'   # the PD's lines (composed with the simulator)
     assert wait_for_log(pd_log, 'holding a level attitude at hover thrust 9.81 N', 30), \
         logs(mission)
     restarted = start_again(launch, mission, 'smc_guidance_node')
@@ -164,7 +164,7 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     # completed); the lockstep restart test above checks the resumed flight itself.
     status = mission.wait(RUN_TIMEOUT_S)
     text = pd_log.read_text(errors='replace')
-    assert status in (0, 1), logs(mission, restarted) + '\n--- attitude_pd_node log:\n' + text
+    assert status in (0, 1), logs(mission, restarted) + '\n--- inner_loop log:\n' + text
     assert 'smc_guidance_node exited during the run and came back' in mission.log
     hold = re.search(r'no setpoints since t = (\d+\.\d+) s \(timeout 0\.5 s\): holding a level '
                      r'attitude at hover thrust 9\.81 N from t = (\d+\.\d+) s', text)

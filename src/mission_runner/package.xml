@@ -4,9 +4,10 @@
   <name>mission_runner</name>
   <version>0.1.0</version>
   <description>
-    The mission composed without ROS: the whole config validated as one, the closed loop of
+    The mission composed. Without ROS: the whole config validated as one, the closed loop of
     the plant, guidance, attitude and waypoint cores in the node graph's order, the offline
-    runner, and the same loop vectorised over wind seeds for the Monte Carlo study.
+    runner, and the same loop vectorised over wind seeds for the Monte Carlo study. With ROS:
+    inner_loop, the plant and attitude PD nodes in one process.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>

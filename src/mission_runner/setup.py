@@ -22,13 +22,14 @@ setup(
     zip_safe=True,
     maintainer='Smcwaypoint maintainers',
     maintainer_email='maintainers@users.noreply.smcwaypoint.example',
-    description='The mission composed without ROS: closed loop, offline runner, Monte Carlo',
+    description='The mission composed: closed loop, offline runner, Monte Carlo; inner_loop',
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
             'offline_runner = mission_runner.offline_runner:main',
             'monte_carlo = mission_runner.monte_carlo:main',
+            'inner_loop = mission_runner.inner_loop:main',
         ],
     },
 )

@@ -318,31 +318,51 @@ class GraphNode(Node):
 
 def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None = None) -> int:
     """Build the node with ``factory`` and spin it until Ctrl-C, SIGTERM or ``finish``."""
+    return run_nodes(name, [factory], argv)
+
+
+def run_nodes(name: str, factories: Iterable[Callable[[], GraphNode]],
+              argv: list[str] | None = None) -> int:
+    """Build a node with each factory, in order, and spin them all on one executor (one
+    process: a composition) until Ctrl-C, SIGTERM or the first ``finish``; exit with the
+    first non-zero exit code of a node, else 0. ``name`` names the process in error lines.
+
+    Nodes of one process share its DDS participant, so Fast DDS hands a message from one to
+    the other within the process (intraprocess delivery, no transport) and the executor runs
+    the reader's callback in the same thread, after the writer's: no context switch.
+    """
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopRequest()
     signal.signal(signal.SIGINT, stop)
     signal.signal(signal.SIGTERM, stop)
-    node = None
+    nodes: list[GraphNode] = []
     code = 0
     try:
-        node = factory()
+        for factory in factories:
+            nodes.append(factory())
         executor = _Executor()
-        executor.add_node(node)
-        while node.exit_code is None and not stop.count and rclpy.ok():
+        for node in nodes:
+            executor.add_node(node)
+        while (all(node.exit_code is None for node in nodes) and not stop.count
+               and rclpy.ok()):
             executor.spin_once(timeout_sec=0.1)
-        node.wind_down(executor, stop)
-        code = node.exit_code or 0
+        for node in nodes:
+            node.wind_down(executor, stop)
     except ConfigError as err:
         print(f'{name}: error: {err}', file=sys.stderr)
         code = EXIT_CONFIG_ERROR
     except ExternalShutdownException:
         code = 1
     finally:
-        if node is not None:
+        for node in nodes:
             node.close()
-            code = node.exit_code if node.exit_code not in (None, 0) else code
+        failed = [node.exit_code for node in nodes if node.exit_code not in (None, 0)]
+        code = failed[0] if failed else code
+        for node in nodes:
             node.flush_publishers()
-            node.get_logger().info(f'{time.process_time():.2f} s of CPU time')
+        if nodes:
+            nodes[-1].get_logger().info(f'{time.process_time():.2f} s of CPU time')
+        for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
     return code

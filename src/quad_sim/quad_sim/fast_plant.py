@@ -192,6 +192,11 @@ class FastQuadrotor(VehicleState):
         self._step_s = config.physics_step_ns * 1e-9
         self._ideal_attitude = config.ideal_attitude
         self._state = initial_state(config)
+        # The compiled step's first call loads it from numba's cache (0.29 s on the
+        # development VM; it compiles when there is no cache): paid here, at construction,
+        # not inside the first step of a run. Zero steps on a copy: the state is untouched.
+        _advance(self._state.copy(), 0.0, np.zeros(3), np.zeros(3), self._constants,
+                 self._step_s, 0, _NO_SETPOINT)
 
     def advance(self, thrust: float, torque: np.ndarray, wind_force: np.ndarray,
                 duration_ns: int, attitude_setpoint: np.ndarray | None = None) -> None:

@@ -1,0 +1,95 @@
+"""``inner_loop`` (mission_runner): the simulator and the attitude PD composed in one process.
+
+A test driver in a process of its own stands in for the guidance: it feeds the setpoints
+and, with default QoS, collects what an outside subscriber gets of the inner loop's two
+streams. Both nodes must still be nodes of their own names, and every state must get its
+wrench, computed from the setpoints the driver gave.
+"""
+
+from __future__ import annotations
+
+from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
+from nav_msgs.msg import Odometry
+import pytest
+
+from quad_common import topics
+from quad_common.ros_conversions import ros_time
+from quad_common.shared_params import ATTITUDE_RATE, SAMPLING_TIME
+from support.processes import LoggedProcess, logs
+from support.topic_driver import TopicDriver
+
+START_TIMEOUT_S = 30.0
+STEP_NS = round(1e9 / ATTITUDE_RATE.default)   # the paper config's attitude step
+TICK_NS = round(SAMPLING_TIME.default * 1e9)   # T
+THRUST = 12.0         # N: 2.19 N above the weight m g = 9.81 N (Table 1), so the vehicle climbs
+DURATION_TICKS = 3    # max_duration 0.3 s: the simulator then stops (exit 1, not complete)
+
+
+def setpoints(t: int) -> tuple[QuaternionStamped, Vector3Stamped]:
+    attitude = QuaternionStamped()
+    attitude.header.stamp, attitude.header.frame_id = ros_time(t), topics.WORLD_FRAME
+    attitude.quaternion.w = 1.0          # level, heading 0: the vehicle's own attitude
+    thrust = Vector3Stamped()
+    thrust.header.stamp, thrust.header.frame_id = ros_time(t), topics.BODY_FRAME
+    thrust.vector.z = THRUST
+    return attitude, thrust
+
+
+def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(ros_env, ros_executable,
+                                                                        repo_root):
+    process = LoggedProcess('inner_loop', [
+        ros_executable('mission_runner', 'inner_loop'), '--ros-args', '--params-file',
+        repo_root / 'config/paper_mission.yaml',
+        '-p', 'quad_sim_node:wait_for_nodes:=[attitude_pd_node, test_driver]',
+        '-p', 'quad_sim_node:stop_on_mission_complete:=false',
+        '-p', f'quad_sim_node:max_duration:={DURATION_TICKS * TICK_NS / 1e9}'], ros_env)
+    driver = TopicDriver(ros_env, {topics.ATTITUDE_SETPOINT: QuaternionStamped,
+                                   topics.THRUST_SETPOINT: Vector3Stamped},
+                         {topics.ODOMETRY: Odometry, topics.WRENCH_COMMAND: WrenchStamped})
+    try:
+        assert not driver.wait_matched(START_TIMEOUT_S), logs(process)
+        names = set(driver.node.get_node_names())
+        assert {'quad_sim_node', 'attitude_pd_node'} <= names, names
+        for k in range(DURATION_TICKS + 1):   # lockstep: the PD waits for each tick's pair
+            attitude, thrust = setpoints(k * TICK_NS)
+            driver.publish(topics.ATTITUDE_SETPOINT, attitude)
+            driver.publish(topics.THRUST_SETPOINT, thrust)
+        status = process.wait(START_TIMEOUT_S)
+        assert status == 1, logs(process)   # max_duration reached: "not complete", as asked
+        assert 'mission not complete after 0.3 s of sim time' in process.log, logs(process)
+        steps = DURATION_TICKS * TICK_NS // STEP_NS + 1     # 0 .. 0.3 s every attitude step
+        assert driver.wait_for_counts({topics.ODOMETRY: steps, topics.WRENCH_COMMAND: steps},
+                                      5.0), logs(process)
+    finally:
+        driver.close()
+        if process.interrupt(10) is None:
+            process.kill()
+    expected = [k * STEP_NS for k in range(steps)]
+    assert driver.stamps(topics.ODOMETRY) == expected
+    assert driver.stamps(topics.WRENCH_COMMAND) == expected   # a wrench for every state
+    for msg in driver.received[topics.WRENCH_COMMAND]:
+        assert msg.header.frame_id == topics.BODY_FRAME
+        assert msg.wrench.force.z == THRUST          # the PD passes the thrust setpoint on
+        # Level setpoint, a level vehicle with no body rates: zero error, zero torque.
+        assert (msg.wrench.torque.x, msg.wrench.torque.y, msg.wrench.torque.z) == (0, 0, 0)
+    # Climbing at (T - m g) / m = 2.19 m/s^2 at most (the motors lag behind the command from
+    # rest): z(0.3 s) <= 0.5 2.19 0.3^2 = 0.0986 m; with the lag of tau = 0.01 s (Table 1) the
+    # vehicle loses about 2.19 tau 0.3 = 0.0066 m of it, so well above 0.05 m.
+    z = driver.received[topics.ODOMETRY][-1].pose.pose.position.z
+    assert 0.05 < z < 0.0986, z
+
+
+@pytest.mark.parametrize('param, names', [
+    ('quad_sim_node:physics_rate:=-5.0', 'quad_sim_node.physics_rate'),
+    ('attitude_pd_node:kp:=-1.0', 'attitude_pd_node.kp')])
+def test_a_bad_parameter_of_either_node_is_one_line(ros_env, ros_executable, repo_root, param,
+                                                    names):
+    process = LoggedProcess('inner_loop', [
+        ros_executable('mission_runner', 'inner_loop'), '--ros-args', '--params-file',
+        repo_root / 'config/paper_mission.yaml', '-p', param], ros_env)
+    status = process.wait(START_TIMEOUT_S)
+    process.kill()
+    assert status == 2, logs(process)
+    (line,) = [line for line in process.lines if 'error' in line]
+    assert line.startswith(f'inner_loop: error: {names}: expected'), logs(process)
+    assert 'Traceback' not in process.log
