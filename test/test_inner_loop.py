@@ -35,8 +35,8 @@ def setpoints(t: int) -> tuple[QuaternionStamped, Vector3Stamped]:
     return attitude, thrust
 
 
-def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(ros_env, ros_executable,
-                                                                        repo_root):
+def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
+        ros_env, ros_executable, repo_root):
     process = LoggedProcess('inner_loop', [
         ros_executable('mission_runner', 'inner_loop'), '--ros-args', '--params-file',
         repo_root / 'config/paper_mission.yaml',
