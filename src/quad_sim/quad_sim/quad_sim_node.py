@@ -314,7 +314,8 @@ class QuadSimNode(GraphNode):
     def awaited(self) -> tuple[float, str] | None:
         """What the run waits for, since when (see GraphNode.report_silent_peers)."""
         if not self.started:
-            return self.created_at, f'cannot start: {self.start_blocker()}'
+            blocker = self.start_blocker()   # None: ready, step 0 goes out at the next try
+            return None if blocker is None else (self.created_at, f'cannot start: {blocker}')
         if not self.run.lockstep:
             return self.last_wrench_wall, (f'no {topics.WRENCH_COMMAND} '
                                            f'(is attitude_pd_node running?)')
