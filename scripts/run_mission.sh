@@ -15,10 +15,12 @@
 # wall-clock pace for watching live. When the mission is complete (or fails) it stops every
 # node cleanly, the recorder last, and prints a summary.
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
-# logs/<executable>.log (inner_loop.log holds both of its nodes' lines), config.yaml (the config flown, with its seed), and the analysis: figures,
-# metrics.json, report.md; mission_progress.yaml (what a restarted waypoint manager resumes).
-# A node of the loop that dies (waypoint manager, guidance, PD) may be started again, by hand,
-# with the command printed: the run waits peer_grace_period s for it, then stops everything.
+# logs/<executable>.log (inner_loop.log holds both of its nodes' lines), config.yaml (the
+# config flown, with its seed), and the analysis: figures, metrics.json, report.md;
+# mission_progress.yaml (what a restarted waypoint manager resumes). A node of the loop that
+# dies (waypoint manager, guidance; the PD with --inner-loop processes) may be started again,
+# by hand, with the command printed: the run waits peer_grace_period s for it, then stops
+# everything.
 # Exit status: 0 only when the mission completed and its bag is whole; 1 when it did not (or
 # the recorder died, or the bag lacks a message: bag_summary);
 # 2 for bad input; 3 when a node stayed missing longer than peer_grace_period.
@@ -43,7 +45,7 @@ while [ "$#" -gt 0 ]; do
         --out) need_value "$@"; out=$2; shift 2 ;;
         --realtime) need_value "$@"; realtime=$2; shift 2 ;;
         --inner-loop) need_value "$@"; inner_loop=$2; shift 2 ;;
-        -h | --help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h | --help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime, --inner-loop)" ;;
     esac
 done
