@@ -30,6 +30,7 @@ from mcap_bag import bag_format
 from mcap_bag.bag_reader import MCAP_MAGIC, open_bag
 from mcap_bag.bag_writer import DEFAULT_CHUNK_SIZE, MESSAGE_RECORD_OVERHEAD
 from mcap_bag.mcap_recorder import DRAIN_QUIET_S
+from mission_analysis.bag_messages import WANTED
 from mission_analysis.figures import FIGURES
 from support.mission_graph import MissionGraph, replay
 from support.processes import logs
@@ -175,7 +176,9 @@ def test_analyze_uses_the_killed_bag_and_says_what_was_lost(mission, repo_root, 
     lines = result.stderr.splitlines()
     assert lines and all(line.startswith('analyze: warning: ') for line in lines), lines
     (lost,) = [line for line in lines if 'lost' in line]
-    last = max(t for rows in kept.values() for t, _ in rows)
+    # The latest log time of what analyze reads (not of every topic: a wrench can reach the
+    # recorder before the state it answers, and analyze does not read the wrenches).
+    last = max(t for topic, rows in kept.items() if topic in WANTED for t, _ in rows)
     assert f'up to log time {last / 1e9:.9f} s; what was recorded after that is lost' in lost
     metrics = json.loads((tmp_path / 'metrics.json').read_text())
     assert not metrics['completed']
