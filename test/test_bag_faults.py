@@ -79,6 +79,16 @@ def topic_messages(bag: Path) -> dict[str, list[tuple[int, bytes]]]:
     return dict(rows)
 
 
+def comparable(topic: str, rows: list[tuple[int, bytes]]) -> list:
+    """What two recorders must agree on: (log time, data), or only the data of a type with no
+    leading stamp (MarkerArray), which a recorder logs at the latest /clock it has seen when
+    it gets it. Seen in fresh-clone runs: the latched markers of t = 0 logged at 0.4 s by one
+    recorder and at 0 by another; a detection's (stamped 12.1 s inside) at 12.0 s by one."""
+    if bag_format.has_leading_stamp(topics.TOPIC_TYPES[topic]):
+        return rows
+    return [data for _, data in rows]
+
+
 def test_the_mission_flew_through_the_faults(mission):
     assert mission['sim_status'] == 0, mission['logs']           # mission complete
     status = {name: r.proc.returncode for name, r in mission['recorders'].items()}
@@ -114,7 +124,7 @@ def test_a_recorder_stopped_mid_mission_finishes_its_bag(mission, name):
     reference = topic_messages(mission['bags']['reference'])
     recorded = topic_messages(bag)
     for topic, rows in recorded.items():
-        assert rows == reference[topic][:len(rows)], topic
+        assert comparable(topic, rows) == comparable(topic, reference[topic][:len(rows)]), topic
     assert 0 < len(recorded[topics.POSE]) < len(reference[topics.POSE])
 
 
@@ -125,7 +135,7 @@ def test_sigterm_drains_everything_sent_before_it(mission):
     last_state = recorded[topics.ODOMETRY][-1][0]   # every state
     for topic, rows in reference.items():
         sent = [row for row in rows if row[0] < last_state]
-        assert recorded[topic][:len(sent)] == sent, topic
+        assert comparable(topic, recorded[topic][:len(sent)]) == comparable(topic, sent), topic
     assert last_state >= 18_100_000_000                # w3 was detected at 18.10 s
 
 
@@ -145,7 +155,7 @@ def test_a_killed_recorder_loses_at_most_the_open_chunk(mission, capsys):
     lost_records = lost_bytes = 0
     for topic, rows in received.items():
         got = kept.get(topic, [])
-        assert got == rows[:len(got)], topic
+        assert comparable(topic, got) == comparable(topic, rows[:len(got)]), topic
         lost_records += len(rows) - len(got)
         lost_bytes += sum(MESSAGE_RECORD_OVERHEAD + len(data) for _, data in rows[len(got):])
     # The bound in sim time: the graph records at a steady rate (the same messages every
