@@ -72,20 +72,19 @@ def fly(config: Path, out: Path, seed: int, realtime: float | None = None,
     if result.returncode != 0 and complete and realtime is None:  # a lost message: in the table
         sys.exit(f'benchmark_graph: run_mission.sh failed ({result.returncode}):\n'
                  f'{result.stdout}{result.stderr}')
-    processes = PROCESSES[inner_loop]
-    sim_log = out / 'logs' / f'{processes[0]}.log'
-    pace = PACE.search(sim_log.read_text())
+    processes = PROCESSES[inner_loop]     # the simulator's first
+    texts = {process: (out / 'logs' / f'{process}.log').read_text() for process in processes}
+    pace = PACE.search(texts[processes[0]])
     if pace is None:
-        sys.exit(f'benchmark_graph: no pace line in {sim_log}')
+        sys.exit(f'benchmark_graph: no pace line in {out}/logs/{processes[0]}.log')
     cpu = {}
-    for process in processes:
-        found = CPU.findall((out / 'logs' / f'{process}.log').read_text())
+    for process, text in texts.items():
+        found = CPU.findall(text)
         cpu[process] = float(found[-1]) if found else float('nan')
-    pd_log = out / 'logs' / ('inner_loop.log' if inner_loop == 'composed'
-                             else 'attitude_pd_node.log')
     sim_s, wall_s, factor, median_ms, p95_ms = (float(g or 'nan') for g in pace.groups())
     bag_bytes = sum(f.stat().st_size for f in (out / 'bag').iterdir())
-    latency = LATENCY.search(pd_log.read_text())
+    # The PD's summary line, in whichever process's log it ran (inner_loop or its own).
+    latency = next(filter(None, (LATENCY.search(text) for text in texts.values())), None)
     return {'sim_s': sim_s, 'wall_s': wall_s, 'factor': factor, 'median_ms': median_ms,
             'p95_ms': p95_ms, 'cpu': cpu, 'kb_per_sim_s': bag_bytes / 1e3 / sim_s,
             'complete': complete, 'mission_ok': result.returncode == 0,

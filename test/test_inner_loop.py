@@ -35,14 +35,21 @@ def setpoints(t: int) -> tuple[QuaternionStamped, Vector3Stamped]:
     return attitude, thrust
 
 
+def start_inner_loop(ros_env, ros_executable, repo_root, *params: str) -> LoggedProcess:
+    """``inner_loop`` with the paper mission's parameters plus ``params`` (``name:=value``)."""
+    return LoggedProcess('inner_loop', [
+        ros_executable('mission_runner', 'inner_loop'), '--ros-args', '--params-file',
+        repo_root / 'config/paper_mission.yaml', *[a for p in params for a in ('-p', p)]],
+        ros_env)
+
+
 def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
         ros_env, ros_executable, repo_root):
-    process = LoggedProcess('inner_loop', [
-        ros_executable('mission_runner', 'inner_loop'), '--ros-args', '--params-file',
-        repo_root / 'config/paper_mission.yaml',
-        '-p', 'quad_sim_node:wait_for_nodes:=[attitude_pd_node, test_driver]',
-        '-p', 'quad_sim_node:stop_on_mission_complete:=false',
-        '-p', f'quad_sim_node:max_duration:={DURATION_TICKS * TICK_NS / 1e9}'], ros_env)
+    process = start_inner_loop(
+        ros_env, ros_executable, repo_root,
+        'quad_sim_node:wait_for_nodes:=[attitude_pd_node, test_driver]',
+        'quad_sim_node:stop_on_mission_complete:=false',
+        f'quad_sim_node:max_duration:={DURATION_TICKS * TICK_NS / 1e9}')
     driver = TopicDriver(ros_env, {topics.ATTITUDE_SETPOINT: QuaternionStamped,
                                    topics.THRUST_SETPOINT: Vector3Stamped},
                          {topics.ODOMETRY: Odometry, topics.WRENCH_COMMAND: WrenchStamped})
@@ -84,9 +91,7 @@ def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
     ('attitude_pd_node:kp:=-1.0', 'attitude_pd_node.kp')])
 def test_a_bad_parameter_of_either_node_is_one_line(ros_env, ros_executable, repo_root, param,
                                                     names):
-    process = LoggedProcess('inner_loop', [
-        ros_executable('mission_runner', 'inner_loop'), '--ros-args', '--params-file',
-        repo_root / 'config/paper_mission.yaml', '-p', param], ros_env)
+    process = start_inner_loop(ros_env, ros_executable, repo_root, param)
     status = process.wait(START_TIMEOUT_S)
     process.kill()
     assert status == 2, logs(process)
