@@ -2,8 +2,9 @@
 """Benchmark the node graph on the paper mission (a benchmark, not a test).
 
     python scripts/benchmark_graph.py [--runs N] [--seed S] [--attitude-rates 500 100]
-                                      [--config FILE] [--inner-loop composed processes]
+                                      [--config FILE] [--compose inner-loop stack none]
     python scripts/benchmark_graph.py --realtime 1 2 [--seed S] [--config FILE]
+                                      [--compose stack inner-loop none]
 
 Lockstep (the default): for each attitude rate (the config's ``attitude_rate`` replaced,
 everything else as in the config), flies the mission N times with scripts/run_mission.sh
@@ -11,11 +12,12 @@ everything else as in the config), flies the mission N times with scripts/run_mi
 factor measured by quad_sim_node from step 0 to the last step, the state-to-wrench round
 trip of the attitude loop (median and 95th percentile), the CPU seconds of every process
 (where the time goes), the bag's size per second of sim time and whether bag_summary found
-every stream complete. It ends with a README-ready table of the medians. ``--inner-loop``
-flies each rate once per way of running the inner loop (run_mission.sh's option: ``composed``,
-the default, and/or ``processes``), the runs of the two ways alternated.
+every stream complete. It ends with a README-ready table of the medians. ``--compose``
+flies each rate once per way of composing the loop's nodes into processes (run_mission.sh's
+option: ``inner-loop``, the default in lockstep, ``stack``, ``none``), the ways alternated.
 
-``--realtime F ...``: flies the config as it is at each real-time factor F, once on the
+``--realtime F ...``: flies the config as it is at each real-time factor F and each
+``--compose`` way (default ``stack``, run_mission.sh's default in real time), once on the
 machine as it is and once with one core kept busy by a spinning process of this script,
 and prints the attitude PD's setpoint latency summary of each run (median / p99 / max, sim
 time) with the pace the simulator kept, as a README-ready table.
@@ -45,10 +47,12 @@ LATENCY = re.compile(r'setpoint latency over (\d+) setpoints: median (\d+) ms, p
                      r'max (\d+) ms of sim time; (\d+) above')
 CPU = re.compile(r'([\d.]+) s of CPU time')
 OFFLINE = re.compile(r'([\d.]+) s wall time, ([\d.]+)x real time')
-PROCESSES = {'composed': ('inner_loop', 'smc_guidance_node', 'waypoint_manager_node',
-                          'mcap_recorder'),
-             'processes': ('quad_sim_node', 'attitude_pd_node', 'smc_guidance_node',
-                           'waypoint_manager_node', 'mcap_recorder')}
+PROCESSES = {'inner-loop': ('inner_loop', 'smc_guidance_node', 'waypoint_manager_node',
+                            'mcap_recorder'),
+             'stack': ('flight_stack', 'mcap_recorder'),
+             'none': ('quad_sim_node', 'attitude_pd_node', 'smc_guidance_node',
+                      'waypoint_manager_node', 'mcap_recorder')}
+"""The processes of each ``--compose`` way, the simulator's first."""
 
 
 def config_at(rate: float, base: Path, folder: Path) -> Path:
@@ -60,19 +64,19 @@ def config_at(rate: float, base: Path, folder: Path) -> Path:
     return path
 
 
-def fly(config: Path, out: Path, seed: int, realtime: float | None = None,
-        inner_loop: str = 'composed') -> dict:
+def fly(config: Path, out: Path, seed: int, compose: str,
+        realtime: float | None = None) -> dict:
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)
     pace_args = [] if realtime is None else ['--realtime', f'{realtime:g}']
     result = subprocess.run([str(ROOT / 'scripts/run_mission.sh'), '--config', str(config),
-                             '--seed', str(seed), '--out', str(out), '--inner-loop', inner_loop,
+                             '--seed', str(seed), '--out', str(out), '--compose', compose,
                              *pace_args], capture_output=True, text=True, env=env)
     complete = 'MISSING' not in result.stdout and 'GAPS' not in result.stdout
     if result.returncode != 0 and complete and realtime is None:  # a lost message: in the table
         sys.exit(f'benchmark_graph: run_mission.sh failed ({result.returncode}):\n'
                  f'{result.stdout}{result.stderr}')
-    processes = PROCESSES[inner_loop]     # the simulator's first
+    processes = PROCESSES[compose]
     texts = {process: (out / 'logs' / f'{process}.log').read_text() for process in processes}
     pace = PACE.search(texts[processes[0]])
     if pace is None:
@@ -83,7 +87,7 @@ def fly(config: Path, out: Path, seed: int, realtime: float | None = None,
         cpu[process] = float(found[-1]) if found else float('nan')
     sim_s, wall_s, factor, median_ms, p95_ms = (float(g or 'nan') for g in pace.groups())
     bag_bytes = sum(f.stat().st_size for f in (out / 'bag').iterdir())
-    # The PD's summary line, in whichever process's log it ran (inner_loop or its own).
+    # The PD's summary line, in whichever process's log it ran.
     latency = next(filter(None, (LATENCY.search(text) for text in texts.values())), None)
     return {'sim_s': sim_s, 'wall_s': wall_s, 'factor': factor, 'median_ms': median_ms,
             'p95_ms': p95_ms, 'cpu': cpu, 'kb_per_sim_s': bag_bytes / 1e3 / sim_s,
@@ -91,36 +95,38 @@ def fly(config: Path, out: Path, seed: int, realtime: float | None = None,
             'latency': None if latency is None else tuple(int(g) for g in latency.groups())}
 
 
-def fly_realtime(config: Path, folder: Path, seed: int, factors: list[float]) -> int:
-    """The real-time latency table: each factor idle and with one core kept busy."""
+def fly_realtime(config: Path, folder: Path, seed: int, factors: list[float],
+                 ways: list[str]) -> int:
+    """The real-time latency table: each factor and way, idle and with one core kept busy."""
     rows = []
-    for factor in factors:
+    for factor, compose in ((f, c) for f in factors for c in ways):
         row = []
         for busy in (False, True):
             spinner = (subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                        if busy else None)
             try:
-                run = fly(config, folder / f'x{factor:g}_{"busy" if busy else "idle"}', seed,
-                          factor)
+                run = fly(config, folder / f'x{factor:g}_{compose}_{"busy" if busy else "idle"}',
+                          seed, compose, factor)
             finally:
                 if spinner is not None:
                     spinner.kill()
                     spinner.wait()
             if run['latency'] is None:
                 sys.exit(f'benchmark_graph: no setpoint latency summary in the PD log '
-                         f'(x{factor:g})')
+                         f'(x{factor:g}, --compose {compose})')
             count, median, p99, worst, above = run['latency']
             row.append(f"{median} / {p99} / {worst} ({above} above 30 ms; "
                        f"{run['factor']:.2f}x; {'completed' if run['mission_ok'] else 'FAILED'})")
-            print(f"x{factor:g} {'one core busy' if busy else 'as it is'}: latency over {count} "
-                  f"setpoints median {median} ms, p99 {p99} ms, max {worst} ms; simulator at "
-                  f"{run['factor']:.2f}x real time; run_mission.sh "
+            print(f"x{factor:g} --compose {compose}, {'one core busy' if busy else 'as it is'}: "
+                  f"latency over {count} setpoints median {median} ms, p99 {p99} ms, max "
+                  f"{worst} ms; simulator at {run['factor']:.2f}x real time; run_mission.sh "
                   f"{'completed' if run['mission_ok'] else 'FAILED'}")
-        rows.append((factor, row))
-    print('\n| `--realtime` | machine as it is: median / p99 / max (ms) | one core kept busy |')
-    print('|---|---|---|')
-    for factor, (idle, busy) in rows:
-        print(f'| {factor:g} | {idle} | {busy} |')
+        rows.append((factor, compose, row))
+    print('\n| `--realtime` | `--compose` | machine as it is: median / p99 / max (ms) '
+          '| one core kept busy |')
+    print('|---|---|---|---|')
+    for factor, compose, (idle, busy) in rows:
+        print(f'| {factor:g} | {compose} | {idle} | {busy} |')
     return 0
 
 
@@ -142,9 +148,9 @@ def main() -> int:
                         help='attitude rates (Hz) to fly (default 500 100)')
     parser.add_argument('--config', type=Path, default=ROOT / 'config/paper_mission.yaml',
                         help='mission config (default config/paper_mission.yaml)')
-    parser.add_argument('--inner-loop', nargs='+', choices=tuple(PROCESSES),
-                        default=['composed'],
-                        help="run_mission.sh's --inner-loop: the ways to fly (default composed)")
+    parser.add_argument('--compose', nargs='+', choices=tuple(PROCESSES),
+                        help="run_mission.sh's --compose: the ways to fly (default its own: "
+                             'inner-loop in lockstep, stack with --realtime)')
     parser.add_argument('--realtime', type=float, nargs='+', metavar='F',
                         help='instead: real-time runs at these factors, idle and one core busy')
     args = parser.parse_args()
@@ -156,20 +162,22 @@ def main() -> int:
     print(f'machine: {machine}')
     if args.realtime:
         with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
-            return fly_realtime(args.config, Path(tmp), args.seed, args.realtime)
+            return fly_realtime(args.config, Path(tmp), args.seed, args.realtime,
+                                args.compose or ['stack'])
+    ways = args.compose or ['inner-loop']
     rows = []
     with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
         for rate in args.attitude_rates:
             config = config_at(rate, args.config, Path(tmp))
-            runs: dict[str, list[dict]] = {mode: [] for mode in args.inner_loop}
+            runs: dict[str, list[dict]] = {mode: [] for mode in ways}
             for i in range(args.runs):       # the ways alternated: the same hour for each
-                for mode in args.inner_loop:
+                for mode in ways:
                     runs[mode].append(fly(config, Path(tmp) / f'{rate:g}Hz_{mode}_run{i}',
-                                          args.seed, inner_loop=mode))
+                                          args.seed, mode))
             offline = offline_factor(config, Path(tmp) / f'{rate:g}Hz_offline', args.seed)
             for mode, flown in runs.items():
                 print(f'\npaper mission, seed {args.seed}, attitude loop {rate:g} Hz, lockstep, '
-                      f'recorder on, inner loop {mode}, {args.runs} runs:')
+                      f'recorder on, --compose {mode}, {args.runs} runs:')
                 print('run | sim s | wall s | x real time | round trip median ms | p95 ms | '
                       'kB per sim s | streams complete | CPU s: ' + ', '.join(PROCESSES[mode]))
                 for i, r in enumerate(flown):
@@ -180,7 +188,7 @@ def main() -> int:
                 rows.append((rate, mode, flown, offline))
             print(f'offline runner: {offline:.1f}x real time')
     print(f'\nREADME table (medians of {args.runs} runs; {machine}):\n')
-    print('| attitude loop | inner loop | graph x real time | round trip median / p95 (ms) | '
+    print('| attitude loop | `--compose` | graph x real time | round trip median / p95 (ms) | '
           'CPU s of each process | bag kB per sim s | every stream complete '
           '| offline runner x real time |')
     print('|---|---|---|---|---|---|---|---|')

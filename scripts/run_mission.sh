@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Fly a mission through the ROS 2 node graph and record it:
 #   scripts/run_mission.sh [--config FILE] [--seed N] [--out DIR] [--realtime FACTOR]
-#                          [--inner-loop composed|processes]
-# Starts mcap_recorder, waypoint_manager_node, smc_guidance_node and the inner loop:
-# attitude_pd_node and quad_sim_node composed in one process (`inner_loop` of mission_runner,
-# the default) or, with --inner-loop processes, as two; each with
+#                          [--compose stack|inner-loop|none]
+# Starts mcap_recorder and the loop's four nodes (waypoint_manager_node, smc_guidance_node,
+# attitude_pd_node, quad_sim_node), composed into processes by --compose: inner-loop (the
+# default in lockstep) runs the PD and the simulator in one process (`inner_loop` of
+# mission_runner), the other two in one each; stack (the default with --realtime) runs all
+# four in one (`flight_stack`); none runs each in its own. Each process starts with
 # `ros2 run <package> <executable> --ros-args --params-file FILE`
 # (without the ros2 CLI: the same installed executable from install/<package>/lib/<package>,
 # which is what `ros2 run` starts), each in a process group of its own, on a ROS_DOMAIN_ID of
@@ -15,12 +17,12 @@
 # wall-clock pace for watching live. When the mission is complete (or fails) it stops every
 # node cleanly, the recorder last, and prints a summary.
 # Output (default runs/<time>_seed<N>/): bag/ (metadata.yaml + bag_0.mcap, a rosbag2 bag),
-# logs/<executable>.log (inner_loop.log holds both of its nodes' lines), config.yaml (the
-# config flown, with its seed), and the analysis: figures, metrics.json, report.md;
-# mission_progress.yaml (what a restarted waypoint manager resumes). A node of the loop that
-# dies (waypoint manager, guidance; the PD with --inner-loop processes) may be started again,
-# by hand, with the command printed: the run waits peer_grace_period s for it, then stops
-# everything.
+# logs/<executable>.log (inner_loop.log and flight_stack.log hold the lines of their nodes),
+# config.yaml (the config flown, with its seed), and the analysis: figures, metrics.json,
+# report.md; mission_progress.yaml (what a restarted waypoint manager resumes). A process of
+# the loop that dies (the waypoint manager, the guidance, the PD with --compose none; not
+# flight_stack or inner_loop, which hold the simulator) may be started again, by hand, with the
+# command printed: the run waits peer_grace_period s for it, then stops everything.
 # Exit status: 0 only when the mission completed and its bag is whole; 1 when it did not (or
 # the recorder died, or the bag lacks a message: bag_summary);
 # 2 for bad input; 3 when a node stayed missing longer than peer_grace_period.
@@ -32,7 +34,7 @@ config="$root/config/paper_mission.yaml"
 seed=''
 out=''
 realtime=''
-inner_loop=composed
+compose=''   # stack with --realtime, else inner-loop
 wall_limit=600   # s: a run taking longer than this is stopped (a hung peer, not a slow machine)
 
 die() { echo "$prog: error: $*" >&2; exit 2; }
@@ -44,9 +46,9 @@ while [ "$#" -gt 0 ]; do
         --seed) need_value "$@"; seed=$2; shift 2 ;;
         --out) need_value "$@"; out=$2; shift 2 ;;
         --realtime) need_value "$@"; realtime=$2; shift 2 ;;
-        --inner-loop) need_value "$@"; inner_loop=$2; shift 2 ;;
-        -h | --help) sed -n '2,26p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
-        *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime, --inner-loop)" ;;
+        --compose) need_value "$@"; compose=$2; shift 2 ;;
+        -h | --help) sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime, --compose)" ;;
     esac
 done
 if [ -n "$seed" ] && ! [[ "$seed" =~ ^[0-9]+$ ]]; then
@@ -56,9 +58,10 @@ if [ -n "$realtime" ] && ! [[ "$realtime" =~ ^([0-9]+\.?[0-9]*|\.[0-9]+)$ ]] ||
     { [ -n "$realtime" ] && awk "BEGIN { exit !($realtime <= 0 || $realtime > 1000) }"; }; then
     die "--realtime: expected a factor > 0 and <= 1000 (1.0 = wall-clock pace), got '$realtime'"
 fi
-case "$inner_loop" in
-    composed | processes) ;;
-    *) die "--inner-loop: expected composed or processes, got '$inner_loop'" ;;
+case "$compose" in
+    stack | inner-loop | none) ;;
+    '') if [ -n "$realtime" ]; then compose=stack; else compose=inner-loop; fi ;;
+    *) die "--compose: expected stack, inner-loop or none, got '$compose'" ;;
 esac
 [ -f "$config" ] || die "--config $config: no such file"
 config=$(cd -- "$(dirname -- "$config")" && pwd -P)/$(basename -- "$config")
@@ -237,7 +240,7 @@ stop_strays() {  # whatever the run started that still runs: named, SIGINT, SIGK
 }
 
 stop_all() {
-    for exe in inner_loop quad_sim_node attitude_pd_node smc_guidance_node waypoint_manager_node; do
+    for exe in flight_stack inner_loop quad_sim_node attitude_pd_node smc_guidance_node waypoint_manager_node; do
         stop_node "$exe" 10
     done
     stop_node mcap_recorder 30   # last: it drains what is still in flight, then closes the bag
@@ -259,11 +262,17 @@ if [ -n "$realtime" ]; then
     sim_args+=(-p quad_sim_node:lockstep:=false -p "quad_sim_node:realtime_factor:=$realtime")
 fi
 
-echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode, inner loop $inner_loop"
+echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode, compose $compose"
 start_node mcap_bag mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
-start_node waypoint_manager waypoint_manager_node "${wm_args[@]}"
-start_node smc_guidance smc_guidance_node
-if [ "$inner_loop" = composed ]; then
+if [ "$compose" != stack ]; then
+    start_node waypoint_manager waypoint_manager_node "${wm_args[@]}"
+    start_node smc_guidance smc_guidance_node
+fi
+if [ "$compose" = stack ]; then
+    sim_exe=flight_stack
+    started=$(date +%s.%N)
+    start_node mission_runner flight_stack "${wm_args[@]}" "${pd_args[@]}" "${sim_args[@]}"
+elif [ "$compose" = inner-loop ]; then
     sim_exe=inner_loop
     started=$(date +%s.%N)
     start_node mission_runner inner_loop "${pd_args[@]}" "${sim_args[@]}"

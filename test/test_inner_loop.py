@@ -3,7 +3,9 @@
 A test driver in a process of its own stands in for the guidance: it feeds the setpoints
 and, with default QoS, collects what an outside subscriber gets of the inner loop's two
 streams. Both nodes must still be nodes of their own names, and every state must get its
-wrench, computed from the setpoints the driver gave.
+wrench, computed from the setpoints the driver gave. A bad parameter of any node of a
+composition (``inner_loop``, or ``flight_stack`` with the waypoint manager and the guidance
+too) is one line and exit 2.
 """
 
 from __future__ import annotations
@@ -35,17 +37,19 @@ def setpoints(t: int) -> tuple[QuaternionStamped, Vector3Stamped]:
     return attitude, thrust
 
 
-def start_inner_loop(ros_env, ros_executable, repo_root, *params: str) -> LoggedProcess:
-    """``inner_loop`` with the paper mission's parameters plus ``params`` (``name:=value``)."""
-    return LoggedProcess('inner_loop', [
-        ros_executable('mission_runner', 'inner_loop'), '--ros-args', '--params-file',
+def start_composition(ros_env, ros_executable, repo_root, *params: str,
+                      executable: str = 'inner_loop') -> LoggedProcess:
+    """``executable`` of mission_runner with the paper mission's parameters plus ``params``
+    (``node:name:=value``)."""
+    return LoggedProcess(executable, [
+        ros_executable('mission_runner', executable), '--ros-args', '--params-file',
         repo_root / 'config/paper_mission.yaml', *[a for p in params for a in ('-p', p)]],
         ros_env)
 
 
 def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
         ros_env, ros_executable, repo_root):
-    process = start_inner_loop(
+    process = start_composition(
         ros_env, ros_executable, repo_root,
         'quad_sim_node:wait_for_nodes:=[attitude_pd_node, test_driver]',
         'quad_sim_node:stop_on_mission_complete:=false',
@@ -86,15 +90,20 @@ def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
     assert 0.05 < z < 0.0986, z
 
 
-@pytest.mark.parametrize('param, names', [
-    ('quad_sim_node:physics_rate:=-5.0', 'quad_sim_node.physics_rate'),
-    ('attitude_pd_node:kp:=-1.0', 'attitude_pd_node.kp')])
-def test_a_bad_parameter_of_either_node_is_one_line(ros_env, ros_executable, repo_root, param,
-                                                    names):
-    process = start_inner_loop(ros_env, ros_executable, repo_root, param)
+@pytest.mark.parametrize('executable, param, names', [
+    ('inner_loop', 'quad_sim_node:physics_rate:=-5.0', 'quad_sim_node.physics_rate'),
+    ('inner_loop', 'attitude_pd_node:kp:=-1.0', 'attitude_pd_node.kp'),
+    ('flight_stack', 'waypoint_manager_node:detection_radius:=-1.0',
+     'waypoint_manager_node.detection_radius'),
+    ('flight_stack', 'smc_guidance_node:mass:=-1.0', 'smc_guidance_node.mass'),
+    ('flight_stack', 'quad_sim_node:physics_rate:=-5.0', 'quad_sim_node.physics_rate')])
+def test_a_bad_parameter_of_any_composed_node_is_one_line(ros_env, ros_executable, repo_root,
+                                                          executable, param, names):
+    process = start_composition(ros_env, ros_executable, repo_root, param,
+                                executable=executable)
     status = process.wait(START_TIMEOUT_S)
     process.kill()
     assert status == 2, logs(process)
     (line,) = [line for line in process.lines if 'error' in line]
-    assert line.startswith(f'inner_loop: error: {names}: expected'), logs(process)
+    assert line.startswith(f'{executable}: error: {names}: expected'), logs(process)
     assert 'Traceback' not in process.log

@@ -28,11 +28,11 @@ def bad_config(tmp_path, repo_root):
      'waypoint_manager_node.detection_radius: expected a finite number > 0'),
     (lambda tmp, root: ['--seed', 'abc'], "--seed: expected an integer >= 0, got 'abc'"),
     (lambda tmp, root: ['--realtime', '0'], '--realtime: expected a factor > 0'),
-    (lambda tmp, root: ['--inner-loop', 'threads'],
-     "--inner-loop: expected composed or processes, got 'threads'"),
+    (lambda tmp, root: ['--compose', 'threads'],
+     "--compose: expected stack, inner-loop or none, got 'threads'"),
     (lambda tmp, root: ['--colour', 'red'], "unknown argument '--colour'"),
     (lambda tmp, root: ['--out', str(tmp / 'file' / 'run')], 'cannot write there'),
-], ids=['missing-config', 'invalid-config', 'bad-seed', 'bad-realtime', 'bad-inner-loop',
+], ids=['missing-config', 'invalid-config', 'bad-seed', 'bad-realtime', 'bad-compose',
         'unknown-arg', 'unwritable-out'])
 def test_bad_input_is_refused_before_any_node_starts(repo_root, tmp_path, make_args, message):
     (tmp_path / 'file').write_text('')  # a file where the output folder should go

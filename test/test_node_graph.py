@@ -1,9 +1,10 @@
 """System tests of the node graph: scripts/run_mission.sh with real processes and real DDS.
 
 One module-scoped set of flights serves every test: the paper mission twice with seed 3
-(determinism), once more with the inner loop's two nodes as separate processes
-(``--inner-loop processes``: the same flight however the graph is deployed), and the offline
-runner with seed 3 (the graph must be that runner split across nodes).
+(determinism), once more with every node in one process and once with each in its own
+(``--compose stack`` and ``none``: the same flight however the nodes are composed into
+processes), and the offline runner with seed 3 (the graph must be that runner split across
+nodes).
 """
 
 from __future__ import annotations
@@ -62,14 +63,15 @@ def flights(repo_root, ros_executable, tmp_path_factory):
     base = tmp_path_factory.mktemp('graph')
     first = fly(repo_root, base / 'first')
     fly(repo_root, base / 'second')
-    fly(repo_root, base / 'processes', '--inner-loop', 'processes')
+    for way in ('stack', 'none'):
+        fly(repo_root, base / way, '--compose', way)
     offline = subprocess.run(
         [str(ros_executable('mission_runner', 'offline_runner')), '--config',
          str(repo_root / 'config/paper_mission.yaml'), '--seed', SEED, '--out',
          str(base / 'offline')], capture_output=True, text=True, timeout=300)
     assert offline.returncode == 0, offline.stderr
-    return {'first': base / 'first', 'second': base / 'second', 'processes': base / 'processes',
-            'offline': base / 'offline', 'stdout': first.stdout}
+    return {'first': base / 'first', 'second': base / 'second', 'stack': base / 'stack',
+            'none': base / 'none', 'offline': base / 'offline', 'stdout': first.stdout}
 
 
 @pytest.fixture(scope='module')
@@ -156,7 +158,7 @@ def test_stamps_follow_the_contract(first_bag):
         assert r.log_time_ns == stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
-@pytest.mark.parametrize('other', ['second', 'processes'])
+@pytest.mark.parametrize('other', ['second', 'stack', 'none'])
 def test_same_seed_gives_identical_poses(flights, first_bag, other):
     second = read_topics(flights[other] / 'bag', [topics.ODOMETRY])
     stamps_a, positions_a = poses(first_bag)

@@ -150,8 +150,9 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     out = tmp_path / 'run'
     # Wall-clock pace (x1): the restarted guidance's setpoints come later the busier the
     # machine; x1 keeps the latency low (README, "Real-time mode and latency").
+    # The guidance in a process of its own, to be killed (real time defaults to the stack).
     mission = start_mission(launch, repo_root, ros_env, out, '--realtime', '1',
-                            '--config', config)
+                            '--compose', 'inner-loop', '--config', config)
     assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected', RUN_TIMEOUT_S), \
         logs(mission)
     kill_node(mission, 'smc_guidance_node')

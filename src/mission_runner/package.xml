@@ -7,7 +7,8 @@
     The mission composed. Without ROS: the whole config validated as one, the closed loop of
     the plant, guidance, attitude and waypoint cores in the node graph's order, the offline
     runner, and the same loop vectorised over wind seeds for the Monte Carlo study. With ROS:
-    inner_loop, the plant and attitude PD nodes in one process.
+    inner_loop, the plant and attitude PD nodes in one process; flight_stack, those two with
+    the waypoint manager and the guidance.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>

@@ -22,7 +22,8 @@ setup(
     zip_safe=True,
     maintainer='Smcwaypoint maintainers',
     maintainer_email='maintainers@users.noreply.smcwaypoint.example',
-    description='The mission composed: closed loop, offline runner, Monte Carlo; inner_loop',
+    description=('The mission composed: closed loop, offline runner, Monte Carlo; inner_loop, '
+                 'flight_stack'),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={
@@ -30,6 +31,7 @@ setup(
             'offline_runner = mission_runner.offline_runner:main',
             'monte_carlo = mission_runner.monte_carlo:main',
             'inner_loop = mission_runner.inner_loop:main',
+            'flight_stack = mission_runner.flight_stack:main',
         ],
     },
 )
