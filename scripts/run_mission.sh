@@ -264,24 +264,23 @@ fi
 
 echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode, compose $compose"
 start_node mcap_bag mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
+# The process that holds the simulator (started last) and the arguments of its nodes.
+case "$compose" in
+    stack) sim_pkg=mission_runner sim_exe=flight_stack
+           sim_process_args=("${wm_args[@]}" "${pd_args[@]}" "${sim_args[@]}") ;;
+    inner-loop) sim_pkg=mission_runner sim_exe=inner_loop
+                sim_process_args=("${pd_args[@]}" "${sim_args[@]}") ;;
+    none) sim_pkg=quad_sim sim_exe=quad_sim_node sim_process_args=("${sim_args[@]}") ;;
+esac
 if [ "$compose" != stack ]; then
     start_node waypoint_manager waypoint_manager_node "${wm_args[@]}"
     start_node smc_guidance smc_guidance_node
 fi
-if [ "$compose" = stack ]; then
-    sim_exe=flight_stack
-    started=$(date +%s.%N)
-    start_node mission_runner flight_stack "${wm_args[@]}" "${pd_args[@]}" "${sim_args[@]}"
-elif [ "$compose" = inner-loop ]; then
-    sim_exe=inner_loop
-    started=$(date +%s.%N)
-    start_node mission_runner inner_loop "${pd_args[@]}" "${sim_args[@]}"
-else
-    sim_exe=quad_sim_node
+if [ "$compose" = none ]; then
     start_node smc_guidance attitude_pd_node "${pd_args[@]}"
-    started=$(date +%s.%N)
-    start_node quad_sim quad_sim_node "${sim_args[@]}"
 fi
+started=$(date +%s.%N)
+start_node "$sim_pkg" "$sim_exe" "${sim_process_args[@]}"
 
 # The simulator ends the run: exit 0 when the mission completed, 1 when it did not, 3 when
 # it gave up waiting for a node.
