@@ -169,36 +169,36 @@ def main() -> int:
     with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
         for rate in args.attitude_rates:
             config = config_at(rate, args.config, Path(tmp))
-            runs: dict[str, list[dict]] = {mode: [] for mode in ways}
+            runs: dict[str, list[dict]] = {compose: [] for compose in ways}
             for i in range(args.runs):       # the ways alternated: the same hour for each
-                for mode in ways:
-                    runs[mode].append(fly(config, Path(tmp) / f'{rate:g}Hz_{mode}_run{i}',
-                                          args.seed, mode))
+                for compose in ways:
+                    out = Path(tmp) / f'{rate:g}Hz_{compose}_run{i}'
+                    runs[compose].append(fly(config, out, args.seed, compose))
             offline = offline_factor(config, Path(tmp) / f'{rate:g}Hz_offline', args.seed)
-            for mode, flown in runs.items():
+            for compose, flown in runs.items():
                 print(f'\npaper mission, seed {args.seed}, attitude loop {rate:g} Hz, lockstep, '
-                      f'recorder on, --compose {mode}, {args.runs} runs:')
+                      f'recorder on, --compose {compose}, {args.runs} runs:')
                 print('run | sim s | wall s | x real time | round trip median ms | p95 ms | '
-                      'kB per sim s | streams complete | CPU s: ' + ', '.join(PROCESSES[mode]))
+                      'kB per sim s | streams complete | CPU s: ' + ', '.join(PROCESSES[compose]))
                 for i, r in enumerate(flown):
-                    cpu = ', '.join(f"{r['cpu'][n]:.2f}" for n in PROCESSES[mode])
+                    cpu = ', '.join(f"{r['cpu'][n]:.2f}" for n in PROCESSES[compose])
                     print(f"{i + 1} | {r['sim_s']:.2f} | {r['wall_s']:.2f} | {r['factor']:.2f} | "
                           f"{r['median_ms']:.3f} | {r['p95_ms']:.3f} | {r['kb_per_sim_s']:.1f} | "
                           f"{'yes' if r['complete'] else 'NO'} | {cpu}")
-                rows.append((rate, mode, flown, offline))
+                rows.append((rate, compose, flown, offline))
             print(f'offline runner: {offline:.1f}x real time')
     print(f'\nREADME table (medians of {args.runs} runs; {machine}):\n')
     print('| attitude loop | `--compose` | graph x real time | round trip median / p95 (ms) | '
           'CPU s of each process | bag kB per sim s | every stream complete '
           '| offline runner x real time |')
     print('|---|---|---|---|---|---|---|---|')
-    for rate, mode, flown, offline in rows:
+    for rate, compose, flown, offline in rows:
         med = {key: statistics.median(r[key] for r in flown)
                for key in ('factor', 'median_ms', 'p95_ms', 'kb_per_sim_s')}
         cpu = ', '.join(f"{n} {statistics.median(r['cpu'][n] for r in flown):.2f}"
-                        for n in PROCESSES[mode])
+                        for n in PROCESSES[compose])
         complete = 'yes' if all(r['complete'] for r in flown) else 'NO'
-        print(f"| {rate:g} Hz | {mode} | {med['factor']:.2f} | {med['median_ms']:.2f} / "
+        print(f"| {rate:g} Hz | {compose} | {med['factor']:.2f} | {med['median_ms']:.2f} / "
               f"{med['p95_ms']:.2f} | {cpu} | {med['kb_per_sim_s']:.0f} | {complete} | "
               f'{offline:.1f} |')
     return 0
