@@ -1,10 +1,10 @@
 #!/usr/bin/env python3
-"""Print the README's parameter tables (markdown) from the nodes' parameter schemas.
+"""Print the parameter tables of docs/parameters.md from the nodes' parameter schemas.
 
 The schemas in the packages are the single source of every name, unit, default and source;
-``test/test_readme.py`` fails when README.md no longer holds this output.
+``test/test_readme.py`` fails when docs/parameters.md no longer holds this output.
     python scripts/param_table.py            # print the tables
-    python scripts/param_table.py --write    # put them into README.md between its markers
+    python scripts/param_table.py --write    # write them into docs/parameters.md (its markers)
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def row(spec: ParamSpec) -> str:
 def tables() -> str:
     parts = []
     for node, specs in NODES:
-        parts.append(f'#### `{node}`\n')
+        parts.append(f'### `{node}`\n')
         parts.append('| parameter | unit | default | source | meaning |')
         parts.append('|---|---|---|---|---|')
         parts.extend(row(spec) for spec in specs)
@@ -51,19 +51,19 @@ def tables() -> str:
     return '\n'.join(parts).rstrip() + '\n'
 
 
-README = Path(__file__).resolve().parent.parent / 'README.md'
+PARAMETERS_DOC = Path(__file__).resolve().parent.parent / 'docs' / 'parameters.md'
 BLOCK = re.compile(r'(<!-- param-table:begin -->\n).*?(<!-- param-table:end -->)', re.S)
 
 
-def write_readme() -> None:
-    text = README.read_text()
+def write_doc() -> None:
+    text = PARAMETERS_DOC.read_text()
     if not BLOCK.search(text):
-        sys.exit(f'param_table.py: {README} has no param-table markers')
-    README.write_text(BLOCK.sub(lambda m: m.group(1) + tables() + m.group(2), text))
+        sys.exit(f'param_table.py: {PARAMETERS_DOC} has no param-table markers')
+    PARAMETERS_DOC.write_text(BLOCK.sub(lambda m: m.group(1) + tables() + m.group(2), text))
 
 
 if __name__ == '__main__':
     if sys.argv[1:] == ['--write']:
-        write_readme()
+        write_doc()
     else:
         print(tables(), end='')

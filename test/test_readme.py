@@ -1,4 +1,4 @@
-"""The README and the paper config stay true to the code's parameter schemas."""
+"""The docs and the paper config stay true to the code's parameter schemas."""
 
 from __future__ import annotations
 
@@ -14,14 +14,14 @@ from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS
 from waypoint_manager.mission_progress import WAYPOINT_NODE_PARAMS
 
 
-def test_readme_parameter_tables_are_generated_from_the_schemas(repo_root):
+def test_the_parameter_tables_are_generated_from_the_schemas(repo_root):
     table = subprocess.run([sys.executable, str(repo_root / 'scripts/param_table.py')],
                            capture_output=True, text=True, check=True).stdout
-    readme = (repo_root / 'README.md').read_text()
-    block = re.search(r'<!-- param-table:begin -->\n(.*?)<!-- param-table:end -->', readme,
+    doc = (repo_root / 'docs/parameters.md').read_text()
+    block = re.search(r'<!-- param-table:begin -->\n(.*?)<!-- param-table:end -->', doc,
                       re.S)
-    assert block, 'README.md lost its param-table markers'
-    assert block.group(1) == table, 'README parameter tables are stale: ' \
+    assert block, 'docs/parameters.md lost its param-table markers'
+    assert block.group(1) == table, 'docs/parameters.md tables are stale: ' \
                                     'run python scripts/param_table.py'
 
 
