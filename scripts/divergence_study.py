@@ -64,7 +64,7 @@ VARIANTS: dict[str, dict[str, dict]] = {
 
 
 def variant_config(name: str, folder: Path) -> Path:
-    """config/paper_mission.yaml with the overrides of VARIANTS[name], written into folder."""
+    """Write config/paper_mission.yaml with the overrides of VARIANTS[name] into folder."""
     nodes = yaml.safe_load(CONFIG.read_text())
     for node, values in VARIANTS[name].items():
         nodes[node]['ros__parameters'].update(values)
@@ -74,7 +74,7 @@ def variant_config(name: str, folder: Path) -> Path:
 
 
 def parse_seeds(text: str) -> list[int]:
-    """'5000-5299' or '5007,5168' (or both, comma-separated) -> the seeds."""
+    """Return the seeds of '5000-5299' or '5007,5168' (or both, comma-separated)."""
     seeds: list[int] = []
     for part in text.split(','):
         first, _, last = part.partition('-')
@@ -83,14 +83,14 @@ def parse_seeds(text: str) -> list[int]:
 
 
 def header(args: argparse.Namespace) -> str:
-    """Date, machine and the command: the first line of every printed table."""
+    """Return the date, machine and command: the first line of every printed table."""
     now = datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')
-    return f"{now}; {describe_machine()}; `python scripts/{Path(__file__).name} " \
-           f"{' '.join(args.argv)}`"
+    command = ' '.join(['python', f'scripts/{Path(__file__).name}', *args.argv])
+    return f'{now}; {describe_machine()}; `{command}`'
 
 
 def tilt_deg(q: np.ndarray) -> np.ndarray:
-    """Angle (deg) between the body z axis and the world z axis of quaternions [x, y, z, w]."""
+    """Return the angle (deg) between body and world z axes of quaternions [x, y, z, w]."""
     return np.degrees(2.0 * np.arctan2(np.hypot(q[..., 0], q[..., 1]),
                                        np.hypot(q[..., 2], q[..., 3])))
 
@@ -120,7 +120,7 @@ def record(args: argparse.Namespace) -> int:
     floor = np.any(squares < 0.0, axis=-1)   # the allocation clips a rotor command to 0
     u = np.abs(h['tick_control_input'])[tick_of_step]
     print(header(args))
-    print(f"seed {args.seed}, wind x{args.wind_scale:g}: "
+    print(f'seed {args.seed}, wind x{args.wind_scale:g}: '
           f"{'completed' if completed else 'NOT completed'}; history in {out / 'history.npz'}")
     whole = 100.0 * saturated.mean(axis=0)
     print(f'whole flight: torque at limit x / y {whole[0]:.0f} / {whole[1]:.0f} % of steps, '
@@ -158,7 +158,7 @@ def find(args: argparse.Namespace) -> int:
 
 
 def fly_single(config: Path, wind_scale: float, seed: int) -> dict[str, np.ndarray]:
-    """One seed on the offline runner's closed loop: the metrics ``ablate`` prints."""
+    """Fly one seed on the offline runner's closed loop; return the metrics ``ablate`` prints."""
     study = Study(config, wind_scale=wind_scale)
     mission = study.mission()
     mission = dataclasses.replace(mission, plant=dataclasses.replace(mission.plant, seed=seed))
@@ -177,7 +177,7 @@ def fly_single(config: Path, wind_scale: float, seed: int) -> dict[str, np.ndarr
 
 
 def fly_variant(config: Path, args: argparse.Namespace) -> dict[str, np.ndarray]:
-    """The seeds of ``args`` under ``config``: the batch loop, or one closed loop a seed."""
+    """Fly the seeds of ``args`` under ``config``: the batch loop, or one closed loop a seed."""
     if args.engine == 'batch':
         return simulate(Study(config, wind_scale=args.wind_scale), args.seeds, args.workers)
     with ProcessPoolExecutor(args.workers, mp_context=get_context('spawn')) as pool:
@@ -187,12 +187,12 @@ def fly_variant(config: Path, args: argparse.Namespace) -> dict[str, np.ndarray]
 
 
 def listed(seeds: list[int]) -> str:
-    """A table cell: the seeds, their count when there are many, '-' when none."""
+    """Return a table cell: the seeds, their count when there are many, '-' when none."""
     return str(seeds) if 0 < len(seeds) <= 6 else (f'{len(seeds)} seeds' if seeds else '-')
 
 
 def ablate(args: argparse.Namespace) -> int:
-    """One markdown row per variant over the same seeds."""
+    """Print one markdown row per variant over the same seeds."""
     print(header(args))
     print(f'{len(args.seeds)} seeds ({args.seeds[0]}..{args.seeds[-1]}), wind '
           f'x{args.wind_scale:g}; mission time over the completed missions, band and tilt over '

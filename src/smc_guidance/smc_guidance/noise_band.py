@@ -24,10 +24,11 @@ import numpy as np
 
 def measured_band(delta_d: np.ndarray, sampling_time: float, position_bound: np.ndarray,
                   velocity_bound: np.ndarray) -> np.ndarray:
-    """Half-width (m) of |s_hat_{k+1} - s_bar_{k+1}| for |n_p| <= a, |n_v| <= b (N4).
+    """Return the half-width (m) of the measured band for |n_p| <= a, |n_v| <= b (N4).
 
-    delta_d + 2 a + (2 + T) b: the worst case of N3, reached by noise alternating in sign
-    from tick to tick with d_k alternating between d_min and d_max (sharp).
+    |s_hat_{k+1} - s_bar_{k+1}| <= delta_d + 2 a + (2 + T) b, the worst case of N3: reached
+    by noise alternating in sign from tick to tick with d_k alternating between d_min and
+    d_max (sharp).
     """
     a, b = np.asarray(position_bound, dtype=float), np.asarray(velocity_bound, dtype=float)
     return np.asarray(delta_d, dtype=float) + 2.0 * a + (2.0 + sampling_time) * b
@@ -35,9 +36,10 @@ def measured_band(delta_d: np.ndarray, sampling_time: float, position_bound: np.
 
 def true_band(delta_d: np.ndarray, sampling_time: float, position_bound: np.ndarray,
               velocity_bound: np.ndarray) -> np.ndarray:
-    """Half-width (m) of |s_{k+1} - s_bar_{k+1}| of the true state for the bounds of N4 (N5).
+    """Return the half-width (m) of the true state's band for the bounds of N4 (N5).
 
-    delta_d + a + (1 + T) b: only the noise the law read at tick k reaches the vehicle.
+    |s_{k+1} - s_bar_{k+1}| <= delta_d + a + (1 + T) b: only the noise the law read at tick
+    k reaches the vehicle.
     """
     a, b = np.asarray(position_bound, dtype=float), np.asarray(velocity_bound, dtype=float)
     return np.asarray(delta_d, dtype=float) + a + (1.0 + sampling_time) * b
@@ -45,19 +47,21 @@ def true_band(delta_d: np.ndarray, sampling_time: float, position_bound: np.ndar
 
 def measured_noise_std(sampling_time: float, position_std: np.ndarray,
                        velocity_std: np.ndarray) -> np.ndarray:
-    """Standard deviation (m) of e_k of N3 for white zero-mean noise of these deviations (N6).
+    """Return the standard deviation (m) of e_k of N3 for white zero-mean noise (N6).
 
-    sqrt(2 sigma_p^2 + (1 + (1 + T)^2) sigma_v^2), the four noise draws being independent.
+    sigma_e = sqrt(2 sigma_p^2 + (1 + (1 + T)^2) sigma_v^2), the four noise draws being
+    independent.
     """
     sp, sv = np.asarray(position_std, dtype=float), np.asarray(velocity_std, dtype=float)
     return np.sqrt(2.0 * sp * sp + (1.0 + (1.0 + sampling_time) ** 2) * sv * sv)
 
 
 def union_bound_multiplier(ticks: int, axes: int = 3, miss_probability: float = 1e-3) -> float:
-    """The c for which P(any |e_k^i| > c std over ``ticks`` x ``axes``) <= miss_probability (N7).
+    """Return the multiplier c of the union bound over ``ticks`` x ``axes`` (N7).
 
-    Gaussian e_k^i exceeds c std with probability erfc(c / sqrt 2); the union bound over the
-    ticks and axes needs no independence between them (e_k and e_{k+1} share n_{k+1}).
+    P(any |e_k^i| > c sigma_e) <= ``miss_probability``: a Gaussian e_k^i exceeds c sigma_e
+    with probability erfc(c / sqrt 2); the union bound over the ticks and axes needs no
+    independence between them (e_k and e_{k+1} share n_{k+1}).
     """
     if ticks < 1 or axes < 1 or not 0.0 < miss_probability < 1.0:
         raise ValueError(f'ticks, axes: expected >= 1, miss_probability in (0, 1); got '
@@ -68,11 +72,12 @@ def union_bound_multiplier(ticks: int, axes: int = 3, miss_probability: float = 
 def gaussian_measured_band(delta_d: np.ndarray, sampling_time: float,
                            position_std: np.ndarray, velocity_std: np.ndarray, ticks: int,
                            miss_probability: float = 1e-3) -> np.ndarray:
-    """Half-width (m) that |s_hat_{k+1} - s_bar_{k+1}| keeps on every one of ``ticks`` ticks
-    and 3 axes with probability >= 1 - ``miss_probability``, for Gaussian noise (N8).
+    """Return the half-width (m) of the measured band under Gaussian noise (N8).
 
-    delta_d + c sqrt(2 sigma_p^2 + (1 + (1 + T)^2) sigma_v^2), c of the union bound (N7):
-    |d_k - d_0| <= delta_d holds always (eq. 14), the Gaussian part with that probability.
+    |s_hat_{k+1} - s_bar_{k+1}| stays within it on every one of ``ticks`` ticks and 3 axes
+    with probability >= 1 - ``miss_probability``: delta_d + c sigma_e, sigma_e of N6 and c
+    of the union bound (N7); |d_k - d_0| <= delta_d holds always (eq. 14), the Gaussian part
+    with that probability.
     """
     c = union_bound_multiplier(ticks, 3, miss_probability)
     return (np.asarray(delta_d, dtype=float)

@@ -26,10 +26,11 @@ EXACT = 1e-12
 
 
 def fly(noise, disturbance, ticks=TICKS):
-    """Fly the mission; per tick k: s_hat_{k+1}, s_{k+1}, s_bar_{k+1} of tick k's phase,
-    d_k - d_0, and the noise n_k, n_{k+1} the law read (each (ticks, 3) or (ticks, 6)).
+    """Fly the mission on eq. 6 and return each tick's terms of N2 and N3, and delta_d.
 
-    ``noise(k)`` -> n_k (6,) [position m, velocity m/s]; ``disturbance(k)`` -> F^d_k (N).
+    Per tick k: s_hat_{k+1}, s_{k+1}, s_bar_{k+1} of tick k's phase, d_k - d_0 and the noise
+    n_k, n_{k+1} the law read (each (ticks, 3) or (ticks, 6)). ``noise(k)`` -> n_k (6,)
+    [position m, velocity m/s]; ``disturbance(k)`` -> F^d_k (N).
     """
     guidance = SmcGuidance(PAPER)
     model, bounds, tau = guidance.model, guidance.bounds, PAPER.convergence_steps
