@@ -2,7 +2,8 @@
 """Why a few SMC missions fly away at 5x the design wind: flight records and ablations.
 
     python scripts/divergence_study.py find --seeds 5000-5299 [--wind-scale 5]
-    python scripts/divergence_study.py record --seed 5007 [--wind-scale 5] [--out DIR]
+    python scripts/divergence_study.py record --seed 5007 [--wind-scale 5] [--variant V]
+        [--out DIR]
     python scripts/divergence_study.py ablate --seeds 5007,5168,5184 [--wind-scale 5]
         [--variants paper,ideal_attitude,...] [--workers W]
 
@@ -97,12 +98,13 @@ def tilt_deg(q: np.ndarray) -> np.ndarray:
 
 def record(args: argparse.Namespace) -> int:
     """Fly one seed on the closed loop, keep its history, print the onset table."""
-    study = Study(CONFIG, wind_scale=args.wind_scale)
-    mission = study.mission()
+    with tempfile.TemporaryDirectory() as folder:
+        study = Study(variant_config(args.variant, Path(folder)), wind_scale=args.wind_scale)
+        mission, duration = study.mission(), study.duration_s()
     mission = dataclasses.replace(mission, plant=dataclasses.replace(mission.plant,
                                                                      seed=args.seed))
     loop = ClosedLoop(mission)
-    completed = loop.run(study.duration_s())
+    completed = loop.run(duration)
     h = loop.history.arrays()
     out = args.out or Path(tempfile.mkdtemp(prefix=f'divergence_{args.seed}_'))
     out.mkdir(parents=True, exist_ok=True)
@@ -120,7 +122,7 @@ def record(args: argparse.Namespace) -> int:
     floor = np.any(squares < 0.0, axis=-1)   # the allocation clips a rotor command to 0
     u = np.abs(h['tick_control_input'])[tick_of_step]
     print(header(args))
-    print(f'seed {args.seed}, wind x{args.wind_scale:g}: '
+    print(f'seed {args.seed}, variant {args.variant}, wind x{args.wind_scale:g}: '
           f"{'completed' if completed else 'NOT completed'}; history in {out / 'history.npz'}")
     whole = 100.0 * saturated.mean(axis=0)
     print(f'whole flight: torque at limit x / y {whole[0]:.0f} / {whole[1]:.0f} % of steps, '
@@ -230,6 +232,8 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
             p.add_argument('--out', type=Path, default=None, help='folder of history.npz')
             p.add_argument('--before', type=float, default=4.0,
                            help='s of flight shown before the onset (default 4)')
+            p.add_argument('--variant', choices=list(VARIANTS), default='paper',
+                           help='the set-up flown (default paper)')
         else:
             p.add_argument('--seeds', type=parse_seeds, required=True,
                            help="'5000-5299' or '5007,5168,5184'")
