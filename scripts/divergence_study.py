@@ -247,6 +247,9 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.wind_scale <= 0.0:
         parser.error(f'--wind-scale: expected a positive factor, got {args.wind_scale}')
+    seeds = getattr(args, 'seeds', [0])
+    if not seeds or min(seeds) < 0:
+        parser.error(f'--seeds: expected seeds >= 0, first <= last, got {seeds}')
     unknown = [v for v in getattr(args, 'variants', []) if v not in VARIANTS]
     if unknown:
         parser.error(f'--variants: unknown {unknown}; expected names of {list(VARIANTS)}')
