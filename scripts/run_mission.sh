@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Fly a mission through the ROS 2 node graph and record it:
 #   scripts/run_mission.sh [--config FILE] [--seed N] [--out DIR] [--realtime FACTOR]
-#                          [--compose stack|inner-loop|none]
+#                          [--compose inner-loop|stack|none]
 # Starts mcap_recorder and the loop's four nodes (waypoint_manager_node, smc_guidance_node,
-# attitude_pd_node, quad_sim_node), composed into processes by --compose: inner-loop (the
-# default in lockstep) runs the PD and the simulator in one process (`inner_loop` of
-# mission_runner), the other two in one each; stack (the default with --realtime) runs all
-# four in one (`flight_stack`); none runs each in its own. Each process starts with
+# attitude_pd_node, quad_sim_node), composed into processes by --compose, the same in lockstep
+# and in real time: inner-loop (the default) runs the vehicle's own loop, the PD and the
+# simulator, in one process (`inner_loop` of mission_runner) and the waypoint manager and the
+# guidance in one each, so either can be killed and started again while the PD holds the
+# vehicle; stack runs all four in one (`flight_stack`: the lowest real-time latency, but a
+# node of it that fails ends the flight); none runs each in its own. Each process starts with
 # `ros2 run <package> <executable> --ros-args --params-file FILE`
 # (without the ros2 CLI: the same installed executable from install/<package>/lib/<package>,
 # which is what `ros2 run` starts), each in a process group of its own, on a ROS_DOMAIN_ID of
@@ -23,6 +25,10 @@
 # the loop that dies (the waypoint manager, the guidance, the PD with --compose none; not
 # flight_stack or inner_loop, which hold the simulator) may be started again, by hand, with the
 # command printed: the run waits peer_grace_period s for it, then stops everything.
+# Ctrl-C (SIGINT), SIGTERM, SIGHUP (a closed terminal), SIGPIPE or its own output gone (the
+# reader of its stdout or stderr exited, as in `run_mission.sh | head -3`) stop the run: every
+# node is stopped, the recorder last (its bag closed and readable), and the script exits
+# 128 + the signal's number (130, 143, 129; 141 for SIGPIPE and for output gone).
 # Exit status: 0 only when the mission completed and its bag is whole; 1 when it did not (or
 # the recorder died, or the bag lacks a message: bag_summary);
 # 2 for bad input; 3 when a node stayed missing longer than peer_grace_period.
@@ -34,7 +40,7 @@ config="$root/config/paper_mission.yaml"
 seed=''
 out=''
 realtime=''
-compose=''   # stack with --realtime, else inner-loop
+compose=inner-loop
 wall_limit=600   # s: a run taking longer than this is stopped (a hung peer, not a slow machine)
 
 die() { echo "$prog: error: $*" >&2; exit 2; }
@@ -47,7 +53,7 @@ while [ "$#" -gt 0 ]; do
         --out) need_value "$@"; out=$2; shift 2 ;;
         --realtime) need_value "$@"; realtime=$2; shift 2 ;;
         --compose) need_value "$@"; compose=$2; shift 2 ;;
-        -h | --help) sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h | --help) sed -n '2,34p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) die "unknown argument '$1' (expected --config, --seed, --out, --realtime, --compose)" ;;
     esac
 done
@@ -60,7 +66,6 @@ if [ -n "$realtime" ] && ! [[ "$realtime" =~ ^([0-9]+\.?[0-9]*|\.[0-9]+)$ ]] ||
 fi
 case "$compose" in
     stack | inner-loop | none) ;;
-    '') if [ -n "$realtime" ]; then compose=stack; else compose=inner-loop; fi ;;
     *) die "--compose: expected stack, inner-loop or none, got '$compose'" ;;
 esac
 [ -f "$config" ] || die "--config $config: no such file"
@@ -130,7 +135,7 @@ declare -A pids=() commands=()
 # once in a test run, an attitude_pd_node left running after a completed mission).
 run_mark="$$-$(date +%s%N)"
 start_node() {  # start_node <package> <executable> [extra ros args...]
-    local pkg=$1 exe=$2 cmd leader node=''
+    local pkg=$1 exe=$2 cmd leader node='' stat
     shift 2
     if [ -n "$via_ros2" ]; then
         cmd=(ros2 run "$pkg" "$exe")
@@ -142,6 +147,15 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
     QUAD_MISSION_RUN=$run_mark setsid "${cmd[@]}" >"$out/logs/$exe.log" 2>&1 </dev/null &
     leader=$!
     pids[$exe]=$leader
+    # Its process group exists once setsid has run (within ms): until then the group's
+    # absence, which tells that a node has gone, would be read so, and a signal to the group
+    # would reach nobody.
+    for _ in $(seq 500); do
+        kill -0 -- "-$leader" 2>/dev/null && break
+        read -r stat < "/proc/$leader/stat" 2>/dev/null || break   # gone already
+        [[ "${stat##*) }" != Z* ]] || break                        # exited (exec failed)
+        sleep 0.01
+    done
     if [ -n "$via_ros2" ]; then
         # The node is ros2 run's child, once ros2 run has found it (up to 30 s under load).
         for _ in $(seq 300); do
@@ -149,9 +163,9 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
             [ -n "$node" ] || ! kill -0 -- "$leader" 2>/dev/null || { sleep 0.1; continue; }
             break
         done
-        echo "$prog: started $exe, pid ${node:-$leader} (process group $leader, with its ros2 run: kill -- -$leader signals both)"
+        say "$prog: started $exe, pid ${node:-$leader} (process group $leader, with its ros2 run: kill -- -$leader signals both)"
     else
-        echo "$prog: started $exe, pid $leader"
+        say "$prog: started $exe, pid $leader (process group $leader: kill -- -$leader signals it)"
     fi
 }
 
@@ -199,10 +213,24 @@ node_exited() {  # node_exited <executable>: it is gone; say what that means for
     fi
 }
 
-stop_node() {  # stop_node <executable> <seconds>: SIGINT to its group, SIGKILL if it lingers
+# stop_node <executable> <seconds>: SIGTERM to its group, SIGKILL if it lingers. SIGTERM, not
+# SIGINT: a node stops on either once it has set up its handler (quad_common.ros_main), but
+# bash starts a background command with SIGINT ignored, so a node still starting up (a run
+# stopped at once, `| head -3`) would ignore a SIGINT and run on until the SIGKILL, where
+# SIGTERM ends it at once.
+stop_node() {
     local exe=$1 grace=$2 pid=${pids[$1]:-}
     [ -n "$pid" ] || return 0
-    kill -INT -- "-$pid" 2>/dev/null
+    if [ "$exe" = mcap_recorder ]; then
+        # A recorder ended before its handler is set would leave no bag. It sets it before it
+        # opens the bag: it is stopped once the bag's file exists (or it is gone).
+        for _ in $(seq $((grace * 10))); do
+            compgen -G "$out/bag/*.mcap" >/dev/null || ! kill -0 -- "-$pid" 2>/dev/null ||
+                { sleep 0.1; continue; }
+            break
+        done
+    fi
+    kill -TERM -- "-$pid" "$pid" 2>/dev/null   # the leader too: before its setsid, no group
     for _ in $(seq $((grace * 10))); do
         kill -0 -- "-$pid" 2>/dev/null || break
         sleep 0.1
@@ -246,7 +274,64 @@ stop_all() {
     stop_node mcap_recorder 30   # last: it drains what is still in flight, then closes the bag
     stop_strays
 }
-trap 'echo "$prog: interrupted: stopping the nodes" >&2; stop_all; exit 130' INT TERM
+
+# How the script ends when it is told to, or can no longer tell: a signal, or its output gone.
+# It stops what it started (the recorder last, its bag closed) and exits 128 + the signal's
+# number (141, SIGPIPE's, when the output is gone). Its own writes from here on must not end
+# it before that: SIGPIPE is ignored (a write to a closed pipe then fails) and stdout goes to
+# /dev/null; a second signal meanwhile is ignored by the guard.
+stopping=''
+stop_run() {  # stop_run <INT|TERM|HUP|PIPE|output>
+    local why=$1 number
+    [ -z "$stopping" ] || return 0
+    stopping=1
+    trap '' PIPE
+    kill "$output_watch" 2>/dev/null
+    case "$why" in
+        INT) number=2 why='interrupted (SIGINT)' ;;
+        TERM) number=15 why='terminated (SIGTERM)' ;;
+        HUP) number=1 why='hung up (SIGHUP: the terminal closed?)' ;;
+        PIPE) number=13 why='output gone (SIGPIPE)'; exec >/dev/null ;;
+        output) number=13 why='output gone (its reader exited)'; exec >/dev/null ;;
+    esac
+    echo "$prog: $why: stopping the run" >&2
+    stop_all
+    echo "$prog: stopped, exit $((128 + number)); what was recorded is in $out/bag" >&2
+    exit $((128 + number))
+}
+say() {  # say <text>: a line on stdout; the output gone if it cannot be written
+    printf '%s\n' "$*" 2>/dev/null || stop_run output
+}
+# The output watch: a process of its own session, asleep in poll() on the script's stdout and
+# stderr (its descriptors 3 and 4), sends SIGUSR2 when either is gone (a pipe whose reader
+# exited: POLLERR; a terminal hung up: POLLHUP), since the script writes nothing while the
+# mission flies and would learn it only at its next line. It ends when the script does (its
+# parent changes).
+setsid python - "$$" 3>&1 4>&2 >/dev/null 2>&1 <<'EOF' &
+import os
+import select
+import signal
+import sys
+
+script = int(sys.argv[1])
+watch = select.poll()
+for fd in (3, 4):
+    watch.register(fd, select.POLLERR)   # POLLERR and POLLHUP are reported whatever the mask
+while os.getppid() == script:
+    events = watch.poll(1000)
+    if any(event & (select.POLLERR | select.POLLHUP) for _, event in events):
+        os.kill(script, signal.SIGUSR2)
+        break
+    for fd, event in events:
+        if event & select.POLLNVAL:      # a closed descriptor: nothing to watch there
+            watch.unregister(fd)
+EOF
+output_watch=$!
+for signal_name in INT TERM HUP PIPE; do
+    trap "stop_run $signal_name" "$signal_name"
+done
+trap 'stop_run output' USR2
+trap 'kill "$output_watch" 2>/dev/null' EXIT
 
 # Overrides name their node (-p node:param:=value): a node's own section of the params
 # file takes precedence over a plain -p, which rcl files under the /** wildcard.
@@ -262,7 +347,7 @@ if [ -n "$realtime" ]; then
     sim_args+=(-p quad_sim_node:lockstep:=false -p "quad_sim_node:realtime_factor:=$realtime")
 fi
 
-echo "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode, compose $compose"
+say "$prog: domain $ROS_DOMAIN_ID, config $config, seed $seed, $mode, compose $compose"
 start_node mcap_bag mcap_recorder -p "mcap_recorder:bag_dir:=$out/bag"
 # The process that holds the simulator (started last) and the arguments of its nodes.
 case "$compose" in
@@ -311,7 +396,6 @@ else
 fi
 ended=$(date +%s.%N)
 stop_all
-trap - INT TERM
 [ -z "$recorder_lost" ] || sim_status=1
 if [ "$sim_status" -eq 3 ]; then
     if [ "${#lost[@]}" -gt 0 ]; then
@@ -323,7 +407,7 @@ elif [ "${#lost[@]}" -gt 0 ]; then
     echo "$prog: ${lost[*]} exited during the run and came back" >&2
 fi
 
-echo "$prog: bag $out/bag, logs $out/logs"
+say "$prog: bag $out/bag, logs $out/logs"
 bag_whole=1
 python -m mcap_bag.bag_summary "$out/bag" --wall-seconds "$(awk "BEGIN { print $ended - $started }")" \
     ${realtime:+--realtime} || bag_whole=''
@@ -334,7 +418,7 @@ if [ "$sim_status" -eq 0 ] && [ -z "$bag_whole" ]; then
     echo "$prog: mission completed, but the bag is NOT whole (see its summary above): exit 1" >&2
     sim_status=1
 elif [ "$sim_status" -eq 0 ]; then
-    echo "$prog: mission COMPLETED"
+    say "$prog: mission COMPLETED"
 else
     echo "$prog: mission NOT completed (quad_sim_node exit $sim_status, see $out/logs)" >&2
 fi
