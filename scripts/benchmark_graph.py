@@ -4,7 +4,7 @@
     python scripts/benchmark_graph.py [--runs N] [--seed S] [--attitude-rates 500 100]
                                       [--config FILE] [--compose inner-loop stack none]
     python scripts/benchmark_graph.py --realtime 1 2 [--seed S] [--config FILE]
-                                      [--compose stack inner-loop none]
+                                      [--compose inner-loop stack none]
 
 Lockstep (the default): for each attitude rate (the config's ``attitude_rate`` replaced,
 everything else as in the config), flies the mission N times with scripts/run_mission.sh
@@ -14,10 +14,10 @@ trip of the attitude loop (median and 95th percentile), the CPU seconds of every
 (where the time goes), the bag's size per second of sim time and whether bag_summary found
 every stream complete. It ends with a README-ready table of the medians. ``--compose``
 flies each rate once per way of composing the loop's nodes into processes (run_mission.sh's
-option: ``inner-loop``, the default in lockstep, ``stack``, ``none``), the ways alternated.
+option: ``inner-loop``, its default, ``stack``, ``none``), the ways alternated.
 
 ``--realtime F ...``: flies the config as it is at each real-time factor F and each
-``--compose`` way (default ``stack``, run_mission.sh's default in real time), once on the
+``--compose`` way (default ``inner-loop``, run_mission.sh's default), once on the
 machine as it is and once with one core kept busy by a spinning process of this script,
 and prints the attitude PD's setpoint latency summary of each run (median / p99 / max, sim
 time) with the pace the simulator kept, as a README-ready table.
@@ -149,8 +149,8 @@ def main() -> int:
     parser.add_argument('--config', type=Path, default=ROOT / 'config/paper_mission.yaml',
                         help='mission config (default config/paper_mission.yaml)')
     parser.add_argument('--compose', nargs='+', choices=tuple(PROCESSES),
-                        help="run_mission.sh's --compose: the ways to fly (default its own: "
-                             'inner-loop in lockstep, stack with --realtime)')
+                        help="run_mission.sh's --compose: the ways to fly (default its own, "
+                             'inner-loop)')
     parser.add_argument('--realtime', type=float, nargs='+', metavar='F',
                         help='instead: real-time runs at these factors, idle and one core busy')
     args = parser.parse_args()
@@ -163,7 +163,7 @@ def main() -> int:
     if args.realtime:
         with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:
             return fly_realtime(args.config, Path(tmp), args.seed, args.realtime,
-                                args.compose or ['stack'])
+                                args.compose or ['inner-loop'])
     ways = args.compose or ['inner-loop']
     rows = []
     with tempfile.TemporaryDirectory(prefix='benchmark_graph_') as tmp:

@@ -1,10 +1,12 @@
 """A loop node killed mid-mission (SIGKILL) and started again: the mission resumes and
-completes; one that stays away ends the run after the grace period, named; a killed recorder
-stops the run, and what it wrote is analysed.
+completes, in lockstep and in real time (where the PD holds the vehicle meanwhile); one that
+stays away ends the run after the grace period, named; a killed recorder stops the run, and
+what it wrote is analysed.
 
-Each test flies the paper mission with ``scripts/run_mission.sh`` (lockstep unless said),
-kills one node by the pid the script printed, and starts it again with the command the
-script printed for it, as a user would.
+Each test flies the paper mission with ``scripts/run_mission.sh`` as it is by default
+(lockstep unless said, the inner loop composed), kills one node as the docs tell a user to
+(SIGKILL to the process group the script printed for it) and starts it again with the command
+the script printed for it, as a user would.
 """
 
 from __future__ import annotations
@@ -65,9 +67,9 @@ def wait_for_log(path: Path, text: str, timeout: float) -> bool:
 
 
 def kill_node(mission: LoggedProcess, node: str) -> None:
-    """SIGKILL the node the script started (its pid from the script's output)."""
-    [pid] = re.findall(rf'started {node}, pid (\d+)', mission.log)
-    os.kill(int(pid), signal.SIGKILL)
+    """SIGKILL the node's process group, by the number the script printed for it."""
+    [group] = re.findall(rf'started {node}, pid \d+ \(process group (\d+)', mission.log)
+    os.killpg(int(group), signal.SIGKILL)
 
 
 def restart_command(mission: LoggedProcess, node: str) -> str:
@@ -135,24 +137,18 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
     assert (out / 'bag/metadata.yaml').exists()   # the bag was closed all the same
 
 
-def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
+def test_real_time_guidance_killed_the_pd_holds_and_its_restart_completes_the_mission(
         launch, repo_root, ros_env, tmp_path):
-    """What the run did around the gap, in sim time and in order, however loaded the machine:
-    the last setpoint A of the killed guidance, the PD's hold from A + 0.51 s (timeout 0.5 s),
-    hover wrenches until the restarted guidance's first tick M, the PD taking its setpoints
-    at B >= M, and the bag summary's span A + 0.1 .. M - 0.1 s without setpoints."""
-    # 60 s of sim time at most (not 120): undisturbed the mission completes at 33.3 s (README);
-    # the restart adds the hold and a new reaching phase, and a run that crashed ends sooner
-    config = tmp_path / 'shorter.yaml'
-    text = (repo_root / 'config/paper_mission.yaml').read_text()
-    assert 'max_duration: 120.0 ' in text
-    config.write_text(text.replace('max_duration: 120.0 ', 'max_duration: 60.0 '))
+    """What a user watching live does (docs/failure_behaviour.md): in real time x1, the
+    default composition, SIGKILL the guidance's process group; the PD holds the vehicle; start
+    the guidance again with the printed command: the mission completes. And what the run did
+    around the gap, in sim time and in order, however loaded the machine: the last setpoint A
+    of the killed guidance, the PD's hold from A + 0.5 s + one step (timeout 0.5 s), hover
+    wrenches until the restarted guidance's first tick M, the PD taking its setpoints at
+    B >= M, and the bag summary's span A + 0.1 .. M - 0.1 s without setpoints."""
     out = tmp_path / 'run'
-    # Wall-clock pace (x1): the restarted guidance's setpoints come later the busier the
-    # machine; x1 keeps the latency low (README, "Real-time mode and latency").
-    # The guidance in a process of its own, to be killed (real time defaults to the stack).
-    mission = start_mission(launch, repo_root, ros_env, out, '--realtime', '1',
-                            '--compose', 'inner-loop', '--config', config)
+    mission = start_mission(launch, repo_root, ros_env, out, '--realtime', '1')
+    assert mission.wait_for_line('compose inner-loop', 60), logs(mission)   # the default
     assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected', RUN_TIMEOUT_S), \
         logs(mission)
     kill_node(mission, 'smc_guidance_node')
@@ -160,13 +156,13 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     assert wait_for_log(pd_log, 'holding a level attitude at hover thrust 9.81 N', 30), \
         logs(mission)
     restarted = start_again(launch, mission, 'smc_guidance_node')
-    # Whether the mission then completes depends on the restarted guidance's setpoint latency,
-    # that is on the machine's load (60 ms of sim time already crash it): exit 0 or 1 (not
-    # completed); the lockstep restart test above checks the resumed flight itself.
     status = mission.wait(RUN_TIMEOUT_S)
     text = pd_log.read_text(errors='replace')
-    assert status in (0, 1), logs(mission, restarted) + '\n--- inner_loop log:\n' + text
+    assert status == 0, logs(mission, restarted) + '\n--- inner_loop log:\n' + text
+    assert 'mission COMPLETED' in mission.log
     assert 'smc_guidance_node exited during the run and came back' in mission.log
+    found = detections(out)
+    assert len(found) == 5 and None not in found, found
     hold = re.search(r'no setpoints since t = (\d+\.\d+) s \(timeout 0\.5 s\): holding a level '
                      r'attitude at hover thrust 9\.81 N from t = (\d+\.\d+) s', text)
     back = re.search(r'setpoints back at t = (\d+\.\d+) s: failsafe hold of', text)
