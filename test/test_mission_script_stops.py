@@ -16,13 +16,12 @@ import pty
 import signal
 import subprocess
 import termios
-import time
 
 from mcap.reader import make_reader
 import pytest
 from rosbags.rosbag2 import Reader
 
-from support.processes import environment_values, LoggedProcess, logs
+from support.processes import environment_values, LoggedProcess, logs, wait_for_file_text
 
 FLIGHT_TIMEOUT_S = 300.0  # w1 comes ~10 s into a lockstep run on 2 cores; generous for CI load
 STOP_TIMEOUT_S = 120.0    # stopping takes a few s (the recorder's drain); generous for load
@@ -33,16 +32,6 @@ def mission_args(repo_root: Path, out: Path) -> list[str]:
     return [str(repo_root / 'scripts/run_mission.sh'), '--seed', '0', '--out', str(out)]
 
 
-def wait_for_file_text(path: Path, text: str, timeout: float) -> bool:
-    """Wait until the file ``path`` holds ``text`` (False after ``timeout`` s)."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if path.exists() and text in path.read_text(errors='replace'):
-            return True
-        time.sleep(0.1)
-    return False
-
-
 def in_flight(out: Path) -> bool:
     """Wait until the mission flies: w1 detected (every node up, the recorder recording)."""
     return wait_for_file_text(out / 'logs/waypoint_manager_node.log', 'w1 detected',
@@ -50,7 +39,7 @@ def in_flight(out: Path) -> bool:
 
 
 def processes_left() -> dict[int, str]:
-    """The live processes this test started (they carry its mark), with their command lines."""
+    """Return the live processes this test started (they carry its mark), by command line."""
     mark = os.environ[CASE_MARK].rsplit(':', 1)[-1]
     left = {}
     for pid, value in environment_values(CASE_MARK).items():
@@ -63,8 +52,11 @@ def processes_left() -> dict[int, str]:
 
 
 def assert_bag_closed_and_readable(bag: Path) -> None:
-    """The recorder finished the bag: metadata.yaml counts what rosbags reads, and the MCAP
-    file ends with its summary (a recorder killed before closing leaves neither)."""
+    """Assert that the recorder finished the bag.
+
+    metadata.yaml counts what rosbags reads, and the MCAP file ends with its summary (a
+    recorder killed before closing leaves neither).
+    """
     [mcap_file] = bag.glob('*.mcap')
     with mcap_file.open('rb') as stream:
         assert make_reader(stream).get_summary() is not None, f'{mcap_file}: no summary'
@@ -102,8 +94,11 @@ def test_a_signal_mid_flight_stops_every_node(repo_root, tmp_path, sig, why):
 
 
 def test_output_read_by_head_stops_the_run(repo_root, tmp_path):
-    """``run_mission.sh | head -3``: head exits after three lines; the script's next line
-    meets a closed pipe (SIGPIPE), as soon as the nodes start."""
+    """Stop the run when ``run_mission.sh | head -3`` closes the pipe.
+
+    head exits after three lines; the script's next line meets a closed pipe (SIGPIPE), as
+    soon as the nodes start.
+    """
     out = tmp_path / 'run'
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)
@@ -118,9 +113,12 @@ def test_output_read_by_head_stops_the_run(repo_root, tmp_path):
 
 
 def test_output_gone_with_sigpipe_ignored_stops_the_run(repo_root, tmp_path):
-    """The reader of the script's stdout exits mid-flight, and SIGPIPE is ignored (as some
-    supervisors start their children): no signal comes, and the script writes nothing until
-    the mission ends, yet it notices at once and stops."""
+    """Stop the run when the reader of its stdout exits, SIGPIPE ignored.
+
+    The reader exits mid-flight, and SIGPIPE is ignored (as some supervisors start their
+    children): no signal comes, and the script writes nothing until the mission ends, yet it
+    notices at once and stops.
+    """
     out = tmp_path / 'run'
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)
@@ -143,9 +141,12 @@ def test_output_gone_with_sigpipe_ignored_stops_the_run(repo_root, tmp_path):
 
 
 def test_closed_terminal_stops_the_run(repo_root, tmp_path):
-    """The script runs in a terminal (a pty it has as controlling terminal) that closes, as
-    when a terminal window is closed or an ssh session drops: the kernel hangs the terminal up
-    and sends SIGHUP; the script's output is gone too."""
+    """Stop the run when its terminal closes.
+
+    The script runs in a terminal (a pty it has as controlling terminal) that closes, as when
+    a terminal window is closed or an ssh session drops: the kernel hangs the terminal up and
+    sends SIGHUP; the script's output is gone too.
+    """
     out = tmp_path / 'run'
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)

@@ -23,11 +23,12 @@ import pytest
 from quad_common import topics
 from quad_common.shared_params import ATTITUDE_RATE
 from mcap_bag.bag_reading import read_topics
-from support.processes import LoggedProcess, logs
+from support.processes import LoggedProcess, logs, wait_for_file_text
 
 RUN_TIMEOUT_S = 400.0  # a lockstep mission takes ~10-20 s on 2 cores; generous for CI load
 PAPER_DETECTIONS_S = [6.1, 12.1, 18.1, 24.2, 30.2]   # seed 0, undisturbed (README figures)
 STEP_NS = round(1e9 / ATTITUDE_RATE.default)   # the paper config's attitude step (PD states)
+WAYPOINT_LOG = 'logs/waypoint_manager_node.log'   # in the run folder: its detections
 
 
 @pytest.fixture
@@ -54,16 +55,6 @@ def start_again(launch, mission: LoggedProcess, node: str) -> LoggedProcess:
     """Start ``node`` with the command the script printed for it, as a user would."""
     return launch(node, ['bash', '-c', f'exec env {restart_command(mission, node)}'],
                   os.environ)
-
-
-def wait_for_log(path: Path, text: str, timeout: float) -> bool:
-    """Wait until the node log ``path`` holds ``text``."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if path.exists() and text in path.read_text(errors='replace'):
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def kill_node(mission: LoggedProcess, node: str) -> None:
@@ -95,7 +86,7 @@ def test_killed_node_started_again_resumes_the_mission(launch, repo_root, ros_en
                                                        node):
     out = tmp_path / 'run'
     mission = start_mission(launch, repo_root, ros_env, out)
-    assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w2 detected', RUN_TIMEOUT_S), \
+    assert wait_for_file_text(out / WAYPOINT_LOG, 'w2 detected', RUN_TIMEOUT_S), \
         logs(mission)
     kill_node(mission, node)
     restarted = start_again(launch, mission, node)
@@ -124,7 +115,7 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
                       .replace('peer_timeout: 3.0', 'peer_timeout: 1.0'))
     out = tmp_path / 'run'
     mission = start_mission(launch, repo_root, ros_env, out, '--config', config)
-    assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected', RUN_TIMEOUT_S), \
+    assert wait_for_file_text(out / WAYPOINT_LOG, 'w1 detected', RUN_TIMEOUT_S), \
         logs(mission)
     kill_node(mission, 'smc_guidance_node')
     killed_at = time.monotonic()
@@ -139,21 +130,24 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
 
 def test_real_time_guidance_killed_the_pd_holds_and_its_restart_completes_the_mission(
         launch, repo_root, ros_env, tmp_path):
-    """What a user watching live does (docs/failure_behaviour.md): in real time x1, the
-    default composition, SIGKILL the guidance's process group; the PD holds the vehicle; start
-    the guidance again with the printed command: the mission completes. And what the run did
+    """Kill the guidance in real time as the docs say, restart it: the mission completes.
+
+    What a user watching live does (docs/failure_behaviour.md): in real time x1, the default
+    composition, SIGKILL the guidance's process group; the PD holds the vehicle; start the
+    guidance again with the printed command: the mission completes. And what the run did
     around the gap, in sim time and in order, however loaded the machine: the last setpoint A
     of the killed guidance, the PD's hold from A + 0.5 s + one step (timeout 0.5 s), hover
     wrenches until the restarted guidance's first tick M, the PD taking its setpoints at
-    B >= M, and the bag summary's span A + 0.1 .. M - 0.1 s without setpoints."""
+    B >= M, and the bag summary's span A + 0.1 .. M - 0.1 s without setpoints.
+    """
     out = tmp_path / 'run'
     mission = start_mission(launch, repo_root, ros_env, out, '--realtime', '1')
     assert mission.wait_for_line('compose inner-loop', 60), logs(mission)   # the default
-    assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w1 detected', RUN_TIMEOUT_S), \
+    assert wait_for_file_text(out / WAYPOINT_LOG, 'w1 detected', RUN_TIMEOUT_S), \
         logs(mission)
     kill_node(mission, 'smc_guidance_node')
     pd_log = out / 'logs/inner_loop.log'   # the PD's lines (composed with the simulator)
-    assert wait_for_log(pd_log, 'holding a level attitude at hover thrust 9.81 N', 30), \
+    assert wait_for_file_text(pd_log, 'holding a level attitude at hover thrust 9.81 N', 30), \
         logs(mission)
     restarted = start_again(launch, mission, 'smc_guidance_node')
     status = mission.wait(RUN_TIMEOUT_S)
@@ -198,7 +192,7 @@ def test_killed_recorder_stops_the_run_and_its_bag_is_analysed(launch, repo_root
                                                                tmp_path):
     out = tmp_path / 'run'
     mission = start_mission(launch, repo_root, ros_env, out)
-    assert wait_for_log(out / 'logs/waypoint_manager_node.log', 'w2 detected', RUN_TIMEOUT_S), \
+    assert wait_for_file_text(out / WAYPOINT_LOG, 'w2 detected', RUN_TIMEOUT_S), \
         logs(mission)
     kill_node(mission, 'mcap_recorder')
     assert mission.wait(RUN_TIMEOUT_S) == 1, logs(mission)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import signal
 import subprocess
 import threading
@@ -93,6 +94,16 @@ class LoggedProcess:
         with open(f'/proc/{self.proc.pid}/stat', encoding='ascii') as stat:
             fields = stat.read().rsplit(')', 1)[1].split()
         return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def wait_for_file_text(path: Path, text: str, timeout: float) -> bool:
+    """Wait until the file ``path`` (a node's log) holds ``text``; False after ``timeout`` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text(errors='replace'):
+            return True
+        time.sleep(0.05)
+    return False
 
 
 def descendants(pid: int) -> list[int]:
