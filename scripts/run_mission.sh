@@ -213,11 +213,13 @@ node_exited() {  # node_exited <executable>: it is gone; say what that means for
     fi
 }
 
-# stop_node <executable> <seconds>: SIGTERM to its group, SIGKILL if it lingers. SIGTERM, not
-# SIGINT: a node stops on either once it has set up its handler (quad_common.ros_main), but
-# bash starts a background command with SIGINT ignored, so a node still starting up (a run
-# stopped at once, `| head -3`) would ignore a SIGINT and run on until the SIGKILL, where
-# SIGTERM ends it at once.
+# stop_node <executable> <seconds>: SIGTERM to the process the script started, SIGKILL to its
+# group if anything of it lingers. SIGTERM, not SIGINT: a node stops on either once it has set
+# up its handler (quad_common.ros_main), but bash starts a background command with SIGINT
+# ignored, so a node still starting up (a run stopped at once, `| head -3`) would ignore a
+# SIGINT and run on until the SIGKILL, where SIGTERM ends it at once. To that process, not its
+# group: `ros2 run` passes SIGINT and SIGTERM on to its node (ros2cli PR #899, Jazzy), and a
+# node signalled twice cuts its wind-down short (the recorder's drain).
 stop_node() {
     local exe=$1 grace=$2 pid=${pids[$1]:-}
     [ -n "$pid" ] || return 0
@@ -230,7 +232,7 @@ stop_node() {
             break
         done
     fi
-    kill -TERM -- "-$pid" "$pid" 2>/dev/null   # the leader too: before its setsid, no group
+    kill -TERM -- "$pid" 2>/dev/null
     for _ in $(seq $((grace * 10))); do
         kill -0 -- "-$pid" 2>/dev/null || break
         sleep 0.1

@@ -9,13 +9,13 @@ run is left when it has exited.
 
 from __future__ import annotations
 
-import fcntl
 import os
 from pathlib import Path
 import pty
+import re
 import signal
 import subprocess
-import termios
+import sys
 
 from mcap.reader import make_reader
 import pytest
@@ -65,6 +65,20 @@ def assert_bag_closed_and_readable(bag: Path) -> None:
         assert read == reader.message_count, (read, reader.message_count)
 
 
+def last_log_time(log: Path) -> float:
+    """Return the ROS time stamp (wall s) of the last line a node's log holds."""
+    return float(re.findall(r'^\[\w+\] \[(\d+\.\d+)\]', log.read_text(), re.M)[-1])
+
+
+def assert_recorder_stopped_last(out: Path) -> None:
+    """Assert that the recorder's last line (its bag closed) follows every node's last line."""
+    logs_dir = out / 'logs'
+    others = {log.name: last_log_time(log) for log in logs_dir.glob('*.log')
+              if log.name != 'mcap_recorder.log'}
+    recorder = last_log_time(logs_dir / 'mcap_recorder.log')
+    assert len(others) == 3 and all(t < recorder for t in others.values()), (others, recorder)
+
+
 def assert_stopped_cleanly(status: int | None, expected: int, out: Path, output: str) -> None:
     assert status == expected, output
     assert processes_left() == {}, output
@@ -89,6 +103,7 @@ def test_a_signal_mid_flight_stops_every_node(repo_root, tmp_path, sig, why):
         status = mission.wait(STOP_TIMEOUT_S)
         assert f'run_mission.sh: {why}' in mission.log, logs(mission)
         assert_stopped_cleanly(status, 128 + sig, out, logs(mission))
+        assert_recorder_stopped_last(out)
     finally:
         mission.kill()
 
@@ -151,13 +166,13 @@ def test_closed_terminal_stops_the_run(repo_root, tmp_path):
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)
     master, slave = pty.openpty()
-
-    def take_terminal() -> None:   # in the child, a session leader: the pty becomes its tty
-        fcntl.ioctl(0, termios.TIOCSCTTY, 0)
-
-    mission = subprocess.Popen(mission_args(repo_root, out), stdin=slave, stdout=slave,
-                               stderr=slave, env=env, start_new_session=True,
-                               preexec_fn=take_terminal)
+    # A session leader takes the pty (its stdin) as controlling terminal, then becomes the
+    # script, as a login shell running it would.
+    take_terminal = ('import fcntl, os, sys, termios; fcntl.ioctl(0, termios.TIOCSCTTY, 0); '
+                     'os.execv(sys.argv[1], sys.argv[1:])')
+    mission = subprocess.Popen([sys.executable, '-c', take_terminal,
+                                *mission_args(repo_root, out)], stdin=slave, stdout=slave,
+                               stderr=slave, env=env, start_new_session=True)
     os.close(slave)
     os.set_blocking(master, False)
 
