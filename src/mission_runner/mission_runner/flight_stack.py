@@ -9,8 +9,7 @@ same thread. What that buys is real-time latency: a tick's chain (state, active 
 setpoints) then costs no wake-up of another process. Measured at the 500 Hz default, x1 on
 the 2-core development VM (README, "Real-time mode and latency"): a median setpoint latency
 of one attitude step, against two to three with the guidance and the waypoint manager in
-processes of their own. ``scripts/run_mission.sh --realtime`` starts this by default
-(``--compose stack``). The cost: a node that fails takes the others with it, and none can be
+processes of their own. ``scripts/run_mission.sh --compose stack`` starts this. The cost: a node that fails takes the others with it, and none can be
 restarted alone. The run ends when the simulator ends it, with its exit status.
 """
 

@@ -11,10 +11,10 @@ processes every attitude step. Measured on the development VM, paper mission at 
 lockstep (README, Measured figures): about twice the pace of the two nodes as separate
 processes. The run ends when the simulator ends it (``run_nodes``), with its exit status.
 
-``scripts/run_mission.sh`` starts this by default in lockstep (``--compose inner-loop``);
-``--compose none`` starts the two executables ``quad_sim_node`` and ``attitude_pd_node``
-instead (a PD on another machine, or one to stop and start alone), and ``--compose stack``
-starts ``flight_stack`` (the default in real time).
+``scripts/run_mission.sh`` starts this by default, in lockstep and in real time (``--compose
+inner-loop``); ``--compose none`` starts the two executables ``quad_sim_node`` and
+``attitude_pd_node`` instead (a PD on another machine, or one to stop and start alone), and
+``--compose stack`` starts ``flight_stack``.
 """
 
 from __future__ import annotations
