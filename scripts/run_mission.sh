@@ -129,7 +129,8 @@ command -v ros2 >/dev/null 2>&1 && via_ros2=1
 
 # pids[exe]: what the script started, the leader of the node's process group (`ros2 run`, or
 # the node itself without the ros2 CLI); its exit status is the node's.
-declare -A pids=() commands=()
+# nodes[exe]: the node's own pid (ros2 run's child; the leader itself without the ros2 CLI).
+declare -A pids=() nodes=() commands=()
 # Every process a node command starts carries this mark in its environment, so stop_all can
 # find what its pids no longer name (a node still running after its group was stopped: seen
 # once in a test run, an attitude_pd_node left running after a completed mission).
@@ -163,8 +164,10 @@ start_node() {  # start_node <package> <executable> [extra ros args...]
             [ -n "$node" ] || ! kill -0 -- "$leader" 2>/dev/null || { sleep 0.1; continue; }
             break
         done
+        nodes[$exe]=${node:-$leader}
         say "$prog: started $exe, pid ${node:-$leader} (process group $leader, with its ros2 run: kill -- -$leader signals both)"
     else
+        nodes[$exe]=$leader
         say "$prog: started $exe, pid $leader (process group $leader: kill -- -$leader signals it)"
     fi
 }
@@ -199,7 +202,7 @@ recorder_lost=''
 node_exited() {  # node_exited <executable>: it is gone; say what that means for the run
     local exe=$1 status
     leader_status "${pids[$exe]}"
-    unset "pids[$exe]"
+    unset "pids[$exe]" "nodes[$exe]"
     if [ "$exe" = mcap_recorder ]; then
         echo "$prog: error: mcap_recorder exited (status $status): the bag is incomplete; stopping the run (see $out/logs/$exe.log)" >&2
         recorder_lost=1
@@ -213,13 +216,15 @@ node_exited() {  # node_exited <executable>: it is gone; say what that means for
     fi
 }
 
-# stop_node <executable> <seconds>: SIGTERM to the process the script started, SIGKILL to its
-# group if anything of it lingers. SIGTERM, not SIGINT: a node stops on either once it has set
+# stop_node <executable> <seconds>: SIGTERM to the node, SIGKILL to its group if anything of it
+# lingers. SIGTERM, not SIGINT: a node stops on either once it has set
 # up its handler (quad_common.ros_main), but bash starts a background command with SIGINT
 # ignored, so a node still starting up (a run stopped at once, `| head -3`) would ignore a
-# SIGINT and run on until the SIGKILL, where SIGTERM ends it at once. To that process, not its
-# group: `ros2 run` passes SIGINT and SIGTERM on to its node (ros2cli PR #899, Jazzy), and a
-# node signalled twice cuts its wind-down short (the recorder's drain).
+# SIGINT and run on until the SIGKILL, where SIGTERM ends it at once. To the node alone, not its
+# group: `ros2 run` passes SIGINT and SIGTERM on to its node (ros2cli PR #899, Jazzy; not
+# before), and a node signalled twice cuts its wind-down short (the recorder's drain); `ros2
+# run` exits when its node does. Before the node is known (a signal while it starts), to the
+# process the script started: until its setsid there is no group.
 stop_node() {
     local exe=$1 grace=$2 pid=${pids[$1]:-}
     [ -n "$pid" ] || return 0
@@ -232,7 +237,7 @@ stop_node() {
             break
         done
     fi
-    kill -TERM -- "$pid" 2>/dev/null
+    kill -TERM -- "${nodes[$exe]:-$pid}" 2>/dev/null
     for _ in $(seq $((grace * 10))); do
         kill -0 -- "-$pid" 2>/dev/null || break
         sleep 0.1
@@ -242,7 +247,7 @@ stop_node() {
         kill -KILL -- "-$pid" 2>/dev/null
     fi
     leader_status "$pid"
-    unset "pids[$exe]"
+    unset "pids[$exe]" "nodes[$exe]"
 }
 
 marked_pids() {  # the live processes marked with this run's QUAD_MISSION_RUN
@@ -394,7 +399,7 @@ else
         echo "$prog: quad_sim_node exited, its status unknown (see $out/logs/$sim_exe.log)" >&2
         sim_status=1
     fi
-    unset "pids[$sim_exe]"
+    unset "pids[$sim_exe]" "nodes[$sim_exe]"
 fi
 ended=$(date +%s.%N)
 stop_all
