@@ -33,6 +33,12 @@
 # the recorder died, or the bag lacks a message: bag_summary);
 # 2 for bad input; 3 when a node stayed missing longer than peer_grace_period.
 set -uo pipefail
+# Until the nodes start, a signal just ends the script, with the status it would end with later
+# (untrapped, bash carries on once the command it waits for ends by itself).
+trap 'exit 130' INT
+trap 'exit 143' TERM
+trap 'exit 129' HUP
+trap 'exit 141' PIPE
 
 prog=run_mission.sh
 root=$(cd -- "$(dirname -- "${BASH_SOURCE[0]}")/.." && pwd -P)

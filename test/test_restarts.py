@@ -142,9 +142,9 @@ def test_real_time_guidance_killed_the_pd_holds_and_its_restart_completes_the_mi
     """
     out = tmp_path / 'run'
     mission = start_mission(launch, repo_root, ros_env, out, '--realtime', '1')
-    assert mission.wait_for_line('compose inner-loop', 60), logs(mission)   # the default
     assert wait_for_file_text(out / WAYPOINT_LOG, 'w1 detected', RUN_TIMEOUT_S), \
         logs(mission)
+    assert 'compose inner-loop' in mission.log, logs(mission)   # the default composition
     kill_node(mission, 'smc_guidance_node')
     pd_log = out / 'logs/inner_loop.log'   # the PD's lines (composed with the simulator)
     assert wait_for_file_text(pd_log, 'holding a level attitude at hover thrust 9.81 N', 30), \
