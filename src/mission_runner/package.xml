@@ -20,6 +20,8 @@
   <!-- monte_carlo finds config/paper_mission.yaml in this package's share directory. -->
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <!-- flight_kernel.py; requirements.txt pins it. -->
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
 

@@ -84,9 +84,11 @@ from typing import Any, Sequence
 import numpy as np
 
 from mission_runner.mission_config import MissionConfig
-from quad_sim.quadrotor import POSITION, QUATERNION, BODY_RATES, VELOCITY, QuadrotorBatch
+from mission_runner.flight_kernel import FlightKernel
+from quad_sim.quadrotor import (
+    BODY_RATES, POSITION, QUATERNION, VELOCITY, QuadrotorBatch, initial_state)
 from quad_sim.rotor_allocation import RotorAllocation
-from quad_sim.wind import plant_wind
+from quad_sim.wind import WindBatch
 from quad_common.vectors import dot_last, norm_last, split_last
 from smc_guidance.attitude_pd import AttitudePD
 from smc_guidance.guidance_law import SmcGuidanceBatch
@@ -95,6 +97,8 @@ from smc_guidance.sliding_mode import (
 from smc_guidance.thrust_attitude import thrust_and_attitude
 from waypoint_manager.waypoint_sequence import WaypointSequencerBatch
 
+KERNELS = ('compiled', 'numpy')
+"""The ways :class:`BatchClosedLoop` flies the attitude steps (its ``kernel`` argument)."""
 SCALAR_METRICS: dict[str, str] = {
     'mission_time_s': 's',
     'final_hover_error_m': 'm',
@@ -151,6 +155,9 @@ class MissionMetrics:
         self._segment_length2 = dot_last(self._segment, self._segment)  # (q,)
         self._direction = self._segment / np.sqrt(self._segment_length2)[:, None]
         self._waypoints = waypoints
+        # the same for the compiled kernel: starts, segments, squared lengths, directions, w_j
+        self.geometry = tuple(np.array(a, dtype=float, order='C') for a in (
+            starts, self._segment, self._segment_length2, self._direction, waypoints))
         model = DiscreteModel.zoh(mission.guidance.sampling_time)
         bounds = DisturbanceBounds.from_forces(
             mission.guidance.disturbance_force_min, mission.guidance.disturbance_force_max,
@@ -179,6 +186,14 @@ class MissionMetrics:
         self.previous_u = np.zeros((n, 3))
         self.u_variation = np.zeros((n, 3))
         self.effort = np.zeros(n)
+
+    @property
+    def step_sums(self) -> tuple[np.ndarray, ...]:
+        """The per-step accumulators that the compiled kernel updates in place (the arrays
+        themselves, in :func:`mission_runner.flight_kernel.fly_steps`' order)."""
+        return (self.cross_track_max, self.cross_track_sum2, self.path_deviation_max,
+                self.path_deviation_sum2, self.max_tilt, self.steps, self.overshoot,
+                self.final_position)
 
     def keep(self, rows: np.ndarray) -> None:
         """Keep only the missions ``rows`` (indices, in their order)."""
@@ -290,21 +305,31 @@ class BatchClosedLoop:
     """N missions of one :class:`MissionConfig`, mission i with wind seed ``seeds[i]``."""
 
     def __init__(self, mission: MissionConfig, seeds: Sequence[int],
-                 guidance: Any | None = None) -> None:
+                 guidance: Any | None = None, kernel: str = 'compiled') -> None:
         """``guidance``: a batched law for ``len(seeds)`` missions (module docstring);
         default the controller the mission's config chooses, as :class:`ClosedLoop` flies
-        it (``smc_guidance_node.controller``: :class:`SmcGuidanceBatch` or the PID's batch)."""
+        it (``smc_guidance_node.controller``: :class:`SmcGuidanceBatch` or the PID's batch).
+        ``kernel`` (:data:`KERNELS`): ``compiled``, the attitude steps between two ticks in
+        one call of :mod:`mission_runner.flight_kernel`, or ``numpy``, every step in numpy
+        calls on the batch (the reference it is tested against)."""
         seeds = [int(s) for s in seeds]
         if not seeds or any(s < 0 for s in seeds):
             raise ValueError(f'seeds: expected a non-empty list of integers >= 0, got {seeds}')
+        if kernel not in KERNELS:
+            raise ValueError(f'kernel: expected one of {", ".join(KERNELS)}, got {kernel!r}')
         self.mission = mission
+        self.kernel = kernel
         self.seeds = np.array(seeds, dtype=np.int64)
         n = len(seeds)
         self.n = n
         plant = mission.plant
-        self.quads = QuadrotorBatch(plant, n)
-        self.allocation = RotorAllocation(plant)
-        self.winds = [plant_wind(plant, np.random.default_rng(seed)) for seed in seeds]
+        if kernel == 'numpy':
+            self.quads = QuadrotorBatch(plant, n)
+            self.allocation = RotorAllocation(plant)
+        else:
+            self._flight = FlightKernel(mission)
+            self._states = np.tile(initial_state(plant), (n, 1))   # (N, 17), C order
+        self.winds = WindBatch(plant, seeds)
         self.sequencer = WaypointSequencerBatch(mission.waypoints, n)
         self.guidance = default_guidance(mission, n) if guidance is None else guidance
         self.attitude = AttitudePD(mission.attitude)
@@ -317,12 +342,17 @@ class BatchClosedLoop:
         self.end_ns = np.full(n, -1, dtype=np.int64)  # time of each mission's last step
         self.thrust = np.zeros(n)                 # setpoints of the latest tick
         self.attitude_setpoint = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-        self._measured = self.quads.state         # the rows' states at the latest step...
+        self._measured = self.state               # the rows' states at the latest step...
         self._measured_missions = self.missions   # ...and their missions
         self._final: dict[str, np.ndarray] = {}   # results of the dropped missions
         self._can_drop = hasattr(self.guidance, 'keep')
         yaw = getattr(getattr(self.guidance, 'config', None), 'yaw_reference', None)
         self._yaw = mission.guidance.yaw_reference if yaw is None else yaw
+
+    @property
+    def state(self) -> np.ndarray:
+        """The rows' plant states now (rows, 17), a copy."""
+        return self.quads.state if self.kernel == 'numpy' else self._states.copy()
 
     @property
     def measured_state(self) -> np.ndarray:
@@ -333,16 +363,21 @@ class BatchClosedLoop:
 
     def step(self) -> None:
         """One attitude step of every mission (module docstring); finished ones are frozen."""
+        self._fly(1)
+
+    def _fly(self, steps: int) -> None:
+        """``steps`` attitude steps from now, the first at a tick or wind time or not, none
+        of the others (:meth:`run` cuts there): the tick's work, then the steps."""
         plant, mission = self.mission.plant, self.mission
         t_ns = self.time_ns
         live = ~self.finished
-        state = self.quads.state
+        state = self.state
         self._measured, self._measured_missions = state, self.missions
         positions, velocities = state[:, POSITION], state[:, VELOCITY]
         if t_ns % plant.wind_period_ns == 0:
             rows = np.flatnonzero(live)
             if rows.size:
-                self.wind_force[rows] = [self.winds[i].sample() for i in rows]
+                self.wind_force[rows] = self.winds.sample(rows)
         if t_ns % mission.sampling_period_ns == 0:
             k = t_ns // mission.sampling_period_ns
             self.sequencer.judge(k, positions, velocities)
@@ -355,28 +390,43 @@ class BatchClosedLoop:
                                                                           self._yaw)
             self.metrics.tick(live, k, positions, velocities, self.sequencer.active_index,
                               self.thrust, np.asarray(command.control_input, dtype=float))
-        torque = self.attitude.torque(state[:, QUATERNION], state[:, BODY_RATES],
-                                      self.attitude_setpoint)
-        rotor_command = self.allocation.rotor_speeds(self.thrust, torque)
-        self.metrics.step(live, positions, state[:, QUATERNION], self.sequencer.active_index,
-                          self.sequencer.detected_count)
-        self.quads.advance(rotor_command, self.wind_force, plant.attitude_step_ns,
-                           self.thrust, self.attitude_setpoint)
-        self.end_ns = np.where(live, t_ns, self.end_ns)
+        if self.kernel == 'numpy':
+            self._numpy_step(live, state)
+            row_steps = live.astype(np.int64)
+        else:
+            # a mission that completes at this tick flies this step only, as a single run
+            row_steps = np.where(live, np.where(self.sequencer.complete, 1, steps), 0)
+            self._flight.fly(self._states, row_steps, self.thrust, self.attitude_setpoint,
+                             self.wind_force, self.metrics, self.sequencer)
+        self.end_ns = np.where(live, t_ns + (row_steps - 1) * plant.attitude_step_ns,
+                               self.end_ns)
         self.finished |= self.sequencer.complete
-        self.time_ns = t_ns + plant.attitude_step_ns
+        self.time_ns = t_ns + steps * plant.attitude_step_ns
         done = int(self.finished.sum())
         if self._can_drop and 2 * done >= len(self.finished) and done < len(self.finished):
             self._drop_finished()
+
+    def _numpy_step(self, live: np.ndarray, state: np.ndarray) -> None:
+        """One attitude step in numpy calls on the whole batch (``kernel='numpy'``)."""
+        torque = self.attitude.torque(state[:, QUATERNION], state[:, BODY_RATES],
+                                      self.attitude_setpoint)
+        rotor_command = self.allocation.rotor_speeds(self.thrust, torque)
+        self.metrics.step(live, state[:, POSITION], state[:, QUATERNION],
+                          self.sequencer.active_index, self.sequencer.detected_count)
+        self.quads.advance(rotor_command, self.wind_force, self.mission.plant.attitude_step_ns,
+                           self.thrust, self.attitude_setpoint)
 
     def _drop_finished(self) -> None:
         """Store the finished rows' results and take them out of every array."""
         dropped = np.flatnonzero(self.finished)
         self._store(dropped)
         rows = np.flatnonzero(~self.finished)
-        for part in (self.quads, self.sequencer, self.guidance, self.metrics):
+        for part in (self.sequencer, self.guidance, self.metrics, self.winds):
             part.keep(rows)
-        self.winds = [self.winds[i] for i in rows]
+        if self.kernel == 'numpy':
+            self.quads.keep(rows)
+        else:
+            self._states = self._states[rows]
         for name in ('missions', 'wind_force', 'finished', 'end_ns', 'thrust',
                      'attitude_setpoint'):
             setattr(self, name, getattr(self, name)[rows])
@@ -404,8 +454,16 @@ class BatchClosedLoop:
         after that tick's step, or after the last step at or before ``max_duration``.
         """
         end_ns = int(round(max_duration * 1e9))
+        plant = self.mission.plant
+        step_ns = plant.attitude_step_ns
         while self.time_ns <= end_ns and not self.finished.all():
-            self.step()
+            if self.kernel == 'numpy':
+                self.step()
+                continue
+            t_ns = self.time_ns
+            events = [(t_ns // p + 1) * p
+                      for p in (self.mission.sampling_period_ns, plant.wind_period_ns)]
+            self._fly(min(-(-(min(events) - t_ns) // step_ns), (end_ns - t_ns) // step_ns + 1))
         self.finished[:] = True
         return self.results()['completed']
 

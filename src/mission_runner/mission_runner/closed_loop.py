@@ -10,8 +10,12 @@ attitude step n, sim time t_n = n * attitude_step (integer ns):
    manager judges that state (eq. 19) and the guidance computes its setpoints from the same
    state and the active waypoint (eqs. 12-23, Section 3.5);
 3. the attitude PD turns the latest setpoints and the state into thrust and torques;
-4. the rotor allocation gives rotor speed commands and the plant integrates to t_{n+1}
-   (both in :class:`quad_sim.fast_plant.FastQuadrotor`, the simulator node's plant).
+4. the rotor allocation gives rotor speed commands and the plant integrates to t_{n+1}.
+
+Steps 3-4 are the compiled kernel of :mod:`mission_runner.flight_kernel` (the node's PD and
+the simulator node's plant, composed), which :meth:`ClosedLoop.run` calls once per stretch
+of steps between two events (guidance tick, wind time, a delayed setpoint's arrival); the
+batch loop flies the same kernel, so a batch row equals this loop's flight bit for bit.
 
 ``setpoint_delay_steps`` d > 0 models the latency of real-time mode: the setpoints of tick k
 reach the PD d attitude steps late (first applied at t_k + d * attitude_step); before the first
@@ -26,10 +30,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mission_runner.flight_kernel import FlightKernel
 from mission_runner.mission_config import MissionConfig
-from quad_sim.fast_plant import FastQuadrotor
+from quad_sim.quadrotor import (
+    BODY_RATES, POSITION, QUATERNION, ROTOR_SPEEDS, VELOCITY, initial_state)
 from quad_sim.wind import plant_wind
-from smc_guidance.attitude_pd import AttitudePD
 from smc_guidance.guidance_factory import make_guidance
 from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
 from waypoint_manager.waypoint_sequence import WaypointSequencer
@@ -37,19 +42,33 @@ from waypoint_manager.waypoint_sequence import WaypointSequencer
 
 @dataclass
 class FlightHistory:
-    """Time history of a flight: per attitude step (``step_*``) and per guidance tick."""
+    """Time history of a flight: per attitude step (``step_*``) and per guidance tick.
+
+    Each table holds, per name, blocks of consecutive entries (axis 0), as the loop appends
+    them: one at a time (:meth:`add`) or a run of steps at once (:meth:`extend`).
+    """
 
     step: dict[str, list] = field(default_factory=dict)
     tick: dict[str, list] = field(default_factory=dict)
 
     def add(self, table: dict[str, list], **values) -> None:
+        """Append one entry of each named value to ``table``."""
         for name, value in values.items():
-            table.setdefault(name, []).append(np.copy(value))
+            table.setdefault(name, []).append(np.array(value)[None])
+
+    def extend(self, table: dict[str, list], **blocks) -> None:
+        """Append the entries of each named block (axis 0: consecutive entries) to ``table``."""
+        for name, block in blocks.items():
+            table.setdefault(name, []).append(np.array(block))
+
+    def last(self, table: dict[str, list], name: str) -> np.ndarray:
+        """The latest entry of ``name`` in ``table``."""
+        return table[name][-1][-1]
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Flat name -> array mapping (``step_position``, ``tick_sliding_surface``, ...)."""
-        out = {f'step_{k}': np.array(v) for k, v in self.step.items()}
-        out.update({f'tick_{k}': np.array(v) for k, v in self.tick.items()})
+        out = {f'step_{k}': np.concatenate(v) for k, v in self.step.items()}
+        out.update({f'tick_{k}': np.concatenate(v) for k, v in self.tick.items()})
         return out
 
 
@@ -60,12 +79,12 @@ class ClosedLoop:
         self.mission = mission
         self.setpoint_delay_ns = int(setpoint_delay_steps) * mission.plant.attitude_step_ns
         plant = mission.plant
-        self.quad = FastQuadrotor(plant)
+        self.flight = FlightKernel(mission)
+        self.state = initial_state(plant)[None].copy()   # (1, 17): the kernel's one row
         self.wind = plant_wind(plant, np.random.default_rng(plant.seed))
         self.sequencer = WaypointSequencer(mission.waypoints)
         self.guidance = (SmcGuidance(mission.guidance) if mission.guidance_setup is None
                          else make_guidance(mission.guidance_setup))
-        self.attitude = AttitudePD(mission.attitude)
         self.history = FlightHistory()
         self.time_ns = 0
         self.wind_force = np.zeros(3)
@@ -74,10 +93,16 @@ class ClosedLoop:
 
     def step(self) -> None:
         """One attitude step: measure, (tick: judge and guide), PD, allocate, integrate."""
+        self._fly(1)
+
+    def _fly(self, steps: int) -> None:
+        """``steps`` attitude steps from now, only the first at a tick, wind time or setpoint
+        arrival (:meth:`run` cuts there): measure, judge and guide, then the compiled steps
+        (PD, allocation, plant) with each step's state recorded."""
         plant = self.mission.plant
         t_ns = self.time_ns
-        position, velocity = self.quad.position, self.quad.velocity
-        attitude, rates = self.quad.quaternion, self.quad.body_rates
+        state = self.state[0]
+        position, velocity = state[POSITION].copy(), state[VELOCITY].copy()
         if t_ns % plant.wind_period_ns == 0:
             self.wind_force = self.wind.sample()
         if t_ns % self.mission.sampling_period_ns == 0:
@@ -87,20 +112,26 @@ class ClosedLoop:
                                            self.sequencer.active_waypoint)
             self._record_tick(t_ns, command)
             self.in_flight.append((t_ns + self.setpoint_delay_ns, command))
+            if self.sequencer.complete:
+                steps = 1   # the completing tick's step is the flight's last
         while self.in_flight and self.in_flight[0][0] <= t_ns:
             self.applied = self.in_flight.popleft()[1]
-        if self.applied is None:
-            thrust, torque, setpoint = 0.0, np.zeros(3), attitude
-        else:
-            setpoint = self.applied.attitude
-            torque = self.attitude.torque(attitude, rates, setpoint)
-            thrust = self.applied.thrust
-        self.history.add(self.history.step, time_ns=t_ns, position=position, velocity=velocity,
-                         quaternion=attitude, body_rates=rates,
-                         rotor_speeds=self.quad.rotor_speeds, wind_force=self.wind_force,
-                         thrust_command=thrust, torque_command=torque)
-        self.quad.advance(thrust, torque, self.wind_force, plant.attitude_step_ns, setpoint)
-        self.time_ns = t_ns + plant.attitude_step_ns
+        record = (np.empty((steps, 1, 17)), np.empty((steps, 1, 3)))
+        applied = self.applied
+        thrust = 0.0 if applied is None else applied.thrust
+        setpoint = state[QUATERNION] if applied is None else applied.attitude
+        self.flight.fly(self.state, np.array([steps]), np.array([thrust]), setpoint[None],
+                        self.wind_force[None], pd_on=applied is not None, record=record)
+        states, torques = record[0][:, 0], record[1][:, 0]
+        self.history.extend(
+            self.history.step,
+            time_ns=t_ns + np.arange(steps, dtype=np.int64) * plant.attitude_step_ns,
+            position=states[:, POSITION], velocity=states[:, VELOCITY],
+            quaternion=states[:, QUATERNION], body_rates=states[:, BODY_RATES],
+            rotor_speeds=states[:, ROTOR_SPEEDS],
+            wind_force=np.tile(self.wind_force, (steps, 1)),
+            thrust_command=np.full(steps, float(thrust)), torque_command=torques)
+        self.time_ns = t_ns + steps * plant.attitude_step_ns
 
     def _record_tick(self, t_ns: int, c: GuidanceCommand) -> None:
         self.history.add(self.history.tick, time_ns=t_ns, k=c.k,
@@ -116,11 +147,19 @@ class ClosedLoop:
     def run(self, max_duration: float) -> bool:
         """Fly until the mission completes or ``max_duration`` (s) of sim time; True if complete.
 
-        The loop ends on the tick that completes the mission, after that tick's step.
+        The loop ends on the tick that completes the mission, after that tick's step. The
+        steps run in stretches from one event (tick, wind time, setpoint arrival) to the next.
         """
         end_ns = int(round(max_duration * 1e9))
+        plant = self.mission.plant
+        step_ns = plant.attitude_step_ns
         while self.time_ns <= end_ns:
-            self.step()
+            t_ns = self.time_ns
+            events = [(t_ns // p + 1) * p
+                      for p in (self.mission.sampling_period_ns, plant.wind_period_ns)]
+            events += [arrival for arrival, _ in self.in_flight if arrival > t_ns][:1]
+            steps = min(-(-(min(events) - t_ns) // step_ns), (end_ns - t_ns) // step_ns + 1)
+            self._fly(steps)
             if self.sequencer.complete:
                 return True
         return False

@@ -53,7 +53,7 @@ def summarize(loop: ClosedLoop, completed: bool, config_path: Path) -> dict:
         waypoints.append({'index': j + 1, 'position_m': w.tolist(),
                           'detected_tick': tick,
                           'detected_time_s': None if tick is None else round(tick * period, 9)})
-    final = loop.history.step['position'][-1]
+    final = loop.history.last(loop.history.step, 'position')
     return {
         'config': str(config_path), 'seed': mission.plant.seed, 'completed': completed,
         'mission_time_s': (None if seq.complete_tick is None

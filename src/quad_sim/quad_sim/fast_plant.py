@@ -53,10 +53,10 @@ def _row_sum(c, row, s1, s2, s3, s4):
 
 
 @njit(cache=True)
-def _derivative(s, cmd, wind, c, ideal, ideal_thrust, out):
-    """:func:`quad_sim.quadrotor.state_derivative` of ``s`` (17) into ``out`` (17);
-    ``ideal``: ``ideal_thrust`` (N) and no torque replace the rotors' wrench (the ideal
-    attitude response)."""
+def _derivative(s, cmd, wind, c, ideal, ideal_thrust):
+    """:func:`quad_sim.quadrotor.state_derivative` of ``s`` (a tuple of 17 floats), a tuple
+    of 17; ``ideal``: ``ideal_thrust`` (N) and no torque replace the rotors' wrench (the
+    ideal attitude response). On scalars, so that nothing is stored to memory in the steps."""
     vx, vy, vz = s[3], s[4], s[5]
     qx, qy, qz, qw = s[6], s[7], s[8], s[9]
     wx, wy, wz = s[10], s[11], s[12]
@@ -76,27 +76,62 @@ def _derivative(s, cmd, wind, c, ideal, ideal_thrust, out):
     m, g = c[_MASS], c[_GRAVITY]
     jx, jy, jz = c[_JX], c[_JY], c[_JZ]
     inv_tau = c[_INV_TAU]
-    out[0], out[1], out[2] = vx, vy, vz
-    out[3] = (thrust * bz_x + wind[0]) / m
-    out[4] = (thrust * bz_y + wind[1]) / m
-    out[5] = (thrust * bz_z + wind[2]) / m - g
-    out[6] = qw * hx + qy * hz - qz * hy
-    out[7] = qw * hy - qx * hz + qz * hx
-    out[8] = qw * hz + qx * hy - qy * hx
-    out[9] = -(qx * hx) - qy * hy - qz * hz
-    out[10] = (tau_x - (jz - jy) * wy * wz) * c[_IX]
-    out[11] = (tau_y - (jx - jz) * wz * wx) * c[_IY]
-    out[12] = (tau_z - (jy - jx) * wx * wy) * c[_IZ]
-    out[13] = (cmd[0] - r1) * inv_tau
-    out[14] = (cmd[1] - r2) * inv_tau
-    out[15] = (cmd[2] - r3) * inv_tau
-    out[16] = (cmd[3] - r4) * inv_tau
+    return (vx, vy, vz,
+            (thrust * bz_x + wind[0]) / m,
+            (thrust * bz_y + wind[1]) / m,
+            (thrust * bz_z + wind[2]) / m - g,
+            qw * hx + qy * hz - qz * hy,
+            qw * hy - qx * hz + qz * hx,
+            qw * hz + qx * hy - qy * hx,
+            -(qx * hx) - qy * hy - qz * hz,
+            (tau_x - (jz - jy) * wy * wz) * c[_IX],
+            (tau_y - (jx - jz) * wz * wx) * c[_IY],
+            (tau_z - (jy - jx) * wx * wy) * c[_IZ],
+            (cmd[0] - r1) * inv_tau,
+            (cmd[1] - r2) * inv_tau,
+            (cmd[2] - r3) * inv_tau,
+            (cmd[3] - r4) * inv_tau)
 
 
 @njit(cache=True)
-def _rotor_command(thrust, torque, c, cmd):
-    """Rotor speed commands (rad/s) of a wrench: :meth:`RotorAllocation.rotor_speeds`, clipped."""
-    wrench = (thrust, torque[0], torque[1], torque[2])
+def _stage(x, h, k):
+    """The RK4 stage state x + h k (tuples of 17)."""
+    return (x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2],
+            x[3] + h * k[3], x[4] + h * k[4], x[5] + h * k[5],
+            x[6] + h * k[6], x[7] + h * k[7], x[8] + h * k[8],
+            x[9] + h * k[9], x[10] + h * k[10], x[11] + h * k[11],
+            x[12] + h * k[12], x[13] + h * k[13], x[14] + h * k[14],
+            x[15] + h * k[15], x[16] + h * k[16])
+
+
+@njit(cache=True)
+def _rk4(x, k1, k2, k3, k4, sixth):
+    """One component of x + (step / 6) (k1 + 2 (k2 + k3) + k4), in numpy's order."""
+    return x + ((((k2 + k3) * 2.0) + k1) + k4) * sixth
+
+
+@njit(cache=True)
+def _combine(x, k1, k2, k3, k4, sixth):
+    """The RK4 step from the four slopes (tuples of 17), the quaternion renormalised."""
+    y = (_rk4(x[0], k1[0], k2[0], k3[0], k4[0], sixth), _rk4(x[1], k1[1], k2[1], k3[1], k4[1], sixth),
+            _rk4(x[2], k1[2], k2[2], k3[2], k4[2], sixth), _rk4(x[3], k1[3], k2[3], k3[3], k4[3], sixth),
+            _rk4(x[4], k1[4], k2[4], k3[4], k4[4], sixth), _rk4(x[5], k1[5], k2[5], k3[5], k4[5], sixth),
+            _rk4(x[6], k1[6], k2[6], k3[6], k4[6], sixth), _rk4(x[7], k1[7], k2[7], k3[7], k4[7], sixth),
+            _rk4(x[8], k1[8], k2[8], k3[8], k4[8], sixth), _rk4(x[9], k1[9], k2[9], k3[9], k4[9], sixth),
+            _rk4(x[10], k1[10], k2[10], k3[10], k4[10], sixth), _rk4(x[11], k1[11], k2[11], k3[11], k4[11], sixth),
+            _rk4(x[12], k1[12], k2[12], k3[12], k4[12], sixth), _rk4(x[13], k1[13], k2[13], k3[13], k4[13], sixth),
+            _rk4(x[14], k1[14], k2[14], k3[14], k4[14], sixth), _rk4(x[15], k1[15], k2[15], k3[15], k4[15], sixth),
+            _rk4(x[16], k1[16], k2[16], k3[16], k4[16], sixth))
+    qx, qy, qz, qw = y[6], y[7], y[8], y[9]
+    norm = math.sqrt(((qx * qx + qy * qy) + qz * qz) + qw * qw)
+    return y[:6] + (qx / norm, qy / norm, qz / norm, qw / norm) + y[10:]
+
+
+@njit(cache=True)
+def rotor_command(thrust, tx, ty, tz, c, cmd):
+    """Rotor speed commands (rad/s) into ``cmd`` (4) of the wrench ``thrust`` (N) and body
+    torque ``tx, ty, tz`` (N m): :meth:`RotorAllocation.rotor_speeds`, clipped to [0, w_max]."""
+    wrench = (thrust, tx, ty, tz)
     for i in range(4):
         total = c[_INVERSE + 4 * i] * wrench[0]
         for j in range(1, 4):
@@ -106,64 +141,51 @@ def _rotor_command(thrust, torque, c, cmd):
 
 
 @njit(cache=True)
-def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
-    """``steps`` physics steps of ``step`` s under the wrench (held), ``state`` in place;
-    ``ideal_q`` (4, [x, y, z, w]) is the ideal attitude response's setpoint, or empty."""
-    cmd = np.empty(4)
-    _rotor_command(thrust, torque, c, cmd)
-    ideal = ideal_q.size == 4
-    k1, k2, k3, k4 = np.empty(17), np.empty(17), np.empty(17), np.empty(17)
-    stage = np.empty(17)
-    free = np.empty(17)
+def physics_steps(state, cmd, thrust, wind, c, step, steps, ideal, ideal_q):
+    """``steps`` physics steps of ``step`` s of ``state`` (17) in place, rotor speed commands
+    ``cmd`` (4, rad/s) and ``wind`` (3, N) held: RK4, then the ground (module docstring).
+
+    ``ideal``: the ideal attitude response, attitude ``ideal_q`` ([x, y, z, w]) and thrust
+    ``thrust`` (N)."""
+    x = (state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7],
+         state[8], state[9], state[10], state[11], state[12], state[13], state[14], state[15],
+         state[16])
+    u = (cmd[0], cmd[1], cmd[2], cmd[3])
+    f = (wind[0], wind[1], wind[2])
     half = 0.5 * step
     sixth = step / 6.0
     for _ in range(steps):
         if c[_INSTANT] != 0.0:
-            for i in range(4):
-                state[13 + i] = cmd[i]
+            x = x[:13] + u
         if ideal:
-            for i in range(4):
-                state[6 + i] = ideal_q[i]
-            for i in range(10, 13):
-                state[i] = 0.0
-        _derivative(state, cmd, wind, c, ideal, thrust, k1)
-        for i in range(17):
-            stage[i] = state[i] + half * k1[i]
-        _derivative(stage, cmd, wind, c, ideal, thrust, k2)
-        for i in range(17):
-            stage[i] = state[i] + half * k2[i]
-        _derivative(stage, cmd, wind, c, ideal, thrust, k3)
-        for i in range(17):
-            stage[i] = state[i] + step * k3[i]
-        _derivative(stage, cmd, wind, c, ideal, thrust, k4)
-        for i in range(17):
-            free[i] = state[i] + ((((k2[i] + k3[i]) * 2.0) + k1[i]) + k4[i]) * sixth
-        x, y, z, w = free[6], free[7], free[8], free[9]
-        norm = math.sqrt(((x * x + y * y) + z * z) + w * w)
-        for i in range(6, 10):
-            free[i] = free[i] / norm
-        if c[_GROUND] == 0.0:
-            for i in range(17):
-                state[i] = free[i]
-            continue
-        if state[2] == 0.0:   # resting on the ground: held unless the net force lifts it
-            s1, s2 = state[13] * state[13], state[14] * state[14]
-            s3, s4 = state[15] * state[15], state[16] * state[16]
-            qx, qy = state[6], state[7]
-            lift = thrust if ideal else _row_sum(c, 0, s1, s2, s3, s4)
-            vertical = lift * (1.0 - 2.0 * (qx * qx + qy * qy))
-            if not vertical + wind[2] - c[_MASS] * c[_GRAVITY] > 0.0:
-                for i in range(13):
-                    free[i] = state[i]
-                for i in range(3, 6):
-                    free[i] = 0.0
-                for i in range(10, 13):
-                    free[i] = 0.0
-        if free[2] <= 0.0:   # on or below the ground: no downward speed
-            free[5] = max(free[5], 0.0)
-            free[2] = 0.0
-        for i in range(17):
-            state[i] = free[i]
+            x = x[:6] + (ideal_q[0], ideal_q[1], ideal_q[2], ideal_q[3], 0.0, 0.0, 0.0) + x[13:]
+        k1 = _derivative(x, u, f, c, ideal, thrust)
+        k2 = _derivative(_stage(x, half, k1), u, f, c, ideal, thrust)
+        k3 = _derivative(_stage(x, half, k2), u, f, c, ideal, thrust)
+        k4 = _derivative(_stage(x, step, k3), u, f, c, ideal, thrust)
+        free = _combine(x, k1, k2, k3, k4, sixth)
+        if c[_GROUND] != 0.0:
+            if x[2] == 0.0:   # resting on the ground: held unless the net force lifts it
+                qx, qy = x[6], x[7]
+                lift = thrust if ideal else _row_sum(c, 0, x[13] * x[13], x[14] * x[14],
+                                                     x[15] * x[15], x[16] * x[16])
+                vertical = lift * (1.0 - 2.0 * (qx * qx + qy * qy))
+                if not vertical + f[2] - c[_MASS] * c[_GRAVITY] > 0.0:
+                    free = x[:3] + (0.0, 0.0, 0.0) + x[6:10] + (0.0, 0.0, 0.0) + free[13:]
+            if free[2] <= 0.0:   # on or below the ground: no downward speed
+                free = free[:2] + (0.0,) + free[3:5] + (max(free[5], 0.0),) + free[6:]
+        x = free
+    for i in range(17):
+        state[i] = x[i]
+
+
+@njit(cache=True)
+def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
+    """``steps`` physics steps of ``step`` s under the wrench (held), ``state`` in place;
+    ``ideal_q`` (4, [x, y, z, w]) is the ideal attitude response's setpoint, or empty."""
+    cmd = np.empty(4)
+    rotor_command(thrust, torque[0], torque[1], torque[2], c, cmd)
+    physics_steps(state, cmd, thrust, wind, c, step, steps, ideal_q.size == 4, ideal_q)
 
 
 def plant_constants(config: PlantConfig) -> np.ndarray:

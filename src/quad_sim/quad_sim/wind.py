@@ -38,6 +38,7 @@ import math
 from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+from numba import njit
 
 if TYPE_CHECKING:
     from quad_sim.plant_params import PlantConfig
@@ -56,9 +57,20 @@ class WindModel(Protocol):
         """The next wind force F_G^d (N, 3, world ENU), inside the bounds."""
         ...
 
+    def sample_many(self, count: int) -> np.ndarray:
+        """The next ``count`` forces (count, 3): the same as ``count`` calls of sample()."""
+        ...
+
 
 class TruncatedGaussianWind:
-    """Draws of the wind force (N, world ENU) from a seeded ``numpy.random.Generator``."""
+    """Draws of the wind force (N, world ENU) from a seeded ``numpy.random.Generator``.
+
+    :meth:`sample_many` gives the next ``count`` draws exactly as ``count`` calls of
+    :meth:`sample` would: the generator's proposals are drawn in blocks (a block of numpy's
+    draws is the same stream as the scalar draws one by one) and kept until used, and the
+    rejection runs over them compiled (:func:`_scan_proposals`). When the axes need
+    different proposals (one normal, another uniform) the scalar draws are used instead.
+    """
 
     def __init__(self, force_min: np.ndarray, force_max: np.ndarray,
                  covariance_diag: np.ndarray, rng: np.random.Generator) -> None:
@@ -74,10 +86,38 @@ class TruncatedGaussianWind:
         _check_rng(rng)
         self._rng = rng
         self._axes = [(float(a), float(b), math.sqrt(v)) for a, b, v in zip(low, high, variance)]
+        kinds = {_proposal(a, b, s) for a, b, s in self._axes} - {_NONE}
+        self._kind = kinds.pop() if len(kinds) == 1 else (_NONE if not kinds else None)
+        self._table = np.array([[a, b, s, _proposal(a, b, s)] for a, b, s in self._axes])
+        self._pending = np.empty(0)   # drawn, not yet used (uniform: pairs of doubles)
 
     def sample(self) -> np.ndarray:
         """One wind force draw (N, 3, world ENU), each axis inside its bounds."""
-        return np.array([self._sample_axis(a, b, s) for a, b, s in self._axes])
+        return self.sample_many(1)[0]
+
+    def sample_many(self, count: int) -> np.ndarray:
+        """The next ``count`` draws (count, 3), as ``count`` calls of :meth:`sample`."""
+        if self._kind is None:
+            return np.array([[self._sample_axis(a, b, s) for a, b, s in self._axes]
+                             for _ in range(count)]).reshape(count, 3)
+        out = np.zeros((count, 3))
+        if self._kind == _NONE:
+            return out
+        done = 0
+        while done < count:
+            used, done = _scan_proposals(self._pending, self._table, out, done)
+            self._pending = self._pending[used:]
+            if done < count:
+                more = self._draw(3 * (count - done) + 8)
+                self._pending = np.concatenate([self._pending, more])
+        return out
+
+    def _draw(self, size: int) -> np.ndarray:
+        """A block of proposals in the generator's order: standard normals, or pairs of
+        doubles in [0, 1) (``normal(0, 1)`` and ``uniform(0, 1)`` give them exactly)."""
+        if self._kind == _NORMAL:
+            return self._rng.normal(0.0, 1.0, size)
+        return self._rng.uniform(0.0, 1.0, 2 * size)
 
     def _sample_axis(self, low: float, high: float, sigma: float) -> float:
         if sigma == 0.0 or low == high:
@@ -93,6 +133,63 @@ class TruncatedGaussianWind:
             x = rng.normal(0.0, sigma)
             if low <= x <= high:
                 return x
+
+
+_NONE, _NORMAL, _UNIFORM = 0.0, 1.0, 2.0   # an axis's proposal: none (zero force), N(0, s^2), U
+
+
+def _proposal(low: float, high: float, sigma: float) -> float:
+    """Which proposal the rejection sampler of an axis draws (module docstring)."""
+    if sigma == 0.0 or low == high:
+        return _NONE
+    return _UNIFORM if high - low < sigma * SQRT_TWO_PI else _NORMAL
+
+
+@njit(cache=True)
+def _scan_proposals(pending, table, out, done):
+    """Accept or reject ``pending`` proposals in order into ``out`` rows ``done``.. (3 axes
+    each); returns (proposals used, rows complete). ``table`` rows: low, high, sigma, kind.
+
+    A normal proposal z gives x = 0 + sigma z (numpy's ``normal(0, sigma)``), kept when
+    low <= x <= high; a uniform one, two doubles d1, d2, gives x = low + (high - low) d1
+    (numpy's ``uniform``), kept when d2 < exp(-x^2 / (2 sigma^2)). A row left incomplete
+    when the proposals run out is redone from its first axis with the next block."""
+    used = 0
+    rows = out.shape[0]
+    while done < rows:
+        start = used
+        complete = True
+        for axis in range(3):
+            low, high, sigma, kind = table[axis, 0], table[axis, 1], table[axis, 2], table[axis, 3]
+            if kind == 0.0:
+                out[done, axis] = 0.0
+                continue
+            accepted = False
+            if kind == 1.0:
+                while used < pending.size:
+                    x = 0.0 + sigma * pending[used]
+                    used += 1
+                    if low <= x <= high:
+                        out[done, axis] = x
+                        accepted = True
+                        break
+            else:
+                scale = -0.5 / (sigma * sigma)
+                while used + 1 < pending.size:
+                    x = low + (high - low) * pending[used]
+                    d = pending[used + 1]
+                    used += 2
+                    if d < math.exp(scale * x * x):
+                        out[done, axis] = x
+                        accepted = True
+                        break
+            if not accepted:
+                complete = False
+                break
+        if not complete:
+            return start, done
+        done += 1
+    return used, done
 
 
 class GustWind:
@@ -119,6 +216,10 @@ class GustWind:
                                     for a, b in zip(self._low, self._high)])
         self._count += 1
         return self._level.copy()
+
+    def sample_many(self, count: int) -> np.ndarray:
+        """The next ``count`` forces (count, 3), as ``count`` calls of :meth:`sample`."""
+        return np.array([self.sample() for _ in range(count)]).reshape(count, 3)
 
 
 class SlowWind:
@@ -150,6 +251,10 @@ class SlowWind:
         self._count += 1
         return force
 
+    def sample_many(self, count: int) -> np.ndarray:
+        """The next ``count`` forces (count, 3), as ``count`` calls of :meth:`sample`."""
+        return np.array([self.sample() for _ in range(count)]).reshape(count, 3)
+
 
 def make_wind(model: str, force_min: np.ndarray, force_max: np.ndarray,
               covariance_diag: np.ndarray, period_s: float,
@@ -173,6 +278,38 @@ def plant_wind(config: 'PlantConfig', rng: np.random.Generator | None = None) ->
                      np.asarray(config.wind_force_max), np.asarray(config.wind_covariance),
                      config.wind_period_ns * 1e-9,
                      np.random.default_rng(config.seed) if rng is None else rng)
+
+
+class WindBatch:
+    """The winds of N missions, mission i drawing from ``np.random.default_rng(seeds[i])``.
+
+    Each mission's forces are drawn ``chunk`` at a time (:meth:`WindModel.sample_many`) and
+    handed out in order, so mission i gets exactly the forces its single run draws, at a
+    cost in Python once per ``chunk`` wind periods instead of once per period.
+    """
+
+    def __init__(self, config: 'PlantConfig', seeds, chunk: int = 64) -> None:
+        self._models = [plant_wind(config, np.random.default_rng(int(seed))) for seed in seeds]
+        self._chunk = int(chunk)
+        self._forces = np.zeros((len(self._models), self._chunk, 3))
+        self._next = np.full(len(self._models), self._chunk, dtype=np.int64)  # chunk: empty
+
+    def sample(self, rows: np.ndarray) -> np.ndarray:
+        """The next force of each mission in ``rows`` (indices), (len(rows), 3)."""
+        rows = np.asarray(rows, dtype=np.intp)
+        for i in rows[self._next[rows] == self._chunk]:
+            self._forces[i] = self._models[i].sample_many(self._chunk)
+            self._next[i] = 0
+        forces = self._forces[rows, self._next[rows]]
+        self._next[rows] += 1
+        return forces
+
+    def keep(self, rows: np.ndarray) -> None:
+        """Keep only the missions ``rows`` (indices, in their order)."""
+        rows = np.asarray(rows, dtype=np.intp)
+        self._models = [self._models[i] for i in rows]
+        self._forces = self._forces[rows]
+        self._next = self._next[rows]
 
 
 def truncated_gaussian_variance(sigma: float, low: float, high: float) -> float:

@@ -16,8 +16,8 @@ import numpy as np
 
 from quad_common.params import ConfigError, ParamSpec, resolve, seconds_to_ns
 from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
-from quad_common.rotations import (
-    quat_conjugate, quat_multiply, quat_product_parts, yaw_quaternion)
+from quad_common.rotations import quat_conjugate, quat_multiply, yaw_quaternion
+from smc_guidance.compiled_pd import pd_torque
 
 ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('kp', 40.0, 'N m/rad', 'proportional gain K_p', 'Section 4.1',
@@ -112,15 +112,15 @@ class AttitudePD:
 
     def __init__(self, config: AttitudeConfig) -> None:
         self.config = config
-        self._limits = tuple(config.torque_limit.tolist())
+        self._limit_array = np.ascontiguousarray(config.torque_limit, dtype=float)
 
     def torque(self, attitude: np.ndarray, body_rates: np.ndarray,
                setpoint: np.ndarray) -> np.ndarray:
         """Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint.
 
         One attitude (4,) or a batch (N, 4) with rates (N, 3) and setpoints (N, 4). One
-        attitude is computed on Python floats with the float operations of a batch row (the
-        inner loop's cost: several times less than numpy on 4-vectors).
+        attitude runs the compiled law (:func:`smc_guidance.compiled_pd.pd_torque`), with
+        the float operations of a batch row.
         """
         c = self.config
         if np.ndim(attitude) == 1:
@@ -130,12 +130,9 @@ class AttitudePD:
 
     def _torque_one(self, attitude: np.ndarray, body_rates: np.ndarray,
                     setpoint: np.ndarray) -> np.ndarray:
-        """:meth:`torque` for one attitude: attitude_error, the PD and the clip on floats."""
+        """:meth:`torque` for one attitude: the compiled law of :mod:`smc_guidance.compiled_pd`."""
         c = self.config
-        x, y, z, w = np.asarray(attitude, dtype=float).tolist()
-        ex, ey, ez, ew = quat_product_parts((-x, -y, -z, w),
-                                            tuple(np.asarray(setpoint, dtype=float).tolist()))
-        sign = 2.0 if ew >= 0.0 else -2.0
-        rates = np.asarray(body_rates, dtype=float).tolist()
-        return np.array([min(max(c.kp * (sign * e) - c.kd * r, -limit), limit)
-                         for e, r, limit in zip((ex, ey, ez), rates, self._limits)])
+        out = np.empty(3)
+        pd_torque(np.asarray(attitude, dtype=float), np.asarray(body_rates, dtype=float),
+                  np.asarray(setpoint, dtype=float), c.kp, c.kd, self._limit_array, out)
+        return out
