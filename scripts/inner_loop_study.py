@@ -125,7 +125,7 @@ def fly(config: str, wind_scale: float, seeds: list[int], max_duration: float
     from mission_runner.batch_loop import BatchClosedLoop
     from mission_runner.monte_carlo import Study
     mission = Study(Path(config), wind_scale=wind_scale).mission()
-    loop = BatchClosedLoop(mission, seeds)
+    loop = BatchClosedLoop(mission, seeds, kernel='numpy')   # the probe needs every step
     probe = InnerLoopProbe(loop, mission.plant.ground_contact)
     loop.attitude = probe
     loop.run(max_duration)

@@ -40,12 +40,21 @@ from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
 from waypoint_manager.waypoint_sequence import WaypointSequencer
 
 
+class _Block:
+    """Consecutive entries of one value in a :class:`FlightHistory` table (axis 0)."""
+
+    __slots__ = ('values',)
+
+    def __init__(self, values: np.ndarray) -> None:
+        self.values = values
+
+
 @dataclass
 class FlightHistory:
     """Time history of a flight: per attitude step (``step_*``) and per guidance tick.
 
-    Each table holds, per name, blocks of consecutive entries (axis 0), as the loop appends
-    them: one at a time (:meth:`add`) or a run of steps at once (:meth:`extend`).
+    Entries are appended one at a time (:meth:`add`) or as a run of consecutive steps at
+    once (:meth:`extend`); :meth:`arrays` joins them.
     """
 
     step: dict[str, list] = field(default_factory=dict)
@@ -54,21 +63,26 @@ class FlightHistory:
     def add(self, table: dict[str, list], **values) -> None:
         """Append one entry of each named value to ``table``."""
         for name, value in values.items():
-            table.setdefault(name, []).append(np.array(value)[None])
+            table.setdefault(name, []).append(np.copy(value))
 
     def extend(self, table: dict[str, list], **blocks) -> None:
         """Append the entries of each named block (axis 0: consecutive entries) to ``table``."""
         for name, block in blocks.items():
-            table.setdefault(name, []).append(np.array(block))
+            table.setdefault(name, []).append(_Block(np.asarray(block)))
 
     def last(self, table: dict[str, list], name: str) -> np.ndarray:
         """The latest entry of ``name`` in ``table``."""
-        return table[name][-1][-1]
+        entry = table[name][-1]
+        return entry.values[-1] if isinstance(entry, _Block) else entry
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Flat name -> array mapping (``step_position``, ``tick_sliding_surface``, ...)."""
-        out = {f'step_{k}': np.concatenate(v) for k, v in self.step.items()}
-        out.update({f'tick_{k}': np.concatenate(v) for k, v in self.tick.items()})
+        def joined(entries: list) -> np.ndarray:
+            return np.concatenate([e.values if isinstance(e, _Block) else np.asarray(e)[None]
+                                   for e in entries])
+
+        out = {f'step_{k}': joined(v) for k, v in self.step.items()}
+        out.update({f'tick_{k}': joined(v) for k, v in self.tick.items()})
         return out
 
 

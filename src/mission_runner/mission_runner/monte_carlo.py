@@ -86,6 +86,7 @@ class Study:
     wind_scale: float = 1.0
     max_duration: float | None = None   # s of sim time; None: the config's max_duration
     controller: str | None = None    # None: the config's smc_guidance_node.controller
+    kernel: str = 'compiled'         # how the batch flies its steps (batch_loop.KERNELS)
 
     def duration_s(self) -> float:
         """Sim time (s) after which an unfinished mission counts as failed."""
@@ -128,7 +129,7 @@ class Study:
 def fly(study: Study, seeds: list[int]) -> dict[str, np.ndarray]:
     """Fly ``seeds`` as one batch in this process; per-mission metrics (seed order)."""
     mission = study.mission()
-    loop = BatchClosedLoop(mission, seeds, study.guidance(mission, len(seeds)))
+    loop = BatchClosedLoop(mission, seeds, study.guidance(mission, len(seeds)), study.kernel)
     loop.run(study.duration_s())
     return loop.results()
 
