@@ -76,6 +76,7 @@ def main() -> int:
     print(f'  first run      {cold:.1f} s for one mission in a new process with an empty numba '
           f'cache (compiles); {warm:.1f} s with the cache it left', flush=True)
 
+    simulate(Study(CONFIG), [0], 1)   # builds numba's cache here, if this checkout has none
     print('  batch size | wall (s) | missions/s | CPU (s) | success | peak memory (MB)')
     compiled = {}
     for n in sizes:

@@ -130,6 +130,8 @@ class ClosedLoop:
                 steps = 1   # the completing tick's step is the flight's last
         while self.in_flight and self.in_flight[0][0] <= t_ns:
             self.applied = self.in_flight.popleft()[1]
+        if self.in_flight:   # the stretch ends where the next setpoints arrive
+            steps = min(steps, -(-(self.in_flight[0][0] - t_ns) // plant.attitude_step_ns))
         record = (np.empty((steps, 1, 17)), np.empty((steps, 1, 3)))
         applied = self.applied
         thrust = 0.0 if applied is None else applied.thrust
@@ -171,7 +173,6 @@ class ClosedLoop:
             t_ns = self.time_ns
             events = [(t_ns // p + 1) * p
                       for p in (self.mission.sampling_period_ns, plant.wind_period_ns)]
-            events += [arrival for arrival, _ in self.in_flight if arrival > t_ns][:1]
             steps = min(-(-(min(events) - t_ns) // step_ns), (end_ns - t_ns) // step_ns + 1)
             self._fly(steps)
             if self.sequencer.complete:

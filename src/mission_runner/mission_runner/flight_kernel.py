@@ -19,13 +19,17 @@ in a compiled function of another file (numba's "Notes on Caching"), so
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 from numba import njit
 
 from mission_runner.mission_config import MissionConfig
+import quad_sim.fast_plant
 from quad_sim.fast_plant import physics_steps, plant_constants, rotor_command
+import smc_guidance.compiled_pd
 from smc_guidance.compiled_pd import pd_torque
 
 
@@ -157,3 +161,30 @@ def _no_metrics() -> tuple:
 
 
 _NO_METRICS = _no_metrics()
+
+
+def _refresh_stale_cache() -> None:
+    """Drop :func:`fly_steps`' cached machine code when a file it composes has changed.
+
+    numba keys a cache entry on the file of the function alone, so an edited plant or PD
+    would otherwise keep flying in the batch in its old, cached form. The digest of the
+    composed files is kept next to the cache; when it differs, the cache index is flushed
+    (``Cache.flush``) and the next call compiles.
+    """
+    sources = (quad_sim.fast_plant.__file__, smc_guidance.compiled_pd.__file__)
+    digest = hashlib.sha256(b''.join(Path(f).read_bytes() for f in sources)).hexdigest()
+    cache = fly_steps._cache   # numba's per-function Cache (no public accessor)
+    stamp = Path(cache.cache_path) / 'fly_steps.sources.sha256'
+    try:
+        if stamp.read_text() == digest:
+            return
+    except OSError:
+        pass
+    cache.flush()
+    try:
+        stamp.write_text(digest)
+    except OSError:   # a read-only cache: numba then compiles in memory every time anyway
+        pass
+
+
+_refresh_stale_cache()

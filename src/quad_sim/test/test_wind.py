@@ -1,6 +1,7 @@
 """Wind models: the truncated Gaussian (Section 4.1, eq. 3: bounds, variance, determinism,
 degenerate axes) and the gust and slow stress models (bounds, seeds, shape)."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 from quad_sim.plant_params import PlantConfig
 from quad_sim.wind import (
     SLOW_PERIODS_S, WIND_MODELS, GustWind, SlowWind, TruncatedGaussianWind,
-    plant_wind, truncated_gaussian_variance)
+    WindBatch, plant_wind, truncated_gaussian_variance)
 from quad_sim.wind import make_wind as make_wind_model
 
 DRAWS = 40_000
@@ -337,3 +338,54 @@ def test_slow_wind_samples_from_t_0_by_hand():
     # 1e-16 N: the mean of three sines times a 0.2 N radius, a few roundings
     np.testing.assert_allclose(wind.sample(), np.array(PAPER[1]) * np.sin(phases).mean(axis=1),
                                rtol=0, atol=1e-16)
+
+
+def repeated_samples(make, count: int) -> np.ndarray:
+    wind = make(np.random.default_rng(9))
+    return np.array([wind.sample() for _ in range(count)])
+
+
+@pytest.mark.parametrize('covariance', [
+    (0.01, 0.01, 0.005625),   # the paper's Q: every axis takes the normal proposal
+    (1.0, 1.0, 1.0),          # wide Q: every axis takes the uniform proposal
+    (0.01, 1.0, 0.0),         # normal, uniform and a zero axis: the scalar draws
+])
+def test_gaussian_draws_in_blocks_equal_the_draws_one_by_one(covariance):
+    def make(rng):
+        return TruncatedGaussianWind(np.array(PAPER[0]), np.array(PAPER[1]),
+                                     np.array(covariance), rng)
+
+    expected = repeated_samples(make, 400)
+    wind = make(np.random.default_rng(9))
+    got = np.vstack([wind.sample_many(7) for _ in range(40)] + [wind.sample_many(1)]
+                    + [wind.sample()[None] for _ in range(119)])
+    np.testing.assert_array_equal(got, expected)   # the same stream: tolerance 0
+
+
+@pytest.mark.parametrize('model', ['gust', 'slow'])
+def test_stress_winds_in_blocks_equal_the_draws_one_by_one(model):
+    def make(rng):
+        return make_wind_model(model, np.array(PAPER[0]), np.array(PAPER[1]), np.zeros(3),
+                               PERIOD, rng)
+
+    wind = make(np.random.default_rng(9))
+    got = np.vstack([wind.sample_many(30) for _ in range(10)])
+    np.testing.assert_array_equal(got, repeated_samples(make, 300))
+
+
+def test_a_wind_batch_hands_each_mission_its_own_stream():
+    config = PlantConfig.from_params({})
+    batch = WindBatch(config, [4, 7, 9], chunk=5)
+    singles = [plant_wind(dataclasses.replace(config, seed=seed)) for seed in (4, 7, 9)]
+    expected = [[], [], []]
+    got = [[], [], []]
+    for n in range(23):
+        rows = np.array([0, 2]) if n % 3 else np.array([0, 1, 2])   # row 1 skips some periods
+        for row, force in zip(rows, batch.sample(rows)):
+            got[row].append(force)
+            expected[row].append(singles[row].sample())
+    batch.keep(np.array([2]))
+    got[2].append(batch.sample(np.array([0]))[0])
+    expected[2].append(singles[2].sample())
+    for row in range(3):
+        np.testing.assert_array_equal(got[row], expected[row])

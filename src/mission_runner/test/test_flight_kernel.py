@@ -1,0 +1,125 @@
+"""The compiled batch kernel against the numpy reference, and flights in stretches.
+
+``BatchClosedLoop(kernel='compiled')`` (the default: the attitude steps between two ticks in
+one call of ``mission_runner.flight_kernel``) must fly every row as ``kernel='numpy'`` (every
+step in numpy calls on the batch, the former path) does: the same floating-point operations
+in the same order, so the measured states are compared with tolerance 0 at every step, for
+both controllers, every wind model and every plant switch of the ablation. Flying in
+stretches (``run``) must equal flying step by step, for the batch and for ``ClosedLoop``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mission_runner.batch_loop import BatchClosedLoop
+from mission_runner.closed_loop import ClosedLoop
+from mission_runner.mission_config import MissionConfig
+
+PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
+SEEDS = [5, 6, 11]
+
+
+def mission_with(controller: str = 'smc', **plant) -> MissionConfig:
+    """The paper mission; ``plant`` overrides PlantConfig fields."""
+    mission = MissionConfig.from_file(PAPER_MISSION)
+    setup = dataclasses.replace(mission.guidance_setup, controller=controller)
+    return dataclasses.replace(mission, plant=dataclasses.replace(mission.plant, **plant),
+                               guidance_setup=setup)
+
+
+def fly_stepwise(mission: MissionConfig, seeds: list[int], max_duration: float,
+                 kernel: str) -> tuple[BatchClosedLoop, np.ndarray]:
+    """The batch flown one attitude step at a time, and every step's measured states."""
+    loop = BatchClosedLoop(mission, seeds, kernel=kernel)
+    end_ns = int(round(max_duration * 1e9))
+    states = []
+    while loop.time_ns <= end_ns and not loop.finished.all():
+        loop.step()
+        states.append(loop.measured_state)
+    loop.finished[:] = True
+    return loop, np.array(states)
+
+
+def assert_same_results(got: dict, expected: dict) -> None:
+    assert got.keys() == expected.keys()
+    for name in expected:
+        if expected[name].dtype.kind in 'biu':
+            np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
+        else:
+            # 1e-12: the per-step metrics take their square roots, hypot and atan2 from the
+            # C library in the kernel and from numpy in the reference; the states themselves
+            # are compared with tolerance 0
+            np.testing.assert_allclose(got[name], expected[name], rtol=1e-12, atol=1e-12,
+                                       err_msg=name)
+
+
+CASES = {
+    'paper': {},
+    'gust wind': {'wind_model': 'gust'},
+    'slow wind': {'wind_model': 'slow'},
+    'no motor lag': {'motor_time_constant': 0.0},
+    'ideal attitude': {'ideal_attitude': True},
+    'no ground': {'ground_contact': False},
+    'all switches': {'motor_time_constant': 0.0, 'ideal_attitude': True,
+                     'ground_contact': False},
+    'pid': {'controller': 'pid'},
+}
+
+
+@pytest.mark.parametrize('case', CASES)
+def test_compiled_rows_fly_as_the_numpy_reference(case):
+    settings = dict(CASES[case])
+    mission = mission_with(settings.pop('controller', 'smc'), **settings)
+    compiled, states = fly_stepwise(mission, SEEDS, 6.0, 'compiled')   # take-off and w2
+    reference, expected = fly_stepwise(mission, SEEDS, 6.0, 'numpy')
+    assert states.shape == expected.shape
+    live = ~np.isnan(expected)   # dropped rows (none within 6 s) would be NaN in both
+    np.testing.assert_array_equal(states[live], expected[live])
+    assert_same_results(compiled.results(), reference.results())
+    assert np.abs(expected[-1, 0, :3] - expected[-1, 1, :3]).max() > 1e-4   # winds differ
+
+
+def test_whole_paper_missions_in_stretches_equal_the_numpy_reference():
+    mission = MissionConfig.from_file(PAPER_MISSION)
+    fast = BatchClosedLoop(mission, SEEDS)
+    fast.run(120.0)
+    slow = BatchClosedLoop(mission, SEEDS, kernel='numpy')
+    slow.run(120.0)
+    results = fast.results()
+    assert results['completed'].all() and len(set(results['complete_tick'].tolist())) > 1
+    assert_same_results(results, slow.results())
+
+
+def test_a_batch_in_stretches_equals_the_batch_step_by_step():
+    mission = mission_with(wind_period_ns=20_000_000)   # wind times between the ticks too
+    stepwise, _ = fly_stepwise(mission, SEEDS, 9.0, 'compiled')
+    stretches = BatchClosedLoop(mission, SEEDS)
+    stretches.run(9.0)
+    got, expected = stretches.results(), stepwise.results()
+    for name in expected:   # the same kernel either way: tolerance 0
+        np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
+
+
+@pytest.mark.parametrize('delay', [0, 3, 70])
+def test_closed_loop_in_stretches_equals_step_by_step(delay):
+    """``run`` cuts its stretches at ticks, wind times and delayed setpoints' arrivals."""
+    mission = mission_with(wind_period_ns=40_000_000, seed=2)
+    stepwise = ClosedLoop(mission, setpoint_delay_steps=delay)
+    while stepwise.time_ns <= 3 * 10**9:
+        stepwise.step()
+    stretches = ClosedLoop(mission, setpoint_delay_steps=delay)
+    assert not stretches.run(3.0)
+    got, expected = stretches.history.arrays(), stepwise.history.arrays()
+    assert got.keys() == expected.keys()
+    for name in expected:
+        np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
+
+
+def test_an_unknown_kernel_is_refused():
+    with pytest.raises(ValueError, match="kernel: expected one of compiled, numpy, got 'c'"):
+        BatchClosedLoop(MissionConfig.from_file(PAPER_MISSION), [0], kernel='c')
