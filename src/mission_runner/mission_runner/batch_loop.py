@@ -1,12 +1,11 @@
 """N missions at once: the loop of :mod:`mission_runner.closed_loop`, vectorised over wind seeds.
 
 :class:`BatchClosedLoop` flies N copies of one mission, mission i with its own wind drawn
-from ``np.random.default_rng(seeds[i])``, in numpy arrays of shape (N, ...). It composes the
-batched forms of the same cores (:class:`quad_sim.quadrotor.QuadrotorBatch`,
-:class:`waypoint_manager.waypoint_sequence.WaypointSequencerBatch`,
-:class:`smc_guidance.guidance_law.SmcGuidanceBatch`, and the broadcasting
-:class:`~smc_guidance.attitude_pd.AttitudePD` and
-:class:`~quad_sim.rotor_allocation.RotorAllocation`) in ClosedLoop's order and at its rates
+from ``np.random.default_rng(seeds[i])``, in arrays of shape (N, ...). It composes the
+batched forms of the same cores
+(:class:`waypoint_manager.waypoint_sequence.WaypointSequencerBatch`,
+:class:`smc_guidance.guidance_law.SmcGuidanceBatch`) and the compiled attitude PD and plant
+in ClosedLoop's order and at its rates
 (1 kHz RK4 plant, attitude steps at ``attitude_rate``, guidance ticks every T). At attitude step n,
 t_n = n * attitude_step (integer ns):
 
@@ -17,17 +16,30 @@ t_n = n * attitude_step (integer ns):
 3. the attitude PD turns the setpoints into thrust and torques, the allocation into rotor
    speeds, and every plant integrates to t_{n+1}.
 
-Row i is mission i; every equation is computed by the same code as the single mission's,
-element-wise, so row i equals ``ClosedLoop`` flown with ``seed = seeds[i]`` bit for bit
-(tested: positions at every step, detection and completion ticks). A mission is finished
-once it completes (at the end of the step of its completing tick, where a single run stops)
-or when ``max_duration`` runs out; from then on its metrics are frozen and its wind is no
-longer drawn. Once half the rows in the arrays are finished, they are dropped from every
-array (each batched core's ``keep(rows)``), so finished missions stop being integrated: the
-cost of a step falls with the number of rows (about 0.45 s of wall time per second of sim
-time for 500 rows, 0.25 s for 5, on the 2-core machine), which pays when a few missions fly
-on long after the others (the wind stress studies). Rows are independent, so dropping some
-changes no other.
+Steps 1-2 run in Python at the ticks and wind times, on every row at once (numpy); step 3
+runs, with the default ``kernel='compiled'``, as one call of
+:func:`mission_runner.flight_kernel.fly_steps` per stretch of steps between two such events
+(:meth:`BatchClosedLoop.run`): the compiled PD of :mod:`smc_guidance.compiled_pd`, the
+simulator node's compiled plant (:mod:`quad_sim.fast_plant`: allocation, motor lag, RK4,
+ground) and the per-step metrics, for every row. :class:`ClosedLoop` (the offline runner)
+flies the same kernel with one row, so row i equals ``ClosedLoop`` flown with
+``seed = seeds[i]`` bit for bit (tested: positions at every step, detection and completion
+ticks). ``kernel='numpy'`` keeps the former path (every step in numpy calls on the batch:
+:class:`quad_sim.quadrotor.QuadrotorBatch`, the broadcasting
+:class:`~smc_guidance.attitude_pd.AttitudePD` and
+:class:`~quad_sim.rotor_allocation.RotorAllocation`), the reference the compiled rows are
+tested against (tolerance 0 on the states, 1e-12 on the metrics). Each mission's wind forces
+are drawn in blocks from its own generator (:class:`quad_sim.wind.WindBatch`), the same
+stream its single run draws one by one. A mission is finished once it completes (at the
+end of the step of its completing tick, where a single run stops) or when ``max_duration``
+runs out; from then on its metrics are frozen, its wind is no longer drawn and the compiled
+kernel no longer integrates it. Once half the rows in the arrays are finished, they are
+dropped from every array (each batched core's ``keep(rows)``). Rows are independent, so
+dropping some changes no other.
+
+The public interface (what :mod:`mission_runner.monte_carlo` and a study runner call):
+``BatchClosedLoop(mission, seeds, guidance=None, kernel='compiled')``, ``run(max_duration)``
+and ``results()``; ``step()`` flies one attitude step (tests, probes).
 
 Another guidance law: pass ``guidance=`` an object for the N missions with
 ``update(k, positions, velocities, waypoints)`` (each (N, 3): m, m/s, m; called once per

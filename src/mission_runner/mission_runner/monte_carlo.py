@@ -25,7 +25,9 @@ standard deviation by X (covariance by X^2); the guidance keeps its configured d
 (``disturbance_force_*``, so delta_d of the band is the design one). ``--wind-model`` replaces
 the config's ``quad_sim_node.wind_model``, ``--controller`` its
 ``smc_guidance_node.controller`` (``smc``, the paper's law, or ``pid``, the cascaded PID
-baseline of ``smc_guidance.cascaded_pid`` with the config's ``pid_*`` gains). Bad input:
+baseline of ``smc_guidance.cascaded_pid`` with the config's ``pid_*`` gains). ``--kernel
+numpy`` flies the batch's steps on the numpy reference instead of the compiled kernel (the
+same flights, several times slower). Bad input:
 one line on stderr and exit 2.
 """
 
@@ -52,7 +54,7 @@ from mission_runner.mission_config import (
     config_max_duration_s)
 from quad_sim.wind import WIND_MODELS
 from mission_runner.batch_loop import (
-    AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS, BatchClosedLoop)
+    AXIS_METRICS, KERNELS, SCALAR_METRICS, WAYPOINT_METRICS, BatchClosedLoop)
 
 PROG = 'monte_carlo'
 CONTROLLERS = ('smc', 'pid')
@@ -347,6 +349,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--controller', choices=CONTROLLERS, default=None,
                         help='guidance law: smc (the paper) or pid (the cascaded baseline); '
                              "default: the config's smc_guidance_node.controller")
+    parser.add_argument('--kernel', choices=KERNELS, default='compiled',
+                        help='compiled (default: the attitude steps between two ticks in one '
+                             'compiled call) or numpy (every step in numpy calls, the '
+                             'reference; the same flights)')
     args = parser.parse_args(argv)
     if args.runs < 1:
         parser.error(f'--runs: expected an integer >= 1, got {args.runs}')
@@ -373,7 +379,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{PROG}: error: --config not given and mission_runner is not installed ({err})',
               file=sys.stderr)
         return 2
-    study = Study(config, args.wind_model, args.wind_scale, args.max_duration, args.controller)
+    study = Study(config, args.wind_model, args.wind_scale, args.max_duration, args.controller,
+                  args.kernel)
     try:
         study.guidance(study.mission(), 1)
     except ConfigError as err:

@@ -148,6 +148,24 @@ def test_wind_scale_multiplies_the_plant_bounds_only(short_mission, tmp_path):
     assert doc['success_rate'] == 0.0  # 0.5 s is too short for any mission
 
 
+def test_the_numpy_kernel_flies_the_same_missions(study, short_mission, tmp_path):
+    """``--kernel numpy`` (the reference path) gives the default compiled kernel's results."""
+    complete, cut, out, _, period = study
+    reference = tmp_path / 'numpy'
+    result = run('--runs', str(len(SEEDS)), '--seed', str(SEEDS[0]), '--workers', '1',
+                 '--config', str(short_mission), '--out', str(reference), '--kernel', 'numpy',
+                 '--max-duration', f'{(cut + 0.5) * period:.3f}', cwd=tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    compiled = json.loads((out / 'monte_carlo.json').read_text())['per_mission']
+    numpy_path = json.loads((reference / 'monte_carlo.json').read_text())['per_mission']
+    assert numpy_path.keys() == compiled.keys()
+    for name, values in compiled.items():
+        expected = [np.nan if v is None else v for v in numpy_path[name]]
+        # 1e-12: the metrics' square roots, hypot and atan2 (C library against numpy)
+        np.testing.assert_allclose([np.nan if v is None else v for v in values], expected,
+                                   rtol=1e-12, atol=1e-12, err_msg=name)
+
+
 @pytest.mark.parametrize('args, names', [
     (['--runs', '0'], '--runs'),
     (['--runs', 'x'], '--runs'),
@@ -156,6 +174,7 @@ def test_wind_scale_multiplies_the_plant_bounds_only(short_mission, tmp_path):
     (['--runs', '3', '--wind-scale', '-1'], '--wind-scale'),
     (['--runs', '3', '--wind-scale', 'nan'], '--wind-scale'),
     (['--runs', '3', '--wind-model', 'storm'], '--wind-model'),
+    (['--runs', '3', '--kernel', 'fortran'], '--kernel'),
     (['--runs', '3', '--max-duration', '0'], '--max-duration'),
     (['--runs', '3', '--config', '/nonexistent/mission.yaml'], '/nonexistent/mission.yaml'),
     (['--runs', '3', '--out', '/proc/monte_carlo_out'], '--out'),

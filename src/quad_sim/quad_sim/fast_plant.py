@@ -3,12 +3,16 @@
 The same physics as :mod:`quad_sim.quadrotor` (rigid body, eqs. 1-2, Euler, quaternion
 kinematics, first-order motors, ground contact at z = 0, classic RK4 at the physics step),
 written on scalars in the order of operations of :func:`quad_sim.quadrotor.physics_step`
-and compiled by numba (no numpy call per step: a physics step costs about 1 us instead of
-41 us). :class:`FastQuadrotor` also takes the wrench itself: the rotor allocation of
+and compiled by numba (``cache=True``: compiled once per machine, then loaded from numba's
+cache; no numpy call per step). :class:`FastQuadrotor` also takes the wrench itself: the rotor allocation of
 :class:`quad_sim.rotor_allocation.RotorAllocation` (the inverse map, squares clipped to
 ``[0, w_max^2]``, then the square root) and the clip of the commands to ``[0, w_max]`` run
-inside the same call. The batched numpy plant (:class:`quad_sim.quadrotor.QuadrotorBatch`)
-stays the Monte Carlo path; a batch row and this plant agree to 1e-9 m (tested).
+inside the same call. :func:`rotor_command` and :func:`physics_steps` are also what the
+compiled batch kernel (``mission_runner.flight_kernel``) calls for every row, so the node
+graph's plant, the offline runner and the Monte Carlo fly one machine code; the state lives
+in scalars through the steps (nothing stored to memory), which makes a physics step about
+0.2 us. The batched numpy plant (:class:`quad_sim.quadrotor.QuadrotorBatch`) stays the
+reference; a batch row and this plant agree to 1e-9 m (tested).
 
 The plant's switches of :mod:`quad_sim.quadrotor` are the same branches here: no motor lag
 (``1/tau = 0`` and the rotor speeds set to the command at each step's start), the ideal
