@@ -88,8 +88,9 @@ def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_me
     physics steps per attitude step, ideal attitude), ``pd`` = (K_p, K_d, torque limits).
     ``with_metrics``: account each step in ``sums`` (the arrays of
     :attr:`MissionMetrics.step_sums`) from ``geometry`` (:attr:`MissionMetrics.geometry`)
-    and the rows' active waypoint index and detection count. ``record`` (S, N, 17) and ``torques`` (S, N, 3), when not empty, receive
-    each step's measured state and torque command.
+    and the rows' active waypoint index and detection count. ``record`` (S, N, 17) and
+    ``torques`` (S, N, 3), when not empty, receive each step's measured state and torque
+    command.
     """
     constants, step_s, substeps, ideal = plant
     kp, kd, limits = pd

@@ -4,9 +4,9 @@ The same physics as :mod:`quad_sim.quadrotor` (rigid body, eqs. 1-2, Euler, quat
 kinematics, first-order motors, ground contact at z = 0, classic RK4 at the physics step),
 written on scalars in the order of operations of :func:`quad_sim.quadrotor.physics_step`
 and compiled by numba (``cache=True``: compiled once per machine, then loaded from numba's
-cache; no numpy call per step). :class:`FastQuadrotor` also takes the wrench itself: the rotor allocation of
-:class:`quad_sim.rotor_allocation.RotorAllocation` (the inverse map, squares clipped to
-``[0, w_max^2]``, then the square root) and the clip of the commands to ``[0, w_max]`` run
+cache; no numpy call per step). :class:`FastQuadrotor` also takes the wrench itself: the
+rotor allocation of :class:`quad_sim.rotor_allocation.RotorAllocation` (the inverse map,
+squares clipped to ``[0, w_max^2]``, then the square root) and the clip of the commands to ``[0, w_max]`` run
 inside the same call. :func:`rotor_command` and :func:`physics_steps` are also what the
 compiled batch kernel (``mission_runner.flight_kernel``) calls for every row, so the node
 graph's plant, the offline runner and the Monte Carlo fly one machine code; the state lives
@@ -100,12 +100,12 @@ def _derivative(s, cmd, wind, c, ideal, ideal_thrust):
 @njit(cache=True)
 def _stage(x, h, k):
     """The RK4 stage state x + h k (tuples of 17)."""
-    return (x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2],
-            x[3] + h * k[3], x[4] + h * k[4], x[5] + h * k[5],
-            x[6] + h * k[6], x[7] + h * k[7], x[8] + h * k[8],
-            x[9] + h * k[9], x[10] + h * k[10], x[11] + h * k[11],
-            x[12] + h * k[12], x[13] + h * k[13], x[14] + h * k[14],
-            x[15] + h * k[15], x[16] + h * k[16])
+    return (
+        x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2], x[3] + h * k[3],
+        x[4] + h * k[4], x[5] + h * k[5], x[6] + h * k[6], x[7] + h * k[7],
+        x[8] + h * k[8], x[9] + h * k[9], x[10] + h * k[10], x[11] + h * k[11],
+        x[12] + h * k[12], x[13] + h * k[13], x[14] + h * k[14], x[15] + h * k[15],
+        x[16] + h * k[16])
 
 
 @njit(cache=True)
@@ -117,15 +117,24 @@ def _rk4(x, k1, k2, k3, k4, sixth):
 @njit(cache=True)
 def _combine(x, k1, k2, k3, k4, sixth):
     """The RK4 step from the four slopes (tuples of 17), the quaternion renormalised."""
-    y = (_rk4(x[0], k1[0], k2[0], k3[0], k4[0], sixth), _rk4(x[1], k1[1], k2[1], k3[1], k4[1], sixth),
-            _rk4(x[2], k1[2], k2[2], k3[2], k4[2], sixth), _rk4(x[3], k1[3], k2[3], k3[3], k4[3], sixth),
-            _rk4(x[4], k1[4], k2[4], k3[4], k4[4], sixth), _rk4(x[5], k1[5], k2[5], k3[5], k4[5], sixth),
-            _rk4(x[6], k1[6], k2[6], k3[6], k4[6], sixth), _rk4(x[7], k1[7], k2[7], k3[7], k4[7], sixth),
-            _rk4(x[8], k1[8], k2[8], k3[8], k4[8], sixth), _rk4(x[9], k1[9], k2[9], k3[9], k4[9], sixth),
-            _rk4(x[10], k1[10], k2[10], k3[10], k4[10], sixth), _rk4(x[11], k1[11], k2[11], k3[11], k4[11], sixth),
-            _rk4(x[12], k1[12], k2[12], k3[12], k4[12], sixth), _rk4(x[13], k1[13], k2[13], k3[13], k4[13], sixth),
-            _rk4(x[14], k1[14], k2[14], k3[14], k4[14], sixth), _rk4(x[15], k1[15], k2[15], k3[15], k4[15], sixth),
-            _rk4(x[16], k1[16], k2[16], k3[16], k4[16], sixth))
+    y = (
+        _rk4(x[0], k1[0], k2[0], k3[0], k4[0], sixth),
+        _rk4(x[1], k1[1], k2[1], k3[1], k4[1], sixth),
+        _rk4(x[2], k1[2], k2[2], k3[2], k4[2], sixth),
+        _rk4(x[3], k1[3], k2[3], k3[3], k4[3], sixth),
+        _rk4(x[4], k1[4], k2[4], k3[4], k4[4], sixth),
+        _rk4(x[5], k1[5], k2[5], k3[5], k4[5], sixth),
+        _rk4(x[6], k1[6], k2[6], k3[6], k4[6], sixth),
+        _rk4(x[7], k1[7], k2[7], k3[7], k4[7], sixth),
+        _rk4(x[8], k1[8], k2[8], k3[8], k4[8], sixth),
+        _rk4(x[9], k1[9], k2[9], k3[9], k4[9], sixth),
+        _rk4(x[10], k1[10], k2[10], k3[10], k4[10], sixth),
+        _rk4(x[11], k1[11], k2[11], k3[11], k4[11], sixth),
+        _rk4(x[12], k1[12], k2[12], k3[12], k4[12], sixth),
+        _rk4(x[13], k1[13], k2[13], k3[13], k4[13], sixth),
+        _rk4(x[14], k1[14], k2[14], k3[14], k4[14], sixth),
+        _rk4(x[15], k1[15], k2[15], k3[15], k4[15], sixth),
+        _rk4(x[16], k1[16], k2[16], k3[16], k4[16], sixth))
     qx, qy, qz, qw = y[6], y[7], y[8], y[9]
     norm = math.sqrt(((qx * qx + qy * qy) + qz * qz) + qw * qw)
     return y[:6] + (qx / norm, qy / norm, qz / norm, qw / norm) + y[10:]
