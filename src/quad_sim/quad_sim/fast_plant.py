@@ -6,8 +6,8 @@ written on scalars in the order of operations of :func:`quad_sim.quadrotor.physi
 and compiled by numba (``cache=True``: compiled once per machine, then loaded from numba's
 cache; no numpy call per step). :class:`FastQuadrotor` also takes the wrench itself: the
 rotor allocation of :class:`quad_sim.rotor_allocation.RotorAllocation` (the inverse map,
-squares clipped to ``[0, w_max^2]``, then the square root) and the clip of the commands to ``[0, w_max]`` run
-inside the same call. :func:`rotor_command` and :func:`physics_steps` are also what the
+squares clipped to ``[0, w_max^2]``, then the square root) and the clip of the commands to
+``[0, w_max]`` run inside the same call. :func:`rotor_command` and :func:`physics_steps` are also what the
 compiled batch kernel (``mission_runner.flight_kernel``) calls for every row, so the node
 graph's plant, the offline runner and the Monte Carlo fly one machine code; the state lives
 in scalars through the steps (nothing stored to memory), which makes a physics step about
