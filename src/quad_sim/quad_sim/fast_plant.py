@@ -7,8 +7,9 @@ and compiled by numba (``cache=True``: compiled once per machine, then loaded fr
 cache; no numpy call per step). :class:`FastQuadrotor` also takes the wrench itself: the
 rotor allocation of :class:`quad_sim.rotor_allocation.RotorAllocation` (the inverse map,
 squares clipped to ``[0, w_max^2]``, then the square root) and the clip of the commands to
-``[0, w_max]`` run inside the same call. :func:`rotor_command` and :func:`physics_steps` are also what the
-compiled batch kernel (``mission_runner.flight_kernel``) calls for every row, so the node
+``[0, w_max]`` run inside the same call. :func:`rotor_command` and :func:`physics_steps`
+are also what the compiled batch kernel (``mission_runner.flight_kernel``) calls for every
+row, so the node
 graph's plant, the offline runner and the Monte Carlo fly one machine code; the state lives
 in scalars through the steps (nothing stored to memory), which makes a physics step about
 0.2 us. The batched numpy plant (:class:`quad_sim.quadrotor.QuadrotorBatch`) stays the
