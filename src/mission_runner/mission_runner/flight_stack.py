@@ -7,11 +7,11 @@ parameters, topics and log lines, and they exchange the topics of the contract a
 message from one to another is handed over within the process and its callback runs in the
 same thread. What that buys is real-time latency: a tick's chain (state, active waypoint,
 setpoints) then costs no wake-up of another process. Measured at the 500 Hz default, x1 on
-the 2-core development VM (docs/realtime.md, "Real-time mode and latency"): a median setpoint latency
-of one attitude step, against two to three with the guidance and the waypoint manager in
-processes of their own. ``scripts/run_mission.sh --compose stack`` starts this. The cost:
-a node that fails takes the others with it, and none can be restarted alone. The run ends
-when the simulator ends it, with its exit status.
+the 2-core development VM (docs/realtime.md, "Real-time mode and latency"): a median
+setpoint latency of one attitude step, against two to three with the guidance and the
+waypoint manager in processes of their own. ``scripts/run_mission.sh --compose stack``
+starts this. The cost: a node that fails takes the others with it, and none can be
+restarted alone. The run ends when the simulator ends it, with its exit status.
 """
 
 from __future__ import annotations
