@@ -21,6 +21,7 @@ from typing import Callable, Dict, Iterator, List
 
 import pytest
 
+from support.environment import caller_environment
 from support.processes import environment_values
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -67,7 +68,7 @@ def repo_root() -> Path:
 
 
 def _new_ros_env() -> Dict[str, str]:
-    env = dict(os.environ)
+    env = caller_environment()
     env['ROS_DOMAIN_ID'] = str(next(_DOMAINS))
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'
@@ -77,7 +78,7 @@ def _new_ros_env() -> Dict[str, str]:
 
 @pytest.fixture
 def ros_env() -> Dict[str, str]:
-    """Environment for the subprocesses of one test: a copy of ``os.environ`` with a
+    """Environment for the subprocesses of one test: the caller's (``caller_environment``) with a
     ROS_DOMAIN_ID that no other test of this run uses and DDS discovery kept on localhost.
 
     Python output is unbuffered and log colours are off, so the logs a failing test prints

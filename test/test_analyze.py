@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import shutil
 import subprocess
 
@@ -19,6 +18,7 @@ import pytest
 from mission_analysis.figures import FIGURES
 from mission_analysis.flight_record import from_bag, from_history
 from mission_analysis.metrics import compute_metrics
+from support.environment import caller_environment
 
 SEED = '5'
 LENGTH_TOLERANCE = 1e-9   # m: metrics in m (keys ending in _m) agree to this
@@ -30,7 +30,7 @@ PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 
 def run(args, timeout: float = 300) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
+    env = caller_environment()
     env.pop('ROS_DOMAIN_ID', None)  # run_mission.sh picks a free one of its own
     return subprocess.run([str(a) for a in args], capture_output=True, text=True, env=env,
                           timeout=timeout)

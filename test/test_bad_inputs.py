@@ -33,7 +33,7 @@ from support.topic_driver import TopicDriver
 
 TICK_NS = 100_000_000    # guidance period T = 0.1 s (Table 2)
 STEP_NS = 10_000_000     # state stream and PD at 100 Hz
-START_TIMEOUT_S = 20.0   # process start + discovery
+START_TIMEOUT_S = 60.0   # process start + discovery: a few s idle; generous for 2 busy cores
 REPLY_TIMEOUT_S = 10.0   # one message through the node under test
 KP, KD = 40.0, 2.0       # PD gains (Section 4.1)
 HOVER_THRUST = 9.81      # N, the PD's hover_thrust parameter (m g of Table 1)

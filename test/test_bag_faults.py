@@ -39,6 +39,20 @@ SEED = 3
 CONFIG = 'config/paper_mission.yaml'
 RECORDERS = ('reference', 'sigterm', 'sigkill', 'sigint')
 TICK_NS = 100_000_000           # T of the paper config: the tick messages come every T
+# Wall-clock bounds on the fixture's events, generous for a loaded 2-core machine (the flight
+# ran at 0.73x real time with both cores kept busy; idle it is several times faster).
+DETECTION_TIMEOUT_S = 120.0     # from the start to w1, and from w1 to w3
+DRAIN_TIMEOUT_S = 30.0          # a stopped recorder drains (DRAIN_QUIET_S) and closes its bag
+IDLE_TIMEOUT_S = 10.0           # the sigkill recorder takes what the frozen graph sent
+FLIGHT_END_TIMEOUT_S = 120.0    # from the resume to the mission's end
+# The recorders stopped on purpose stay away from the simulator's graph till the end: sigint
+# from w1 on, through the w3 wait, both drains, the idle wait and the rest of the flight. The
+# simulator's grace period for a missing node covers all of that (the sum of the test's own
+# bounds), so the flight's pace never decides the run's end: if the flight is too slow, one of
+# the bounds above fails the test, named, instead of the simulator giving up (exit 3) once
+# 30 s of wall time (the config's default) have passed. The same holds for the wait on the
+# wrench of the step the simulator was frozen in: the freeze lasts the drains and the idle wait.
+PEER_GRACE_S = DETECTION_TIMEOUT_S + 2 * DRAIN_TIMEOUT_S + IDLE_TIMEOUT_S + FLIGHT_END_TIMEOUT_S
 
 
 def one_recorder_each(base: Path) -> dict[str, Path]:
@@ -49,22 +63,23 @@ def one_recorder_each(base: Path) -> dict[str, Path]:
 def mission(repo_root, ros_executable, new_ros_env, tmp_path_factory):
     base = tmp_path_factory.mktemp('bag_faults')
     env = new_ros_env()
-    graph = MissionGraph(ros_executable, env, repo_root / CONFIG, one_recorder_each(base), SEED)
+    graph = MissionGraph(ros_executable, env, repo_root / CONFIG, one_recorder_each(base), SEED,
+                         sim_params=(f'peer_grace_period:={PEER_GRACE_S}',))
     recorders = {name: graph.recorders[f'recorder_{name}'] for name in RECORDERS}
     waypoints = graph.nodes['waypoint_manager_node']
     try:
-        if not waypoints.wait_for_line('w1 detected', 120):
+        if not waypoints.wait_for_line('w1 detected', DETECTION_TIMEOUT_S):
             pytest.fail(f'w1 was never detected\n{graph.logs()}')
         recorders['sigint'].proc.send_signal(signal.SIGINT)
-        if not waypoints.wait_for_line('w3 detected', 120):
+        if not waypoints.wait_for_line('w3 detected', DETECTION_TIMEOUT_S):
             pytest.fail(f'w3 was never detected\n{graph.logs()}')
         graph.pause()
-        recorders['sigint'].wait(30)
-        recorders['sigterm'].interrupt(30, signal.SIGTERM)
-        idle = recorders['sigkill'].wait_until_idle(DRAIN_QUIET_S, 10)
+        recorders['sigint'].wait(DRAIN_TIMEOUT_S)
+        recorders['sigterm'].interrupt(DRAIN_TIMEOUT_S, signal.SIGTERM)
+        idle = recorders['sigkill'].wait_until_idle(DRAIN_QUIET_S, IDLE_TIMEOUT_S)
         recorders['sigkill'].kill()
         graph.resume()
-        sim_status = graph.sim.wait(120)
+        sim_status = graph.sim.wait(FLIGHT_END_TIMEOUT_S)
     finally:
         graph.stop()
     return {'bags': {name: base / name for name in RECORDERS}, 'recorders': recorders,

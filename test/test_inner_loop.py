@@ -19,8 +19,16 @@ from quad_common.ros_conversions import ros_time
 from quad_common.shared_params import ATTITUDE_RATE, SAMPLING_TIME
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
+from support.waiting import wait_until
 
-START_TIMEOUT_S = 30.0
+START_TIMEOUT_S = 60.0   # process start and discovery: a few s idle; generous for 2 busy cores
+# Node names reach a participant by a discovery path of their own, which can lag behind the
+# endpoints' matching on a loaded machine (seen: only {'test_driver'} listed right after the
+# match): the names are waited for, bounded as the start is.
+NAMES_TIMEOUT_S = START_TIMEOUT_S
+# The composition has exited: what it sent is in the driver's queues or lost; the bound is
+# for the driver's spin thread to take it, on a machine whose cores are busy.
+DELIVERY_TIMEOUT_S = 30.0
 STEP_NS = round(1e9 / ATTITUDE_RATE.default)   # the paper config's attitude step
 TICK_NS = round(SAMPLING_TIME.default * 1e9)   # T
 THRUST = 12.0         # N: 2.19 N above the weight m g = 9.81 N (Table 1), so the vehicle climbs
@@ -59,8 +67,10 @@ def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
                          {topics.ODOMETRY: Odometry, topics.WRENCH_COMMAND: WrenchStamped})
     try:
         assert not driver.wait_matched(START_TIMEOUT_S), logs(process)
-        names = set(driver.node.get_node_names())
-        assert {'quad_sim_node', 'attitude_pd_node'} <= names, names
+        composed = {'quad_sim_node', 'attitude_pd_node'}
+        names = wait_until(lambda: set(driver.node.get_node_names()), composed.issubset,
+                           NAMES_TIMEOUT_S)
+        assert composed <= names, names
         for k in range(DURATION_TICKS + 1):   # lockstep: the PD waits for each tick's pair
             attitude, thrust = setpoints(k * TICK_NS)
             driver.publish(topics.ATTITUDE_SETPOINT, attitude)
@@ -70,7 +80,7 @@ def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
         assert 'mission not complete after 0.3 s of sim time' in process.log, logs(process)
         steps = DURATION_TICKS * TICK_NS // STEP_NS + 1     # 0 .. 0.3 s every attitude step
         assert driver.wait_for_counts({topics.ODOMETRY: steps, topics.WRENCH_COMMAND: steps},
-                                      5.0), logs(process)
+                                      DELIVERY_TIMEOUT_S), logs(process)
     finally:
         driver.close()
         if process.interrupt(10) is None:

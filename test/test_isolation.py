@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 
 import numpy as np
 
 from quad_common import topics
 from mcap_bag.bag_reading import read_topics
+from support.environment import caller_environment
 
 
 def test_parallel_missions_stay_apart(repo_root, ros_executable, tmp_path):
-    env = dict(os.environ)
+    env = caller_environment()
     env.pop('ROS_DOMAIN_ID', None)  # each script picks a free domain of its own
     runs = {seed: subprocess.Popen([str(repo_root / 'scripts/run_mission.sh'), '--seed', seed,
                                     '--out', str(tmp_path / f'run{seed}')],

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
 
 import pytest
 
+from support.environment import caller_environment
+
 
 def run_script(repo_root, *args, cwd):
-    env = dict(os.environ)
+    env = caller_environment()
     env.pop('ROS_DOMAIN_ID', None)
     return subprocess.run([str(repo_root / 'scripts/run_mission.sh'), *args],
                           capture_output=True, text=True, env=env, cwd=cwd, timeout=120)

@@ -9,7 +9,6 @@ nodes).
 
 from __future__ import annotations
 
-import os
 import subprocess
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from quad_common.rotations import rotate
 from mcap_bag.bag_reading import read_topics
 from quad_sim.plant_params import PlantConfig
 from quad_sim.sim_run_params import SimRunConfig
+from support.environment import caller_environment
 
 SEED = '3'
 PAPER_WAYPOINTS = np.array([[0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]], float)
@@ -45,7 +45,7 @@ EXPECTED_FRAMES = {
 
 
 def fly(repo_root: Path, out: Path, *options: str) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
+    env = caller_environment()
     env.pop('ROS_DOMAIN_ID', None)  # the script picks a free one of its own
     result = subprocess.run([str(repo_root / 'scripts/run_mission.sh'), '--seed', SEED,
                              '--out', str(out), *options], capture_output=True, text=True,

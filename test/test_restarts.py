@@ -21,11 +21,16 @@ import pytest
 from quad_common import topics
 from quad_common.shared_params import ATTITUDE_RATE
 from mcap_bag.bag_reading import read_topics
+from support.environment import caller_environment
 from support.processes import LoggedProcess, logs
+from support.waiting import file_text, wait_until
 
 RUN_TIMEOUT_S = 400.0  # a lockstep mission takes ~10-20 s on 2 cores; generous for CI load
 PAPER_DETECTIONS_S = [6.1, 12.1, 18.1, 24.2, 30.2]   # seed 0, undisturbed (README figures)
 STEP_NS = round(1e9 / ATTITUDE_RATE.default)   # the paper config's attitude step (PD states)
+# A line the script or a node prints right after an event the test waited for (a start, an
+# exit, a resume): it comes within a second idle; generous for a loaded 2-core machine.
+LINE_TIMEOUT_S = 60.0
 
 
 @pytest.fixture
@@ -51,21 +56,18 @@ def start_mission(launch, repo_root: Path, env: dict, out: Path, *args) -> Logge
 def start_again(launch, mission: LoggedProcess, node: str) -> LoggedProcess:
     """Start ``node`` with the command the script printed for it, as a user would."""
     return launch(node, ['bash', '-c', f'exec env {restart_command(mission, node)}'],
-                  os.environ)
+                  caller_environment())
 
 
 def wait_for_log(path: Path, text: str, timeout: float) -> bool:
     """Wait until the node log ``path`` holds ``text``."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if path.exists() and text in path.read_text(errors='replace'):
-            return True
-        time.sleep(0.05)
-    return False
+    return text in wait_until(lambda: file_text(path), lambda log: text in log, timeout)
 
 
 def kill_node(mission: LoggedProcess, node: str) -> None:
-    """SIGKILL the node the script started (its pid from the script's output)."""
+    """SIGKILL the node the script started (its pid from the script's output, waited for:
+    the script's line can reach us after what its nodes wrote)."""
+    assert mission.wait_for_line(f'started {node}, pid ', LINE_TIMEOUT_S), logs(mission)
     [pid] = re.findall(rf'started {node}, pid (\d+)', mission.log)
     os.kill(int(pid), signal.SIGKILL)
 
@@ -73,14 +75,13 @@ def kill_node(mission: LoggedProcess, node: str) -> None:
 def restart_command(mission: LoggedProcess, node: str) -> str:
     """The command the script printed for starting ``node`` again (after its exit status:
     137, SIGKILL, or 'unknown' where bash's wait lost it, run_mission.sh's leader_status)."""
-    assert mission.wait_for_line(f'{node} exited (status ', 20), logs(mission)
+    assert mission.wait_for_line(f'{node} exited (status ', LINE_TIMEOUT_S), logs(mission)
     lines = mission.lines
     at = next(i for i, line in enumerate(lines) if f'{node} exited (status ' in line)
     assert re.search(rf'{node} exited \(status (137|unknown),', lines[at]), lines[at]
-    deadline = time.monotonic() + 5
-    while len(mission.lines) <= at + 1 and time.monotonic() < deadline:
-        time.sleep(0.05)
-    return mission.lines[at + 1].strip()
+    lines = wait_until(lambda: mission.lines, lambda got: len(got) > at + 1, LINE_TIMEOUT_S)
+    assert len(lines) > at + 1, logs(mission)
+    return lines[at + 1].strip()
 
 
 def detections(out: Path) -> list[float]:
@@ -106,10 +107,13 @@ def test_killed_node_started_again_resumes_the_mission(launch, repo_root, ros_en
         # The trajectory is untouched (the guidance never noticed; lockstep waited), so the
         # detections are those of the undisturbed flight, tick for tick.
         assert found == pytest.approx(PAPER_DETECTIONS_S, abs=1e-9)
+        assert restarted.wait_for_line('resuming the mission kept in ', LINE_TIMEOUT_S), \
+            logs(restarted)
         assert re.search(r'resuming the mission kept in .*: detected w1 at 6\.10 s, '
                          r'w2 at 12\.10 s; active w3', restarted.log), logs(restarted)
     else:
-        assert 'started mid-mission at t = ' in restarted.log, logs(restarted)
+        assert restarted.wait_for_line('started mid-mission at t = ', LINE_TIMEOUT_S), \
+            logs(restarted)
         assert 'a fresh reaching phase from where the vehicle is' in restarted.log
         assert found[:2] == pytest.approx(PAPER_DETECTIONS_S[:2], abs=1e-9)
 
@@ -167,6 +171,8 @@ def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
     text = pd_log.read_text(errors='replace')
     assert status in (0, 1), logs(mission, restarted) + '\n--- inner_loop log:\n' + text
     assert 'smc_guidance_node exited during the run and came back' in mission.log
+    assert restarted.wait_for_line('started mid-mission at t = ', LINE_TIMEOUT_S), \
+        logs(restarted)
     hold = re.search(r'no setpoints since t = (\d+\.\d+) s \(timeout 0\.5 s\): holding a level '
                      r'attitude at hover thrust 9\.81 N from t = (\d+\.\d+) s', text)
     back = re.search(r'setpoints back at t = (\d+\.\d+) s: failsafe hold of', text)

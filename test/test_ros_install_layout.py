@@ -27,15 +27,19 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
+from support.environment import caller_environment, SETUP_CHOICES
 from support.processes import LoggedProcess, logs
+from support.waiting import file_text, wait_until
 
 SYSTEM_PINS = ('numpy==1.26.4', 'PyYAML==6.0.1')   # Ubuntu 24.04's python3-numpy, python3-yaml
 STEP_TIMEOUT_S = 900.0   # a set-up or pip run: ~1-3 min here; generous for a loaded CI machine
 RUN_TIMEOUT_S = 400.0    # a lockstep mission, as in test_restarts.py
+# A line or a process exit that follows an event the test waited for (a start, a SIGKILL):
+# within a second idle; generous for a loaded 2-core machine.
+LINE_TIMEOUT_S = 60.0
 # Variables of this test run's environment that a fresh shell on the ROS install lacks.
 OUTER_VARIABLES = ('VIRTUAL_ENV', 'PYTHONPATH', 'AMENT_PREFIX_PATH', 'LD_LIBRARY_PATH',
                    'COLCON_PREFIX_PATH', 'CMAKE_PREFIX_PATH', 'ROS_DISTRO', 'ROS_VERSION',
@@ -163,8 +167,10 @@ class RosInstall:
     @property
     def env(self) -> dict:
         """A fresh shell's environment (taken now: it carries the running test's marks), with
-        QUAD_ROS_SETUP and QUAD_PYTHON naming the stand-in once it is built."""
-        env = {k: v for k, v in os.environ.items() if k not in OUTER_VARIABLES}
+        QUAD_ROS_SETUP and QUAD_PYTHON naming the stand-in once it is built (the caller's
+        are not ours to use here) and none of our run choices (support.environment)."""
+        env = {k: v for k, v in caller_environment().items()
+               if k not in OUTER_VARIABLES + SETUP_CHOICES}
         env['PATH'] = os.pathsep.join(p for p in env['PATH'].split(os.pathsep)
                                       if p and not Path(p).resolve().is_relative_to(
                                           self.repo_root))
@@ -210,15 +216,6 @@ def node_processes(ws: Path, node: str) -> list[int]:
     return found
 
 
-def wait_for(check, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if check():
-            return True
-        time.sleep(0.1)
-    return False
-
-
 def test_killed_node_is_gone_and_its_restart_completes_the_mission(ros_install):
     node = 'waypoint_manager_node'
     ws, env = ros_install.ws, ros_install.env
@@ -228,27 +225,33 @@ def test_killed_node_is_gone_and_its_restart_completes_the_mission(ros_install):
     restarted = None
     try:
         progress = out / 'logs' / f'{node}.log'
-        assert wait_for(lambda: progress.exists() and 'w2 detected' in progress.read_text(),
-                        RUN_TIMEOUT_S), logs(mission)
+        assert 'w2 detected' in wait_until(lambda: file_text(progress),
+                                           lambda text: 'w2 detected' in text, RUN_TIMEOUT_S), \
+            logs(mission)
+        assert mission.wait_for_line(f'started {node}, pid ', LINE_TIMEOUT_S), logs(mission)
         [pid] = re.findall(rf'started {node}, pid (\d+)', mission.log)
         os.kill(int(pid), signal.SIGKILL)
         # What the pid named is gone, and no copy of the node runs on (an orphan).
-        assert wait_for(lambda: not node_processes(ws, node), 10), \
-            f'{node} still runs after SIGKILL to pid {pid}: {node_processes(ws, node)}'
-        assert mission.wait_for_line(f'{node} exited (status ', 20), logs(mission)
+        left = wait_until(lambda: node_processes(ws, node), lambda pids: not pids,
+                          LINE_TIMEOUT_S)
+        assert not left, f'{node} still runs after SIGKILL to pid {pid}: {left}'
+        assert mission.wait_for_line(f'{node} exited (status ', LINE_TIMEOUT_S), logs(mission)
         at = next(i for i, line in enumerate(mission.lines) if f'{node} exited' in line)
         # 137: SIGKILL; 'unknown' where bash's wait lost it (run_mission.sh's leader_status)
         assert re.search(rf'{node} exited \(status (137|unknown),', mission.lines[at]), \
             mission.lines[at]
-        assert wait_for(lambda: len(mission.lines) > at + 1, 5), logs(mission)
-        command = mission.lines[at + 1].strip()
+        lines = wait_until(lambda: mission.lines, lambda got: len(got) > at + 1,
+                           LINE_TIMEOUT_S)
+        assert len(lines) > at + 1, logs(mission)
+        command = lines[at + 1].strip()
         assert ' ros2 run waypoint_manager waypoint_manager_node ' in command, command
         restarted = LoggedProcess(node, ['bash', '-c', f'source {ws}/scripts/setup_env.sh && '
                                          f'exec env {command}'], env)
         assert mission.wait(RUN_TIMEOUT_S) == 0, logs(mission, restarted)
         assert f'{node} exited during the run and came back' in mission.log
         assert 'the analysis failed' not in mission.log, logs(mission)   # matplotlib, numpy 1.26
-        assert 'resuming the mission kept in' in restarted.log, logs(restarted)
+        assert restarted.wait_for_line('resuming the mission kept in', LINE_TIMEOUT_S), \
+            logs(restarted)
         assert len(node_processes(ws, node)) == 1, logs(restarted)   # the restarted one
         # Ctrl-C to the restarted `ros2 run` reaches its node (passed on), which exits.
         assert restarted.interrupt(30) == 0, logs(restarted)
@@ -269,8 +272,10 @@ def test_the_test_command_runs_beside_the_ros_install_s_pytest_plugins(ros_insta
     # package and the arguments its pytest to a few tests (all of them take ~10 min here).
     defaults = ros_install.ws.parent / 'colcon_defaults.yaml'
     defaults.write_text('test:\n  packages-select: [quad_common]\n')
+    # QUAD_PACKAGE_TESTS=1: the package tests run, whatever the caller chose (it checks them).
     result = run(['scripts/run_tests.sh', '-k', 'readme or refused'],
-                 {**ros_install.env, 'COLCON_DEFAULTS_FILE': str(defaults)}, ros_install.ws)
+                 {**ros_install.env, 'COLCON_DEFAULTS_FILE': str(defaults),
+                  'QUAD_PACKAGE_TESTS': '1'}, ros_install.ws)
     output = result.stdout + result.stderr
     assert result.returncode == 0, output[-6000:]
     assert re.search(r'Summary: [1-9]\d* tests, 0 errors, 0 failures', output), output[-6000:]

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import os
 import subprocess
+
+from support.environment import caller_environment
 
 
 def test_a_selection_that_matches_no_test_fails(repo_root):
     # QUAD_PACKAGE_TESTS=0: only the system-test step runs (not a whole colcon test in a test)
-    env = {**os.environ, 'QUAD_PACKAGE_TESTS': '0'}
+    env = {**caller_environment(), 'QUAD_PACKAGE_TESTS': '0'}
     result = subprocess.run(
         [str(repo_root / 'scripts/run_tests.sh'), '-k', 'no_test_is_named_like_this', '-q',
          '-p', 'no:cacheprovider'],

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from support.processes import LoggedProcess, logs
 
-REPORT_WITHIN_S = 15.0  # start-up and discovery (a few s) + peer_timeout (1 s) + margin
+# Start-up and discovery (a few s idle, far more on 2 busy cores) + peer_timeout (1 s): a bound
+# on the report, generous for a loaded machine; the report itself comes 1 s after the wait began.
+REPORT_WITHIN_S = 60.0
 
 
 def test_missing_guidance_is_named_by_the_pd_and_the_simulator(ros_env, ros_executable,

@@ -19,7 +19,7 @@ from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
 
 STEP_NS = round(1e9 / ATTITUDE_RATE.default)  # /quad/odometry: the paper config's attitude_rate
-START_TIMEOUT_S = 20.0   # process start + discovery
+START_TIMEOUT_S = 60.0   # process start + discovery: a few s idle; generous for 2 busy cores
 REPLY_TIMEOUT_S = 10.0   # one state through the simulator
 GRACE_S = 10.0   # wall s: longer than start-up and discovery on a loaded 2-core machine
 

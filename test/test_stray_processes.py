@@ -4,12 +4,12 @@ stopped is named on stderr and stopped, by SIGKILL when it ignores SIGINT."""
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
 import time
 
+from support.environment import caller_environment
 from support.processes import environment_values
 
 MARK = 'QUAD_MISSION_RUN'
@@ -24,7 +24,7 @@ def run_mark(script_pid: int) -> str | None:
 
 
 def test_a_marked_process_that_outlives_the_nodes_is_named_and_stopped(repo_root, tmp_path):
-    env = dict(os.environ)
+    env = caller_environment()
     env.pop('ROS_DOMAIN_ID', None)
     mission = subprocess.Popen([str(repo_root / 'scripts/run_mission.sh'), '--seed', '0',
                                 '--out', str(tmp_path / 'run')], stdout=subprocess.PIPE,

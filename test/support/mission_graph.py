@@ -28,7 +28,8 @@ RECORDERS_READY = '/test/recorders_ready'   # the simulator's ready topic, remap
 GRAPH_NODES = (('waypoint_manager', 'waypoint_manager_node'),
                ('smc_guidance', 'smc_guidance_node'),
                ('smc_guidance', 'attitude_pd_node'))
-START_TIMEOUT_S = 30.0
+# Process start and discovery: ~5 s idle; generous for 8 processes starting on 2 busy cores.
+START_TIMEOUT_S = 60.0
 
 
 def start_recorder(ros_executable: Callable[[str, str], Path], env: Mapping[str, str],
@@ -40,7 +41,7 @@ def start_recorder(ros_executable: Callable[[str, str], Path], env: Mapping[str,
             '-r', f'__node:={name}', '-p', f'bag_dir:={bag_dir}',
             *[arg for p in params for arg in ('-p', p)]]
     recorder = LoggedProcess(name, args, env)
-    if not recorder.wait_for_line('recording ', timeout=20):
+    if not recorder.wait_for_line('recording ', timeout=START_TIMEOUT_S):
         recorder.kill()
         pytest.fail(f'the recorder did not start recording\n{logs(recorder)}')
     return recorder
@@ -57,10 +58,12 @@ def replay(ros_executable: Callable[[str, str], Path], env: Mapping[str, str], *
 
 class MissionGraph:
     """The lockstep paper mission with the recorders ``{node name: bag_dir}``; step 0 once
-    every recorder is ready. ``stop()`` ends what still runs as run_mission.sh does."""
+    every recorder is ready; ``sim_params`` (``name:=value``) go to the simulator last.
+    ``stop()`` ends what still runs as run_mission.sh does."""
 
     def __init__(self, ros_executable: Callable[[str, str], Path], env: Mapping[str, str],
-                 config: Path, recorders: Mapping[str, Path], seed: int) -> None:
+                 config: Path, recorders: Mapping[str, Path], seed: int,
+                 sim_params: tuple[str, ...] = ()) -> None:
         self.recorders: dict[str, LoggedProcess] = {}
         self.nodes: dict[str, LoggedProcess] = {}
         common = ['--ros-args', '--params-file', str(config)]
@@ -76,7 +79,8 @@ class MissionGraph:
                 '-p', f'quad_sim_node:seed:={seed}',
                 '-p', f'quad_sim_node:wait_for_nodes:=[{waited}]',
                 '-p', 'quad_sim_node:wait_for_recorder:=true',
-                '-r', f'{topics.RECORDER_READY}:={RECORDERS_READY}'], env)
+                '-r', f'{topics.RECORDER_READY}:={RECORDERS_READY}',
+                *[arg for p in sim_params for arg in ('-p', f'quad_sim_node:{p}')]], env)
             self.nodes['quad_sim_node'] = self.sim
             self._open_gate(env)
         except BaseException:

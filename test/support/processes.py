@@ -9,6 +9,12 @@ import threading
 import time
 from typing import Mapping, Sequence
 
+# s for the reader thread to take what is left in the pipe once the process has exited, so
+# that ``log`` and ``lines`` read after ``wait`` hold its last lines: the reader is a thread of
+# this busy process and can lag behind the exit on a loaded machine. It ends at once at the end
+# of the pipe; only a process of its own that keeps the pipe open makes it wait the bound.
+READER_DRAIN_S = 30.0
+
 
 class LoggedProcess:
     """A started process whose stdout and stderr (merged) a thread collects line by line."""
@@ -49,12 +55,13 @@ class LoggedProcess:
                 self._changed.wait(min(left, 0.1))
 
     def wait(self, timeout: float) -> int | None:
-        """The exit status, or None if still running after ``timeout`` s."""
+        """The exit status, or None if still running after ``timeout`` s; once it exited,
+        its output has been read to the end (``READER_DRAIN_S``)."""
         try:
             status = self.proc.wait(timeout)
         except subprocess.TimeoutExpired:
             return None
-        self._reader.join(timeout=5)
+        self._reader.join(timeout=READER_DRAIN_S)
         return status
 
     def interrupt(self, timeout: float, sig: int = signal.SIGINT) -> int | None:
