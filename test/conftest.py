@@ -23,6 +23,7 @@ import pytest
 
 from support.environment import caller_environment
 from support.processes import environment_values
+from support.waiting import wait_until
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
@@ -134,9 +135,18 @@ def _command_line(pid: int) -> str:
     return raw.replace(b'\0', b' ').decode(errors='replace').strip()
 
 
+# s a process the test stopped may still take to exit after its teardown (one SIGKILLed with
+# its parent is gone once the kernel runs it again, later on busy cores): what is still there
+# after this bound outlived the test.
+_EXIT_TIMEOUT_S = 10.0
+
+
 def _kill_leftovers(variable: str, mark: str, what: str) -> None:
-    """SIGKILL every process marked ``mark``; fail naming them if there were any."""
-    leftovers = {pid: _command_line(pid) for pid in _marked_processes(variable, mark)}
+    """SIGKILL every process marked ``mark`` still there after ``_EXIT_TIMEOUT_S``; fail
+    naming them if there were any."""
+    marked = wait_until(lambda: _marked_processes(variable, mark), lambda pids: not pids,
+                        _EXIT_TIMEOUT_S)
+    leftovers = {pid: _command_line(pid) for pid in marked}
     for pid in leftovers:
         try:
             os.kill(pid, signal.SIGKILL)

@@ -196,9 +196,13 @@ def test_pd_in_real_time_holds_level_at_hover_thrust_once_setpoints_stop(start_n
         if k == 121:                # fresh setpoints, stamped 1.3 s, sent at 1.2 s
             feed_pd_setpoints(driver, 13 * TICK_NS, tilted, 6.0)
         feed_pd_state(driver, k * STEP_NS, vehicle)
-        if wrenches or k >= 20:     # served from the first state after the setpoints came
+        # Served from the first state after the setpoints came; they may reach the PD after
+        # its first states (discovery, slower on busy cores): up to 0.2 s a state is waited
+        # for a first wrench until the state of 0.5 s, the last one before the hold that the
+        # test checks (from 0.51 s).
+        if wrenches or k >= 50:
             wrenches[k] = reply(pd, driver, topics.WRENCH_COMMAND, k * STEP_NS)
-        else:   # the setpoints' topics may reach the PD after its first states (discovery)
+        else:
             first = driver.wait_for(topics.WRENCH_COMMAND, k * STEP_NS, 0.2)
             if first is not None:
                 wrenches[k] = first

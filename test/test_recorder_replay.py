@@ -36,10 +36,12 @@ from support.contract_messages import make_message, stamp_ns
 from support.mission_graph import replay, start_recorder
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
+from support.waiting import wait_until
 
 COUNT = 40               # messages per topic
 CHUNK_SIZE = 4096        # small chunks, so the bag has several (and can be cut between them)
 FILE_LIMIT = 16384       # bytes: the largest bag file the failing-write test allows
+MATCH_TIMEOUT_S = 20.0   # s: the recorder's subscription matching a publisher of this process
 PUBLISHER = Path(__file__).resolve().parent / 'support' / 'publish_contract.py'
 UNSTAMPED = {topic for topic, name in topics.TOPIC_TYPES.items()
              if not bag_format.has_leading_stamp(name)}
@@ -323,9 +325,7 @@ def test_recorder_records_a_topic_outside_the_contract(ros_executable, ros_env, 
             publisher.publish(bag_format.message_class('std_msgs/msg/String')(data=f'hi {i}'))
         assert recorder.wait_for_line('/chatter: found type std_msgs/msg/String', 20), \
             logs(recorder)
-        deadline = time.monotonic() + 20
-        while publisher.get_subscription_count() < 1 and time.monotonic() < deadline:
-            time.sleep(0.02)
+        assert wait_until(publisher.get_subscription_count, lambda n: n >= 1, MATCH_TIMEOUT_S)
         assert publisher.wait_for_all_acked(Duration(seconds=20))
     finally:
         rclpy.try_shutdown(context=context)
@@ -359,10 +359,9 @@ def test_recorder_gets_what_a_publisher_sent_before_the_recorder_matched_it(
         active = node.create_publisher(
             bag_format.message_class(topics.TOPIC_TYPES[topics.ACTIVE_WAYPOINT]),
             topics.ACTIVE_WAYPOINT, 10)
-        deadline = time.monotonic() + 20
-        while min(pose.get_subscription_count(), active.get_subscription_count()) < 1:
-            assert time.monotonic() < deadline, logs(recorder)
-            time.sleep(0.02)
+        assert wait_until(lambda: min(pose.get_subscription_count(),
+                                      active.get_subscription_count()),
+                          lambda n: n >= 1, MATCH_TIMEOUT_S), logs(recorder)
         active.publish(make_message(topics.ACTIVE_WAYPOINT, 0, stamp_ns(0)))
         assert pose.wait_for_all_acked(Duration(seconds=20))
         assert active.wait_for_all_acked(Duration(seconds=20))
@@ -389,10 +388,9 @@ def test_unstamped_message_gets_the_latest_recorded_clock(ros_executable, ros_en
                                       topics.CLOCK, STREAM_QOS)
         chatter = node.create_publisher(string, '/chatter', STREAM_QOS)
         assert recorder.wait_for_line('/chatter: found type', 20), logs(recorder)
-        deadline = time.monotonic() + 20
-        while min(clock.get_subscription_count(), chatter.get_subscription_count()) < 1:
-            assert time.monotonic() < deadline, logs(recorder)
-            time.sleep(0.02)
+        assert wait_until(lambda: min(clock.get_subscription_count(),
+                                      chatter.get_subscription_count()),
+                          lambda n: n >= 1, MATCH_TIMEOUT_S), logs(recorder)
         # /clock is a stream: the recorder's volatile subscription hears it once matched.
         clock.publish(make_message(topics.CLOCK, 0, 7_000_000_123))
         # Acknowledged: in the recorder's queue before the chatter message, so taken first.
