@@ -46,6 +46,11 @@ PD_OUT = {topics.WRENCH_COMMAND: WrenchStamped}
 GUIDANCE_FEEDS = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped,
                   topics.ACTIVE_WAYPOINT: PointStamped}
 AS_CONSUMER = 'smc_guidance_node:setpoint_consumers:=[test_driver]'  # the driver hears them
+# The same for the waypoint manager's replies: its first tick waits until the driver's
+# subscriptions are in its view of the graph. Without it the manager may answer before it
+# knows them (the driver saw the manager's publishers first), and its replies never reach
+# the driver's volatile subscriptions (this test failed once in a loaded run before).
+STATUS_TO_DRIVER = 'waypoint_manager_node:status_consumers:=[test_driver]'
 GUIDANCE_OUT = {topics.SLIDING_SURFACE: Vector3Stamped, topics.THRUST_SETPOINT: Vector3Stamped,
                 topics.ATTITUDE_SETPOINT: QuaternionStamped}
 
@@ -371,7 +376,8 @@ def test_waypoint_manager_judges_a_nan_pose_with_the_last_valid_one(start_node):
     # w1 and w2 0.4 m apart: a position 0.2 m from both lies in both detection spheres
     # (radius 0.5 m), so w2 is detected at the next tick if that tick's position is it again.
     manager, driver = start_node('waypoint_manager', 'waypoint_manager_node', (
-        'waypoint_manager_node:waypoints:=[0.0, 0.0, 3.0, 0.4, 0.0, 3.0, 5.0, 0.0, 3.0]',),
+        'waypoint_manager_node:waypoints:=[0.0, 0.0, 3.0, 0.4, 0.0, 3.0, 5.0, 0.0, 3.0]',
+        STATUS_TO_DRIVER),
         {topics.POSE: PoseStamped, topics.TWIST: TwistStamped},
         {topics.ACTIVE_WAYPOINT: PointStamped, topics.MISSION_STATUS: DiagnosticArray})
     for k, position in ((0, (0.2, 0.0, 3.0)), (1, (NAN, NAN, NAN))):
