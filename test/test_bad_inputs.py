@@ -380,13 +380,17 @@ def test_waypoint_manager_judges_a_nan_pose_with_the_last_valid_one(start_node):
         STATUS_TO_DRIVER),
         {topics.POSE: PoseStamped, topics.TWIST: TwistStamped},
         {topics.ACTIVE_WAYPOINT: PointStamped, topics.MISSION_STATUS: DiagnosticArray})
+    active, status = [], []
     for k, position in ((0, (0.2, 0.0, 3.0)), (1, (NAN, NAN, NAN))):
+        # Paced by the replies: a tick sent before the manager has matched the driver's
+        # publishers reaches it only from their history, which its catch-up takes the latest
+        # of (seen in loaded runs with both ticks sent at once: tick 0 never judged).
         driver.publish(topics.POSE, pose(k * TICK_NS, position))
         driver.publish(topics.TWIST, twist(k * TICK_NS))
-    active = [xyz(reply(manager, driver, topics.ACTIVE_WAYPOINT, k * TICK_NS).point).tolist()
-              for k in (0, 1)]
-    status = [status_message(reply(manager, driver, topics.MISSION_STATUS, k * TICK_NS))
-              for k in (0, 1)]
+        active.append(xyz(reply(manager, driver, topics.ACTIVE_WAYPOINT, k * TICK_NS).point)
+                      .tolist())
+        status.append(status_message(reply(manager, driver, topics.MISSION_STATUS,
+                                           k * TICK_NS)))
     assert active == [[0.4, 0.0, 3.0], [5.0, 0.0, 3.0]], logs(manager)
     assert status == ['pursuing w2 of 3', 'pursuing w3 of 3'], logs(manager)
     assert_logged(manager, 'w2 detected at t = 0.10 s (k = 1)')
