@@ -26,6 +26,7 @@ START_TIMEOUT_S = 60.0   # process start and discovery: a few s idle; generous f
 # endpoints' matching on a loaded machine (seen: only {'test_driver'} listed right after the
 # match): the names are waited for, bounded as the start is.
 NAMES_TIMEOUT_S = START_TIMEOUT_S
+REPLY_TIMEOUT_S = 30.0   # a tick through the composition: ms idle; generous for 2 busy cores
 # The composition has exited: what it sent is in the driver's queues or lost; the bound is
 # for the driver's spin thread to take it, on a machine whose cores are busy.
 DELIVERY_TIMEOUT_S = 30.0
@@ -75,6 +76,11 @@ def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
             attitude, thrust = setpoints(k * TICK_NS)
             driver.publish(topics.ATTITUDE_SETPOINT, attitude)
             driver.publish(topics.THRUST_SETPOINT, thrust)
+            # Paced by the replies, as a guidance is: a pair sent before the PD has matched
+            # the driver's publishers reaches it only from their history, which its catch-up
+            # takes the latest of; the tick's first wrench says the pair arrived.
+            assert driver.wait_for(topics.WRENCH_COMMAND, k * TICK_NS, REPLY_TIMEOUT_S), \
+                logs(process)
         status = process.wait(START_TIMEOUT_S)
         assert status == 1, logs(process)   # max_duration reached: "not complete", as asked
         assert 'mission not complete after 0.3 s of sim time' in process.log, logs(process)
