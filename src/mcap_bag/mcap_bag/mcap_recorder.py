@@ -104,7 +104,8 @@ class McapRecorder(GraphNode):
         self.failure: str | None = None    # why the bag cannot be written (the run ends, exit 1)
         self._latest_clock_ns: int | None = None
         self._warned_incompatible: set[str] = set()
-        self._subscribed: list[str] = []
+        # Subscribed topic -> the offered QoS of the publishers the graph showed then.
+        self._subscribed: dict[str, list[dict[str, Any]]] = {}
         # On the steady clock: with use_sim_time, a sim-time timer would wait for the sim.
         self._discovery_timer = self.create_timer(DISCOVERY_PERIOD_S, self._discover,
                                                   clock=STEADY_CLOCK)
@@ -155,9 +156,12 @@ class McapRecorder(GraphNode):
                                   f'({str(err).splitlines()[0]})') from None
         return Path(bag_dir), expanded, int(chunk_size)
 
-    def _subscribe(self, name: str, type_name: str, msg_class: type, qos: QoSProfile) -> None:
-        """Subscribe to ``name`` (remapping applies); the bag names it as resolved."""
+    def _subscribe(self, name: str, type_name: str, msg_class: type,
+                   offered: list[QoSProfile]) -> None:
+        """Subscribe to ``name`` (remapping applies) with the QoS that serves ``offered``
+        (its publishers' profiles); the bag names it as resolved."""
         resolved = self.resolve_topic_name(name)
+        qos = offered_profile(offered)
         # Only the incompatible-QoS event (rclpy's defaults add an incompatible-type handler
         # per subscription, which costs in every wait and tells a recorder nothing new).
         events = SubscriptionEventCallbacks(
@@ -167,7 +171,7 @@ class McapRecorder(GraphNode):
             msg_class, name,
             self._make_callback(resolved, type_name, fmt.has_leading_stamp(type_name)),
             qos, catch_up=False, event_callbacks=events, raw=True)
-        self._subscribed.append(resolved)
+        self._subscribed[resolved] = [offered_qos_dict(profile) for profile in offered]
 
     def _make_callback(self, name: str, type_name: str,
                        leading_stamp: bool) -> Callable[[bytes], None]:
@@ -196,10 +200,12 @@ class McapRecorder(GraphNode):
         return on_message
 
     def _offered(self, name: str) -> list[dict[str, Any]]:
-        """The offered QoS of ``name``'s publishers: the graph showed one before the topic was
-        subscribed (``_discover``), so it knows them by its first message."""
+        """The offered QoS of ``name``'s publishers at its first message, or else those the
+        graph showed when it was subscribed (``_discover``): on a busy machine the first
+        message can be taken after its publisher has left the graph (seen: an empty
+        ``offered_qos_profiles`` once the publishing process had exited)."""
         return [offered_qos_dict(info.qos_profile)
-                for info in self.get_publishers_info_by_topic(name)]
+                for info in self.get_publishers_info_by_topic(name)] or self._subscribed[name]
 
     def _fallback_time_ns(self) -> int:
         if self._latest_clock_ns is not None:
@@ -238,8 +244,7 @@ class McapRecorder(GraphNode):
                 continue
             self._pending.remove(name)
             try:
-                self._subscribe(name, type_name, fmt.message_class(type_name),
-                                offered_profile(offered))
+                self._subscribe(name, type_name, fmt.message_class(type_name), offered)
             except fmt.BagFormatError as err:
                 self.get_logger().error(f'{name}: not recorded: {err}')
                 continue
