@@ -33,7 +33,7 @@ from support.topic_driver import TopicDriver
 
 TICK_NS = 100_000_000    # guidance period T = 0.1 s (Table 2)
 STEP_NS = 10_000_000     # state stream and PD at 100 Hz
-START_TIMEOUT_S = 20.0   # process start + discovery
+START_TIMEOUT_S = 60.0   # process start + discovery: a few s idle; generous for 2 busy cores
 REPLY_TIMEOUT_S = 10.0   # one message through the node under test
 KP, KD = 40.0, 2.0       # PD gains (Section 4.1)
 HOVER_THRUST = 9.81      # N, the PD's hover_thrust parameter (m g of Table 1)
@@ -46,6 +46,11 @@ PD_OUT = {topics.WRENCH_COMMAND: WrenchStamped}
 GUIDANCE_FEEDS = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped,
                   topics.ACTIVE_WAYPOINT: PointStamped}
 AS_CONSUMER = 'smc_guidance_node:setpoint_consumers:=[test_driver]'  # the driver hears them
+# The same for the waypoint manager's replies: its first tick waits until the driver's
+# subscriptions are in its view of the graph. Without it the manager may answer before it
+# knows them (the driver saw the manager's publishers first), and its replies never reach
+# the driver's volatile subscriptions (this test failed once in a loaded run before).
+STATUS_TO_DRIVER = 'waypoint_manager_node:status_consumers:=[test_driver]'
 GUIDANCE_OUT = {topics.SLIDING_SURFACE: Vector3Stamped, topics.THRUST_SETPOINT: Vector3Stamped,
                 topics.ATTITUDE_SETPOINT: QuaternionStamped}
 
@@ -196,9 +201,13 @@ def test_pd_in_real_time_holds_level_at_hover_thrust_once_setpoints_stop(start_n
         if k == 121:                # fresh setpoints, stamped 1.3 s, sent at 1.2 s
             feed_pd_setpoints(driver, 13 * TICK_NS, tilted, 6.0)
         feed_pd_state(driver, k * STEP_NS, vehicle)
-        if wrenches or k >= 20:     # served from the first state after the setpoints came
+        # Served from the first state after the setpoints came; they may reach the PD after
+        # its first states (discovery, slower on busy cores): up to 0.2 s a state is waited
+        # for a first wrench until the state of 0.5 s, the last one before the hold that the
+        # test checks (from 0.51 s).
+        if wrenches or k >= 50:
             wrenches[k] = reply(pd, driver, topics.WRENCH_COMMAND, k * STEP_NS)
-        else:   # the setpoints' topics may reach the PD after its first states (discovery)
+        else:
             first = driver.wait_for(topics.WRENCH_COMMAND, k * STEP_NS, 0.2)
             if first is not None:
                 wrenches[k] = first
@@ -367,16 +376,21 @@ def test_waypoint_manager_judges_a_nan_pose_with_the_last_valid_one(start_node):
     # w1 and w2 0.4 m apart: a position 0.2 m from both lies in both detection spheres
     # (radius 0.5 m), so w2 is detected at the next tick if that tick's position is it again.
     manager, driver = start_node('waypoint_manager', 'waypoint_manager_node', (
-        'waypoint_manager_node:waypoints:=[0.0, 0.0, 3.0, 0.4, 0.0, 3.0, 5.0, 0.0, 3.0]',),
+        'waypoint_manager_node:waypoints:=[0.0, 0.0, 3.0, 0.4, 0.0, 3.0, 5.0, 0.0, 3.0]',
+        STATUS_TO_DRIVER),
         {topics.POSE: PoseStamped, topics.TWIST: TwistStamped},
         {topics.ACTIVE_WAYPOINT: PointStamped, topics.MISSION_STATUS: DiagnosticArray})
+    active, status = [], []
     for k, position in ((0, (0.2, 0.0, 3.0)), (1, (NAN, NAN, NAN))):
+        # Paced by the replies: a tick sent before the manager has matched the driver's
+        # publishers reaches it only from their history, which its catch-up takes the latest
+        # of (seen in loaded runs with both ticks sent at once: tick 0 never judged).
         driver.publish(topics.POSE, pose(k * TICK_NS, position))
         driver.publish(topics.TWIST, twist(k * TICK_NS))
-    active = [xyz(reply(manager, driver, topics.ACTIVE_WAYPOINT, k * TICK_NS).point).tolist()
-              for k in (0, 1)]
-    status = [status_message(reply(manager, driver, topics.MISSION_STATUS, k * TICK_NS))
-              for k in (0, 1)]
+        active.append(xyz(reply(manager, driver, topics.ACTIVE_WAYPOINT, k * TICK_NS).point)
+                      .tolist())
+        status.append(status_message(reply(manager, driver, topics.MISSION_STATUS,
+                                           k * TICK_NS)))
     assert active == [[0.4, 0.0, 3.0], [5.0, 0.0, 3.0]], logs(manager)
     assert status == ['pursuing w2 of 3', 'pursuing w3 of 3'], logs(manager)
     assert_logged(manager, 'w2 detected at t = 0.10 s (k = 1)')

@@ -10,6 +10,14 @@ import threading
 import time
 from typing import Mapping, Sequence
 
+from support.waiting import file_text, wait_until
+
+# s for the reader thread to take what is left in the pipe once the process has exited, so
+# that ``log`` and ``lines`` read after ``wait`` hold its last lines: the reader is a thread of
+# this busy process and can lag behind the exit on a loaded machine. It ends at once at the end
+# of the pipe; only a process of its own that keeps the pipe open makes it wait the bound.
+READER_DRAIN_S = 30.0
+
 
 class LoggedProcess:
     """A started process whose stdout and stderr (merged) a thread collects line by line."""
@@ -50,12 +58,13 @@ class LoggedProcess:
                 self._changed.wait(min(left, 0.1))
 
     def wait(self, timeout: float) -> int | None:
-        """The exit status, or None if still running after ``timeout`` s."""
+        """The exit status, or None if still running after ``timeout`` s; once it exited,
+        its output has been read to the end (``READER_DRAIN_S``)."""
         try:
             status = self.proc.wait(timeout)
         except subprocess.TimeoutExpired:
             return None
-        self._reader.join(timeout=5)
+        self._reader.join(timeout=READER_DRAIN_S)
         return status
 
     def interrupt(self, timeout: float, sig: int = signal.SIGINT) -> int | None:
@@ -98,12 +107,7 @@ class LoggedProcess:
 
 def wait_for_file_text(path: Path, text: str, timeout: float) -> bool:
     """Wait until the file ``path`` (a node's log) holds ``text``; False after ``timeout`` s."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if path.exists() and text in path.read_text(errors='replace'):
-            return True
-        time.sleep(0.05)
-    return False
+    return text in wait_until(lambda: file_text(path), lambda got: text in got, timeout)
 
 
 def descendants(pid: int) -> list[int]:
