@@ -7,23 +7,63 @@ sampling time, one attitude rate, ticks on attitude steps) are checked here, onc
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Mapping
 
 from quad_common.params import (
-    ConfigError, load_params_file, node_values, require_multiple, seconds_to_ns)
+    ConfigError, load_params_file, node_values, require_multiple, seconds_to_ns,
+    WILDCARD_NODE)
 from quad_sim.plant_params import PlantConfig
-from quad_sim.sim_run_params import SimRunConfig
-from smc_guidance.attitude_pd import AttitudeConfig, AttitudeNodeConfig
-from smc_guidance.guidance_factory import GuidanceSetup
+from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
+from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS, AttitudeConfig, AttitudeNodeConfig
+from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS, GuidanceSetup
 from smc_guidance.guidance_params import GuidanceConfig
+from waypoint_manager.mission_progress import WAYPOINT_NODE_PARAMS
 from waypoint_manager.waypoint_sequence import WaypointConfig
 
 PLANT_NODE = 'quad_sim_node'
 WAYPOINT_NODE = 'waypoint_manager_node'
 GUIDANCE_NODE = 'smc_guidance_node'
 ATTITUDE_NODE = 'attitude_pd_node'
+NODE_PARAMETERS: dict[str, frozenset[str]] = {
+    node: frozenset(spec.name for spec in specs)
+    for node, specs in ((PLANT_NODE, SIM_NODE_PARAMS), (WAYPOINT_NODE, WAYPOINT_NODE_PARAMS),
+                        (GUIDANCE_NODE, GUIDANCE_NODE_PARAMS),
+                        (ATTITUDE_NODE, ATTITUDE_NODE_PARAMS))}
+"""The parameters each node of the mission declares (its schema's names)."""
+ROS_PARAMETERS = frozenset({'use_sim_time', 'qos_overrides'})
+"""Keys every rclpy node accepts besides its own: sim time, and rclpy's QoS overrides."""
+
+
+def unknown_key_error(path: str | Path, section: str, key: str, known: frozenset[str]
+                      ) -> ConfigError:
+    """The one-line error for ``key`` of ``section``, naming the nearest known name."""
+    nearest = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.6)
+    hint = f' (did you mean {nearest[0]!r}?)' if nearest else ''
+    return ConfigError(f'{path}: {section}.{key}: unknown parameter{hint}')
+
+
+def check_known_keys(nodes: Mapping[str, Mapping[str, Any]], path: str | Path) -> None:
+    """Raise :class:`ConfigError` for the first key no node of the mission declares.
+
+    A node's section may hold its own parameters and the ROS ones (``use_sim_time``,
+    ``qos_overrides``); the shared ``/**`` section those of any of the four nodes. Sections
+    of other nodes (a recorder, an external plant) are theirs to check.
+    """
+    every = frozenset().union(*NODE_PARAMETERS.values()) | ROS_PARAMETERS
+    for section, values in nodes.items():
+        if section == WILDCARD_NODE:
+            known = every
+        elif section in NODE_PARAMETERS:
+            known = NODE_PARAMETERS[section] | ROS_PARAMETERS
+        else:
+            continue
+        for key in values:
+            if key not in known:
+                raise unknown_key_error(path, section, str(key), known)
 
 
 def config_max_duration_s(path: str | Path) -> float:
@@ -60,7 +100,13 @@ class MissionConfig:
     @classmethod
     def from_file(cls, path: str | Path, seed: int | None = None) -> 'MissionConfig':
         """Load and validate ``path``; ``seed`` overrides quad_sim_node's ``seed``."""
-        nodes = load_params_file(path)
+        return cls.from_nodes(load_params_file(path), path, seed)
+
+    @classmethod
+    def from_nodes(cls, nodes: Mapping[str, Mapping[str, Any]], path: str | Path,
+                   seed: int | None = None) -> 'MissionConfig':
+        """Validate a loaded parameter file (``path`` names it in errors); see from_file."""
+        check_known_keys(nodes, path)
         plant_values = node_values(nodes, PLANT_NODE)
         if seed is not None:
             plant_values['seed'] = seed

@@ -18,8 +18,26 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from quad_common.params import ConfigError, ParamSpec
+from quad_common.shared_params import (
+    ATTITUDE_RATE, GRAVITY, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME)
 
 Config = TypeVar('Config')
+
+SHARED_NAMES = frozenset(spec.name for spec in (
+    SAMPLING_TIME, ATTITUDE_RATE, GRAVITY, LOCKSTEP, PEER_TIMEOUT)) | {'use_sim_time'}
+"""Keys of the shared ``/**`` section that reach every node, declared by some of them."""
+
+
+def undeclared_overrides(node: Node, declared: frozenset[str]) -> list[str]:
+    """Names the node was given (params file, ``-p``) that it does not declare.
+
+    The shared names and rclpy's ``qos_overrides.*`` are left out: every node receives the
+    ``/**`` section, whichever of them declares a key. rclpy keeps the overrides in
+    ``Node._parameter_overrides`` (no public accessor in Jazzy).
+    """
+    given = getattr(node, '_parameter_overrides', {})
+    return sorted(name for name in given if name not in declared and name not in SHARED_NAMES
+                  and not name.startswith('qos_overrides.'))
 
 _TYPES = {(float, False): ParameterType.PARAMETER_DOUBLE,
           (float, True): ParameterType.PARAMETER_DOUBLE_ARRAY,
@@ -88,6 +106,10 @@ class ParameterBinding(Generic[Config]):
         self.config: Config = build(values)
         for spec in specs:
             node.set_descriptor(spec.name, descriptor(spec))
+        for name in undeclared_overrides(node, frozenset(self._specs)):
+            node.get_logger().error(
+                f'{self._owner}.{name}: unknown parameter (given in the params file or on the '
+                f'command line, not declared by this node; ignored)')
         node.add_on_set_parameters_callback(self._check)
         node.add_post_set_parameters_callback(self._apply)
 
