@@ -55,9 +55,6 @@ from mission_runner.batch_loop import (
     AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS, BatchClosedLoop)
 
 PROG = 'monte_carlo'
-CONTROLLERS = ('smc', 'pid')
-SMALLER_IS_WORSE = ('band_fraction', 'thrust_min_n')
-AXES = ('x', 'y', 'z')
 JSON_NAME, MARKDOWN_NAME = 'monte_carlo.json', 'monte_carlo.md'
 TITLES = {
     'mission_time_s': 'Mission time (complete tick x T)',
@@ -77,62 +74,6 @@ TITLES = {
 }
 
 
-@dataclasses.dataclass(frozen=True)
-class Study:
-    """What to fly: a config file and how the Monte Carlo departs from it."""
-
-    config: Path
-    wind_model: str | None = None    # None: the config's
-    wind_scale: float = 1.0
-    max_duration: float | None = None   # s of sim time; None: the config's max_duration
-    controller: str | None = None    # None: the config's smc_guidance_node.controller
-
-    def duration_s(self) -> float:
-        """Sim time (s) after which an unfinished mission counts as failed."""
-        if self.max_duration is not None:
-            return self.max_duration
-        return config_max_duration_s(self.config)
-
-    def mission(self) -> MissionConfig:
-        """The mission with the plant's wind model and scale applied (raises ConfigError)."""
-        mission = MissionConfig.from_file(self.config)
-        plant = mission.plant
-        x = self.wind_scale
-        plant = dataclasses.replace(
-            plant, wind_model=self.wind_model or plant.wind_model,
-            wind_force_min=tuple(x * f for f in plant.wind_force_min),
-            wind_force_max=tuple(x * f for f in plant.wind_force_max),
-            wind_covariance=tuple(x * x * c for c in plant.wind_covariance))
-        mission = dataclasses.replace(mission, plant=plant)
-        setup = getattr(mission, 'guidance_setup', None)
-        if self.controller is not None and setup is not None:
-            mission = dataclasses.replace(
-                mission, guidance_setup=dataclasses.replace(setup, controller=self.controller))
-        return mission
-
-    def controller_name(self, mission: MissionConfig) -> str:
-        """The controller flown: the option, else the config's choice."""
-        setup = getattr(mission, 'guidance_setup', None)
-        return setup.controller if setup is not None else (self.controller or 'smc')
-
-    def guidance(self, mission: MissionConfig, n: int) -> Any | None:
-        """The batched law for ``n`` missions; None: the mission's own choice."""
-        if getattr(mission, 'guidance_setup', None) is not None or self.controller in (
-                None, 'smc'):
-            return None
-        from smc_guidance.cascaded_pid import BatchedCascadedPid, PidConfig
-        values = node_values(load_params_file(self.config), GUIDANCE_NODE)
-        return BatchedCascadedPid(PidConfig.from_params(values, GUIDANCE_NODE), n)
-
-
-def fly(study: Study, seeds: list[int]) -> dict[str, np.ndarray]:
-    """Fly ``seeds`` as one batch in this process; per-mission metrics (seed order)."""
-    mission = study.mission()
-    loop = BatchClosedLoop(mission, seeds, study.guidance(mission, len(seeds)))
-    loop.run(study.duration_s())
-    return loop.results()
-
-
 def simulate(study: Study, seeds: list[int], workers: int) -> dict[str, np.ndarray]:
     """Fly ``seeds`` split into ``workers`` contiguous chunks, one process each (1: here)."""
     chunks = [list(c) for c in np.array_split(np.asarray(seeds), min(workers, len(seeds)))]
@@ -141,37 +82,6 @@ def simulate(study: Study, seeds: list[int], workers: int) -> dict[str, np.ndarr
     with ProcessPoolExecutor(len(chunks), mp_context=get_context('spawn')) as pool:
         parts = list(pool.map(fly, [study] * len(chunks), [[int(s) for s in c] for c in chunks]))
     return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
-
-
-def metric_columns(results: dict[str, np.ndarray]) -> dict[str, tuple[np.ndarray, str]]:
-    """Every per-mission metric as one column (name -> (values (N,), unit)).
-
-    Per-axis metrics become ``<name>_x`` .. ``_z``, per-waypoint ones ``<name>_w1`` ...
-    """
-    columns = {name: (results[name].astype(float), unit)
-               for name, unit in SCALAR_METRICS.items()}
-    for name, unit in AXIS_METRICS.items():
-        for i, axis in enumerate(AXES):
-            columns[f'{name}_{axis}'] = (results[name][:, i].astype(float), unit)
-    for name, unit in WAYPOINT_METRICS.items():
-        for j in range(results[name].shape[1]):
-            columns[f'{name}_w{j + 1}'] = (results[name][:, j].astype(float), unit)
-    return columns
-
-
-def smaller_is_worse(name: str) -> bool:
-    return name.startswith(SMALLER_IS_WORSE)
-
-
-def distribution(values: np.ndarray, name: str) -> dict[str, float | int | None]:
-    """n, median, p95 (95 % of missions no worse), worst and mean of the defined values."""
-    v = values[np.isfinite(values)]
-    if v.size == 0:
-        return {'n': 0, 'median': None, 'p95': None, 'worst': None, 'mean': None}
-    low = smaller_is_worse(name)
-    return {'n': int(v.size), 'median': float(np.median(v)),
-            'p95': float(np.percentile(v, 5.0 if low else 95.0)),
-            'worst': float(v.min() if low else v.max()), 'mean': float(v.mean())}
 
 
 def report(study: Study, seeds: list[int], workers: int, results: dict[str, np.ndarray],

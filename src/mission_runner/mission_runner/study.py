@@ -1,0 +1,207 @@
+"""Run a study on Dask: ``study FILE.yaml [--scheduler ADDRESS] [--workers N] [--out DIR]
+[--resume]``.
+
+The study file (:mod:`mission_runner.study_file`) names a base config, the seeds and the
+axes; every cell is validated before anything flies. Without ``--scheduler`` the command
+starts a local Dask cluster on 127.0.0.1 (one single-threaded worker process per core, or
+``--workers N``) and stops it at the end; with it, the study runs on that cluster (workers
+started with ``dask worker ADDRESS`` where ``scripts/setup_env.sh`` is sourced). The
+dashboard's address is printed at start. Chunks are written to ``DIR/chunks/`` as they
+finish (:mod:`mission_runner.study_runner`); at the end ``DIR`` receives study.parquet,
+study.json, cells.md and the plots (:mod:`mission_runner.study_report`). Stopped (Ctrl-C,
+SIGTERM, SIGKILL), the same command with ``--resume`` flies only the missing chunks.
+Bad input: one line on stderr and exit 2; interrupted: exit 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+from mission_runner.study_file import load_study, StudyPlan
+from mission_runner.study_report import write_outputs
+from mission_runner.study_runner import CHUNK_DIR, chunk_size, done_seeds, Progress, run_chunks
+from quad_common.params import ConfigError
+from quad_common.run_output import run_output_dir
+
+PROG = 'study'
+INPUT_NAME = 'study_input.json'    # written before the first task: what --resume compares
+
+
+class _Parser(argparse.ArgumentParser):
+    """Errors as one line, ``study: error: ...``, and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def add_runner_options(parser: argparse.ArgumentParser) -> None:
+    """The options every study-runner command shares (study, monte_carlo)."""
+    parser.add_argument('--scheduler', default=None, metavar='ADDRESS',
+                        help='address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786 '
+                             '(default: start a local cluster)')
+    parser.add_argument('--resume', action='store_true',
+                        help='continue the study in --out: fly only the missing chunks')
+    parser.add_argument('--chunk-size', type=int, default=None,
+                        help='seeds per task (default: two tasks per worker, at most 500)')
+
+
+def check_runner_options(parser: argparse.ArgumentParser, args: argparse.Namespace,
+                         workers_given: bool) -> None:
+    """One line (``parser.error``) for a bad runner option."""
+    if args.chunk_size is not None and args.chunk_size < 1:
+        parser.error(f'--chunk-size: expected an integer >= 1, got {args.chunk_size}')
+    if args.resume and args.out is None:
+        parser.error('--resume: needs --out, the folder of the study to continue')
+    if args.scheduler is not None and workers_given:
+        parser.error('--workers: sets the local cluster; with --scheduler the cluster '
+                     'has its own workers')
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser.add_argument('study_file', type=Path, help='the study, YAML (config/studies/*.yaml)')
+    parser.add_argument('--workers', type=int, default=None,
+                        help='local worker processes (default: the number of CPU cores)')
+    parser.add_argument('--out', type=Path, default=None,
+                        help='output folder (default: runs/study_<time>_<name>)')
+    add_runner_options(parser)
+    args = parser.parse_args(argv)
+    if args.workers is not None and args.workers < 1:
+        parser.error(f'--workers: expected an integer >= 1, got {args.workers}')
+    check_runner_options(parser, args, args.workers is not None)
+    return args
+
+
+def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str) -> Path:
+    """The output folder, new or (``resume``) the same study's; ConfigError if not."""
+    if resume:
+        record = out / INPUT_NAME
+        try:
+            held = json.loads(record.read_text())
+        except (OSError, ValueError):
+            raise ConfigError(f'--resume: {out} holds no study to continue (no readable '
+                              f'{INPUT_NAME})') from None
+        if held.get('digest') != plan.digest:
+            raise ConfigError(f'--resume: {out} holds another study ({held.get("study_file")}'
+                              f' or its base config differ from {plan.path}); use another '
+                              f'--out')
+        return out
+    if out is not None and ((out / INPUT_NAME).exists() or (out / CHUNK_DIR).exists()):
+        raise ConfigError(f'--out {out}: already holds a study; add --resume to continue it '
+                          'or choose another folder')
+    out_dir = run_output_dir(out, kind, plan.path.stem)
+    (out_dir / CHUNK_DIR).mkdir(exist_ok=True)
+    (out_dir / INPUT_NAME).write_text(json.dumps(
+        {'digest': plan.digest, 'study_file': str(plan.path), 'study_text': plan.text,
+         'config': str(plan.config)}, indent=1) + '\n')
+    return out_dir
+
+
+@contextmanager
+def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
+    """A client of ``scheduler``, or of a local cluster of ``workers`` processes (stopped
+    on exit); ConfigError (one line) if the scheduler cannot be reached."""
+    from distributed import Client, LocalCluster
+    if scheduler is not None:
+        try:
+            client = Client(scheduler, timeout='20s')
+        except (OSError, TimeoutError, ValueError) as err:
+            raise ConfigError(f'--scheduler {scheduler}: cannot reach a Dask scheduler '
+                              f'({" ".join(str(err).split()) or type(err).__name__})') from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                           host='127.0.0.1', dashboard_address='127.0.0.1:0',
+                           silence_logs=logging.ERROR)
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def cluster_workers(client: Any) -> int:
+    """Worker threads the cluster has (waits for the first worker, up to a minute)."""
+    client.wait_for_workers(1, timeout=60)
+    return max(1, sum(client.nthreads().values()))
+
+
+def raise_interrupt(signum: int, frame: Any) -> None:
+    """SIGTERM handler: stop as Ctrl-C does (finished chunks are on disk already)."""
+    raise KeyboardInterrupt
+
+
+def execute(plan: StudyPlan, out_dir: Path, scheduler: str | None, workers: int | None,
+            chunk: int | None) -> dict[str, Any]:
+    """Fly the missing chunks of ``plan`` into ``out_dir``; the run's record for study.json."""
+    done = sum(len(s) for key, s in done_seeds(out_dir).items()
+               if key in {c.key for c in plan.cells})
+    signal.signal(signal.SIGTERM, raise_interrupt)
+    started = time.perf_counter()
+    with dask_client(scheduler, workers or os.cpu_count() or 1) as client:
+        threads = cluster_workers(client)
+        size = chunk or chunk_size(plan.missions, threads)
+        where = scheduler or f'local cluster, {threads} worker(s)'
+        print(f'{PROG}: {len(plan.cells)} cells x {len(plan.seeds)} seeds = {plan.missions} '
+              f'missions ({done} done) on {where}, chunks of {size} seeds; dashboard '
+              f'{client.dashboard_link}; writing {out_dir}', flush=True)
+        progress = Progress(plan.missions, done)
+        try:
+            flown = run_chunks(client, plan, out_dir, size, progress)
+        finally:
+            progress.close()
+    wall_s = time.perf_counter() - started
+    return {'scheduler': scheduler or 'local', 'workers': threads, 'chunk_size': size,
+            'resumed_with': done, 'missions_flown': flown, 'wall_time_s': round(wall_s, 3),
+            'missions_per_s': round(flown / wall_s, 3) if wall_s > 0 else None}
+
+
+def run_study(plan: StudyPlan, args: argparse.Namespace, kind: str,
+              workers: int | None) -> tuple[int, Path | None, dict[str, Any]]:
+    """Prepare the folder, fly, write the outputs: (exit status, folder, run record)."""
+    try:
+        out_dir = prepare_output(plan, args.out, args.resume, kind)
+        run = execute(plan, out_dir, args.scheduler, workers, args.chunk_size)
+    except ConfigError as err:
+        print(f'{PROG}: error: {err}', file=sys.stderr)
+        return 2, None, {}
+    except KeyboardInterrupt:
+        out = args.out or 'DIR'
+        print(f'{PROG}: interrupted; the finished chunks are in {out_dir}; continue with '
+              f'--resume --out {out}', file=sys.stderr)
+        return 130, out_dir, {}
+    return 0, out_dir, run
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        plan = load_study(args.study_file)
+    except ConfigError as err:
+        print(f'{PROG}: error: {err}', file=sys.stderr)
+        return 2
+    status, out_dir, run = run_study(plan, args, 'study', args.workers)
+    if status:
+        return status
+    files = write_outputs(plan, out_dir, run)
+    print(f"{PROG}: {plan.missions} missions in {run['wall_time_s']:.1f} s "
+          f"({run['missions_flown']} flown now, {run['missions_per_s'] or 0:.1f} missions/s); "
+          f"wrote {', '.join(p.name for p in files)} in {out_dir}")
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
