@@ -1,10 +1,13 @@
 """Monte Carlo over wind seeds: ``monte_carlo --runs N --seed S [--workers W] [options]``.
 
-Flies N copies of a mission with the wind seeds S .. S+N-1 on the vectorised closed loop
+A study of one cell on the study runner (:mod:`mission_runner.study`): flies N copies of a
+mission with the wind seeds S .. S+N-1 on the vectorised closed loop
 (:mod:`mission_runner.batch_loop`; mission i equals the offline runner's flight with
-``--seed S+i`` bit for bit), the seeds split into W contiguous chunks flown by W processes
-(default: one per CPU core), and writes into ``--out`` (default
-``runs/monte_carlo_<time>_seed<S>_n<N>/``):
+``--seed S+i`` bit for bit), in chunks of seeds on a local Dask cluster of W worker
+processes (default: one per CPU core) or on ``--scheduler ADDRESS``'s cluster, with a
+progress display and ``--resume`` after an interruption, and writes into ``--out`` (default
+``runs/monte_carlo_<time>_seed<S>_n<N>/``) the study runner's outputs (``study.parquet``, one
+row per mission; ``study.json``; ``cells.md``; ``chunks/``) and:
 
 - ``monte_carlo.json``: the set-up, the success rate, the distribution of every metric and
   every mission's values (``per_mission``, mission order = seed order; JSON null = not
@@ -32,27 +35,27 @@ one line on stderr and exit 2.
 from __future__ import annotations
 
 import argparse
-import dataclasses
+from concurrent.futures import ProcessPoolExecutor
 import json
 import math
-import os
-import sys
-import time
-from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
+import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow.parquet as pq
 
-from quad_common.params import ConfigError, load_params_file, node_values
-from quad_common.run_output import describe_machine, run_output_dir
-from mission_runner.mission_config import (
-    GUIDANCE_NODE, MissionConfig, add_max_duration_option, check_max_duration_option,
-    config_max_duration_s)
+from mission_runner.batch_loop import AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS
+from mission_runner.mission_config import add_max_duration_option, check_max_duration_option
+from mission_runner.mission_stats import distribution, SMALLER_IS_WORSE, smaller_is_worse
+from mission_runner.study import add_runner_options, check_runner_options, run_study
+from mission_runner.study_cell import AXES, CONTROLLERS, fly, metric_columns, Study
+from mission_runner.study_file import make_plan, StudyPlan
+from mission_runner.study_report import TABLE_NAME, write_outputs
+from quad_common.params import ConfigError
+from quad_common.run_output import describe_machine
 from quad_sim.wind import WIND_MODELS
-from mission_runner.batch_loop import (
-    AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS, BatchClosedLoop)
 
 PROG = 'monte_carlo'
 JSON_NAME, MARKDOWN_NAME = 'monte_carlo.json', 'monte_carlo.md'
@@ -243,8 +246,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--runs', type=int, required=True, help='number of missions N')
     parser.add_argument('--seed', type=int, default=0, help='first wind seed S (default 0)')
-    parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,
-                        help='processes (default: the number of CPU cores)')
+    parser.add_argument('--workers', type=int, default=None,
+                        help='local worker processes (default: the number of CPU cores)')
     parser.add_argument('--config', type=Path, default=None,
                         help='ROS 2 parameter file (default: the installed paper_mission.yaml)')
     parser.add_argument('--out', type=Path, default=None, help='output folder')
@@ -256,22 +259,52 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--controller', choices=CONTROLLERS, default=None,
                         help='guidance law: smc (the paper) or pid (the cascaded baseline); '
                              "default: the config's smc_guidance_node.controller")
+    add_runner_options(parser)
     args = parser.parse_args(argv)
     if args.runs < 1:
         parser.error(f'--runs: expected an integer >= 1, got {args.runs}')
     if args.seed < 0:
         parser.error(f'--seed: expected an integer >= 0, got {args.seed}')
-    if args.workers < 1:
+    if args.workers is not None and args.workers < 1:
         parser.error(f'--workers: expected an integer >= 1, got {args.workers}')
     if not math.isfinite(args.wind_scale) or args.wind_scale <= 0.0:
         parser.error(f'--wind-scale: expected a positive number, got {args.wind_scale}')
     check_max_duration_option(parser, args.max_duration)
+    check_runner_options(parser, args, args.workers is not None)
     return args
 
 
 def default_config() -> Path:
+    """The installed paper_mission.yaml (LookupError: mission_runner not installed)."""
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory('mission_runner')) / 'config' / 'paper_mission.yaml'
+
+
+def one_cell_plan(args: argparse.Namespace, config: Path) -> StudyPlan:
+    """The Monte Carlo as a study of one cell: the switches given are its axes."""
+    axes: dict[str, list[Any]] = {'wind_scale': [args.wind_scale]}
+    if args.wind_model is not None:
+        axes['wind_model'] = [args.wind_model]
+    if args.controller is not None:
+        axes['controller'] = [args.controller]
+    data = {'config': str(config.resolve()), 'seeds': {'start': args.seed, 'count': args.runs},
+            'max_duration': args.max_duration, 'axes': axes}
+    text = json.dumps(data, indent=1) + '\n'
+    return make_plan(Path(str(config)), text, config, data)
+
+
+def table_results(path: Path, q: int) -> dict[str, np.ndarray]:
+    """A study table's rows as the batch loop's results (per-axis, per-waypoint arrays)."""
+    table = pq.read_table(path)
+    column = {name: table.column(name).to_numpy(zero_copy_only=False)
+              for name in table.column_names}
+    results = {'seed': column['seed'], 'completed': column['completed'].astype(bool)}
+    results.update({name: column[name] for name in SCALAR_METRICS})
+    for name in AXIS_METRICS:
+        results[name] = np.stack([column[f'{name}_{a}'] for a in AXES], axis=1)
+    for name in WAYPOINT_METRICS:
+        results[name] = np.stack([column[f'{name}_w{j + 1}'] for j in range(q)], axis=1)
+    return results
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -282,39 +315,35 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{PROG}: error: --config not given and mission_runner is not installed ({err})',
               file=sys.stderr)
         return 2
-    study = Study(config, args.wind_model, args.wind_scale, args.max_duration, args.controller)
     try:
-        study.guidance(study.mission(), 1)
+        plan = one_cell_plan(args, config)
     except ConfigError as err:
-        print(f'{PROG}: error: {err}', file=sys.stderr)
+        print(f'{PROG}: error: {str(err).removeprefix(f"{config}: axis ")}', file=sys.stderr)
         return 2
-    except ImportError as err:
-        print(f'{PROG}: error: --controller {args.controller}: {err}', file=sys.stderr)
-        return 2
-    seeds = list(range(args.seed, args.seed + args.runs))
-    try:
-        out_dir = run_output_dir(args.out, 'monte_carlo', f'seed{args.seed}_n{args.runs}')
-    except ConfigError as err:
-        print(f'{PROG}: error: {err}', file=sys.stderr)
-        return 2
-    workers = min(args.workers, args.runs)
-    started = time.perf_counter()
-    results = simulate(study, seeds, workers)
-    wall_s = time.perf_counter() - started
-    doc = report(study, seeds, workers, results, wall_s)
+    status, out_dir, run = run_study(plan, args, 'monte_carlo',
+                                     f'seed{args.seed}_n{args.runs}', args.workers)
+    if status:
+        return status
+    write_outputs(plan, out_dir, run)
+    study = plan.cells[0].study
+    seeds = list(plan.seeds)
+    results = table_results(out_dir / TABLE_NAME, len(study.mission().waypoints.waypoints))
+    doc = report(study, seeds, run['workers'], results, run['wall_time_s'])
     (out_dir / JSON_NAME).write_text(json.dumps(doc, indent=1) + '\n')
     (out_dir / MARKDOWN_NAME).write_text(markdown(doc))
     pngs = histograms(doc, results, out_dir)
     m = doc['metrics']
     print(f"{PROG}: {doc['runs']} missions (seeds {seeds[0]}..{seeds[-1]}), "
           f"{doc['controller']}, {doc['wind_model']} wind x{study.wind_scale:g}: success "
-          f"{100.0 * doc['success_rate']:.1f} %, {wall_s:.1f} s wall on {workers} worker(s)")
+          f"{100.0 * doc['success_rate']:.1f} %, {run['wall_time_s']:.1f} s wall on "
+          f"{run['workers']} worker(s)")
     for name in ('mission_time_s', 'cross_track_max_m', 'band_fraction_z'):
         d = m[name]
         if d['n']:
             print(f"  {name}: median {d['median']:.4g}, p95 {d['p95']:.4g}, "
                   f"worst {d['worst']:.4g} (n = {d['n']})")
-    print(f'  wrote {out_dir / JSON_NAME}, {out_dir / MARKDOWN_NAME} and {len(pngs)} PNGs')
+    print(f'  wrote {out_dir / JSON_NAME}, {out_dir / MARKDOWN_NAME}, {len(pngs)} PNGs and '
+          f'the study table {out_dir / TABLE_NAME} (study.json, cells.md)')
     return 0
 
 

@@ -81,7 +81,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str) -> Path:
+def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str,
+                   suffix: str) -> Path:
     """The output folder, new or (``resume``) the same study's; ConfigError if not."""
     if resume:
         record = out / INPUT_NAME
@@ -98,7 +99,7 @@ def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str) -
     if out is not None and ((out / INPUT_NAME).exists() or (out / CHUNK_DIR).exists()):
         raise ConfigError(f'--out {out}: already holds a study; add --resume to continue it '
                           'or choose another folder')
-    out_dir = run_output_dir(out, kind, plan.path.stem)
+    out_dir = run_output_dir(out, kind, suffix)
     (out_dir / CHUNK_DIR).mkdir(exist_ok=True)
     (out_dir / INPUT_NAME).write_text(json.dumps(
         {'digest': plan.digest, 'study_file': str(plan.path), 'study_text': plan.text,
@@ -169,11 +170,13 @@ def execute(plan: StudyPlan, out_dir: Path, scheduler: str | None, workers: int 
             'missions_per_s': round(flown / wall_s, 3) if wall_s > 0 else None}
 
 
-def run_study(plan: StudyPlan, args: argparse.Namespace, kind: str,
+def run_study(plan: StudyPlan, args: argparse.Namespace, kind: str, suffix: str,
               workers: int | None) -> tuple[int, Path | None, dict[str, Any]]:
-    """Prepare the folder, fly, write the outputs: (exit status, folder, run record)."""
+    """Prepare the folder (``runs/<kind>_<time>_<suffix>`` by default) and fly every chunk:
+    (exit status, folder, run record); errors and interruptions print one line."""
+    out_dir = None
     try:
-        out_dir = prepare_output(plan, args.out, args.resume, kind)
+        out_dir = prepare_output(plan, args.out, args.resume, kind, suffix)
         run = execute(plan, out_dir, args.scheduler, workers, args.chunk_size)
     except ConfigError as err:
         print(f'{PROG}: error: {err}', file=sys.stderr)
@@ -193,7 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f'{PROG}: error: {err}', file=sys.stderr)
         return 2
-    status, out_dir, run = run_study(plan, args, 'study', args.workers)
+    status, out_dir, run = run_study(plan, args, 'study', plan.path.stem, args.workers)
     if status:
         return status
     files = write_outputs(plan, out_dir, run)

@@ -268,7 +268,12 @@ def load_study(path: Path) -> StudyPlan:
     if not isinstance(data.get('config'), str):
         raise StudyError(f'{path}: config: expected the name of a parameter file, '
                          f'got {data.get("config")!r}')
-    config = resolve_config(data['config'], path)
+    return make_plan(path, path.read_text(encoding='utf-8'),
+                     resolve_config(data['config'], path), data)
+
+
+def make_plan(path: Path, text: str, config: Path, data: Mapping[str, Any]) -> StudyPlan:
+    """Expand and validate a study (``data`` as a study file holds it, ``config`` resolved)."""
     base = load_params_file(config)
     Study(config, parameters=base).mission()    # the base config itself (ConfigError)
     seeds = parse_seeds(path, data.get('seeds'))
@@ -278,9 +283,9 @@ def load_study(path: Path) -> StudyPlan:
                                      or not math.isfinite(max_duration) or max_duration <= 0):
         raise StudyError(f'{path}: max_duration: expected a positive number of seconds, '
                          f'got {max_duration!r}')
-    axes, zipped = parse_axes(path, data)
+    axes, zipped = parse_axes(path, dict(data))
     cells = [make_cell(path, config, base, i, values,
                        None if max_duration is None else float(max_duration))
              for i, values in enumerate(grid(axes, zipped))]
-    return StudyPlan(path, path.read_text(encoding='utf-8'), config,
-                     config.read_text(encoding='utf-8'), seeds, axes, zipped, cells)
+    return StudyPlan(path, text, config, config.read_text(encoding='utf-8'), seeds, axes,
+                     zipped, cells)
