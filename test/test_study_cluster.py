@@ -16,6 +16,8 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -122,7 +124,13 @@ def assert_equal_tables(path: Path, reference: Path) -> None:
     table, expected = pq.read_table(path), pq.read_table(reference)
     assert table.num_rows == MISSIONS
     assert table.column_names == expected.column_names
-    assert table.equals(expected), 'the study table differs from the uninterrupted run'
+    assert table.schema.equals(expected.schema)
+    for name in expected.column_names:   # NaN (a metric not defined) equals NaN
+        column, want = table.column(name), expected.column(name)
+        if pa.types.is_floating(want.type):
+            assert np.array_equal(column.to_numpy(), want.to_numpy(), equal_nan=True), name
+        else:
+            assert column.to_pylist() == want.to_pylist(), name
 
 
 def wait_for_chunks(out: Path, proc: LoggedProcess, count: int) -> None:

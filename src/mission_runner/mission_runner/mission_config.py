@@ -43,7 +43,8 @@ def unknown_key_error(path: str | Path, section: str, key: str, known: frozenset
     """The one-line error for ``key`` of ``section``, naming the nearest known name."""
     nearest = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.6)
     hint = f' (did you mean {nearest[0]!r}?)' if nearest else ''
-    return ConfigError(f'{path}: {section}.{key}: unknown parameter{hint}')
+    shown = key if key.isprintable() else repr(key)   # the message stays one line
+    return ConfigError(f'{path}: {section}.{shown}: unknown parameter{hint}')
 
 
 def check_known_keys(nodes: Mapping[str, Mapping[str, Any]], path: str | Path) -> None:
