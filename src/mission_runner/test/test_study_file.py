@@ -43,8 +43,7 @@ def test_axes_form_a_grid_and_zipped_axes_move_together(tmp_path):
         [[20, 20, 20], 0.5, 0.9], [[20, 20, 20], 1.0, 1.1],
         [[40, 40, 40], 0.5, 0.9], [[40, 40, 40], 1.0, 1.1]]
     mission = plan.cells[3].study.mission()
-    assert mission.guidance.convergence_steps == (40, 40, 40) or list(
-        mission.guidance.convergence_steps) == [40, 40, 40]
+    np.testing.assert_array_equal(mission.guidance.convergence_steps, [40, 40, 40])
     assert mission.plant.mass == 1.1 and mission.guidance.mass == 1.0  # the guidance keeps m
     assert mission.plant.wind_force_max == pytest.approx((0.2, 0.2, 0.15))  # x1.0
     assert plan.cells[0].study.mission().plant.wind_force_max == pytest.approx(
