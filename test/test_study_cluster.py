@@ -153,7 +153,7 @@ def test_a_dask_cluster_gives_the_local_table(ros_executable, ros_env, study_dir
 
 
 def test_a_worker_killed_while_tasks_run(ros_executable, ros_env, study_dir, reference,
-                                        cluster, tmp_path):
+                                         cluster, tmp_path):
     address, workers = cluster
     out = tmp_path / 'out'
     proc = LoggedProcess('study', study_command(ros_executable, study_dir, out, '--scheduler',

@@ -25,8 +25,8 @@ setup(
     zip_safe=True,
     maintainer='Smcwaypoint maintainers',
     maintainer_email='maintainers@users.noreply.smcwaypoint.example',
-    description=('The mission composed: closed loop, offline runner, Monte Carlo, study runner; inner_loop, '
-                 'flight_stack'),
+    description=('The mission composed: closed loop, offline runner, Monte Carlo, study '
+                 'runner; inner_loop, flight_stack'),
     license='Apache-2.0',
     extras_require={'test': ['pytest']},
     entry_points={

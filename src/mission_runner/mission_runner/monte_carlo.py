@@ -48,7 +48,7 @@ import pyarrow.parquet as pq
 
 from mission_runner.batch_loop import AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS
 from mission_runner.mission_config import add_max_duration_option, check_max_duration_option
-from mission_runner.mission_stats import distribution, SMALLER_IS_WORSE, smaller_is_worse
+from mission_runner.mission_stats import distribution, smaller_is_worse
 from mission_runner.study import add_runner_options, check_runner_options, run_study
 from mission_runner.study_cell import AXES, CONTROLLERS, fly, metric_columns, Study
 from mission_runner.study_file import make_plan, StudyPlan

@@ -4,8 +4,8 @@ One grid dimension (an axis, or a zip group): each main metric and the success r
 against it, the median of the cell with its 5-95 % range shaded (``<metric>_vs_<axis>.png``,
 one file with a panel per metric). Two dimensions: heatmaps of the success rate and of the
 median z band fraction (``heatmap_success_rate.png``, ``heatmap_band_fraction_z.png``).
-Tick labels are thinned to at most :data:`MAX_LABELS` per axis, so 2 to 50 values per axis
-stay readable; heatmap cells carry their number up to 15 x 15 cells. Studies of more
+Tick labels are thinned to at most :data:`MAX_LABELS` per axis, and further until no two
+overlap as drawn, so 2 to 50 values per axis stay readable; heatmap cells carry their number up to 15 x 15 cells. Studies of more
 dimensions get cells.md only.
 """
 
@@ -52,9 +52,8 @@ def numeric(plan: StudyPlan, group: list[str]) -> np.ndarray | None:
     return None
 
 
-def thin_ticks(ax: Any, which: str, positions: np.ndarray, texts: list[str]) -> None:
-    """At most MAX_LABELS ticks, evenly picked; long or many x labels slanted."""
-    step = max(1, math.ceil(len(texts) / MAX_LABELS))
+def set_ticks(ax: Any, which: str, positions: np.ndarray, texts: list[str], step: int) -> None:
+    """Every ``step``-th tick labelled; long or many x labels slanted."""
     picked = list(range(0, len(texts), step))
     if which == 'x':
         ax.set_xticks(positions[picked])
@@ -64,6 +63,33 @@ def thin_ticks(ax: Any, which: str, positions: np.ndarray, texts: list[str]) -> 
     else:
         ax.set_yticks(positions[picked])
         ax.set_yticklabels([texts[i] for i in picked], fontsize=8)
+
+
+def first_step(texts: list[str]) -> int:
+    """Label every n-th tick so that at most MAX_LABELS are labelled."""
+    return max(1, math.ceil(len(texts) / MAX_LABELS))
+
+
+def labels_overlap(ax: Any, which: str, renderer: Any) -> bool:
+    """Whether two neighbouring tick labels of ``ax``'s ``which`` axis overlap as drawn."""
+    texts = ax.get_xticklabels() if which == 'x' else ax.get_yticklabels()
+    boxes = [t.get_window_extent(renderer) for t in texts if t.get_text()]
+    return any(a.overlaps(b) for a, b in zip(boxes, boxes[1:]))
+
+
+def fit_ticks(fig: Any, ticks: list[tuple[Any, str, np.ndarray, list[str]]]) -> None:
+    """Label at most MAX_LABELS ticks per axis, fewer until no two labels overlap as drawn
+    (call after the layout is final)."""
+    steps = [first_step(texts) for _, _, _, texts in ticks]
+    pending = list(range(len(ticks)))
+    while pending:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        pending = [i for i in pending if steps[i] < len(ticks[i][3])
+                   and labels_overlap(ticks[i][0], ticks[i][1], renderer)]
+        for i in pending:
+            steps[i] += 1
+            set_ticks(*ticks[i], steps[i])
 
 
 def cell_values(table: pa.Table, name: str, cells: int) -> list[np.ndarray]:
@@ -84,6 +110,7 @@ def plot_one_axis(plan: StudyPlan, table: pa.Table, group: list[str], out_dir: P
     x = numeric(plan, group)
     positions = x if x is not None else np.arange(len(texts), dtype=float)
     fig, axes = plt.subplots(2, 3, figsize=(15, 8.5), squeeze=False)
+    ticks = []
     for ax, name in zip(axes.flat, PLOTTED):
         per_cell = cell_values(table, name, len(plan.cells))
         if name == 'success_rate':
@@ -101,9 +128,11 @@ def plot_one_axis(plan: StudyPlan, table: pa.Table, group: list[str], out_dir: P
         ax.set_title(name, fontsize=10)
         ax.set_xlabel(' / '.join(group), fontsize=9)
         ax.grid(alpha=0.3)
-        thin_ticks(ax, 'x', positions, texts)
+        ticks.append((ax, 'x', positions, texts))
+        set_ticks(ax, 'x', positions, texts, first_step(texts))
     fig.suptitle(f'{plan.path.name}: {len(plan.seeds)} seeds a cell', fontsize=11)
     fig.tight_layout()
+    fit_ticks(fig, ticks)
     path = out_dir / f"metrics_vs_{'_'.join(group).replace('.', '-')}.png"
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -136,12 +165,15 @@ def plot_heatmap(plan: StudyPlan, table: pa.Table, rows: list[str], columns: lis
         for (i, j), value in np.ndenumerate(grid):
             ax.text(j, i, '-' if not np.isfinite(value) else f'{value:.3g}', ha='center',
                     va='center', fontsize=7, color='white' if value < middle else 'black')
-    thin_ticks(ax, 'x', np.arange(len(column_texts), dtype=float), column_texts)
-    thin_ticks(ax, 'y', np.arange(len(row_texts), dtype=float), row_texts)
+    ticks = [(ax, 'x', np.arange(len(column_texts), dtype=float), column_texts),
+             (ax, 'y', np.arange(len(row_texts), dtype=float), row_texts)]
+    for tick in ticks:
+        set_ticks(*tick, first_step(tick[3]))
     ax.set_xlabel(' / '.join(columns))
     ax.set_ylabel(' / '.join(rows))
     ax.set_title(f'{plan.path.name}: {what}, {len(plan.seeds)} seeds a cell', fontsize=10)
     fig.tight_layout()
+    fit_ticks(fig, ticks)
     path = out_dir / f'heatmap_{name}.png'
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -13,7 +13,7 @@ from ament_index_python.packages import get_package_prefix
 
 from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
-from mission_runner.monte_carlo import SMALLER_IS_WORSE
+from mission_runner.mission_stats import SMALLER_IS_WORSE
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
 SEEDS = list(range(6))

@@ -39,6 +39,7 @@ def undeclared_overrides(node: Node, declared: frozenset[str]) -> list[str]:
     return sorted(name for name in given if name not in declared and name not in SHARED_NAMES
                   and not name.startswith('qos_overrides.'))
 
+
 _TYPES = {(float, False): ParameterType.PARAMETER_DOUBLE,
           (float, True): ParameterType.PARAMETER_DOUBLE_ARRAY,
           (int, False): ParameterType.PARAMETER_INTEGER,

@@ -1,0 +1,71 @@
+"""The study plots stay readable from 2 to 50 values per axis: tick labels never overlap."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from mission_runner import study_plots
+from mission_runner.study_file import StudyPlan
+
+
+def fake_plan(axes: dict, seeds: int) -> StudyPlan:
+    """A plan of ``axes`` whose cells are only counted (the plots read the table)."""
+    cells = int(np.prod([len(v) for v in axes.values()]))
+    return StudyPlan(Path('fake.yaml'), '', Path('base.yaml'), '', range(seeds), axes, [],
+                     [None] * cells)
+
+
+def fake_table(cells: int, seeds: int) -> pa.Table:
+    """Made-up metrics per (cell, seed), some NaN (a metric not defined)."""
+    rng = np.random.default_rng(1)
+    n = cells * seeds
+    data = {'cell': np.repeat(np.arange(cells, dtype=np.int32), seeds),
+            'completed': rng.random(n) < 0.9}
+    for name in study_plots.PLOTTED[1:]:
+        values = rng.random(n)
+        values[rng.random(n) < 0.05] = np.nan
+        data[name] = values
+    return pa.table(data)
+
+
+def tick_boxes_overlap(path: Path, figure) -> list[str]:
+    """Names of the axes whose visible tick labels overlap each other."""
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    bad = []
+    for ax in figure.axes:
+        for which, labels in (('x', ax.get_xticklabels()), ('y', ax.get_yticklabels())):
+            boxes = [t.get_window_extent(renderer) for t in labels if t.get_text()]
+            for a, b in zip(boxes, boxes[1:]):
+                if a.overlaps(b):
+                    bad.append(f'{path.name} {ax.get_title()} {which}')
+    return bad
+
+
+@pytest.mark.parametrize('count', [2, 12, 50])
+def test_one_axis_and_heatmap_labels_do_not_overlap(count, tmp_path, monkeypatch):
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    figures = []
+    monkeypatch.setattr(plt, 'close', figures.append)   # keep them to measure the labels
+    values = [[20 + i, 20 + i, 20 + i] for i in range(count)]
+    one = fake_plan({'smc_guidance_node.convergence_steps': values}, 4)
+    written = study_plots.plot_study(one, fake_table(count, 4), tmp_path)
+    two = fake_plan({'quad_sim_node.mass': [0.5 + 0.01 * i for i in range(count)],
+                     'wind_scale': [0.1 * (i + 1) for i in range(count)]}, 3)
+    written += study_plots.plot_study(two, fake_table(count * count, 3), tmp_path)
+    assert [p.name for p in written] == [
+        'metrics_vs_smc_guidance_node-convergence_steps.png', 'heatmap_success_rate.png',
+        'heatmap_band_fraction_z.png']
+    assert all(p.stat().st_size > 0 for p in written)
+    overlaps = [o for p, f in zip(written, figures) for o in tick_boxes_overlap(p, f)]
+    assert not overlaps, overlaps
+    for figure in figures:
+        for ax in figure.axes[:1]:
+            assert 2 <= len([t for t in ax.get_xticklabels() if t.get_text()]) <= \
+                study_plots.MAX_LABELS
