@@ -1,12 +1,12 @@
 """Plots of a finished study, from its table.
 
 One grid dimension (an axis, or a zip group): each main metric and the success rate
-against it, the median of the cell with its 5-95 % range shaded (``<metric>_vs_<axis>.png``,
+against it, the median of the cell with its 5-95 % range shaded (``metrics_vs_<axis>.png``,
 one file with a panel per metric). Two dimensions: heatmaps of the success rate and of the
 median z band fraction (``heatmap_success_rate.png``, ``heatmap_band_fraction_z.png``).
 Tick labels are thinned to at most :data:`MAX_LABELS` per axis, and further until no two
-overlap as drawn, so 2 to 50 values per axis stay readable; heatmap cells carry their number up to 15 x 15 cells. Studies of more
-dimensions get cells.md only.
+overlap as drawn, so 2 to 50 values per axis stay readable; heatmap cells carry their
+number up to 15 x 15 cells. Studies of more dimensions get cells.md only.
 """
 
 from __future__ import annotations
