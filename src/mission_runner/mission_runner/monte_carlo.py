@@ -49,7 +49,8 @@ import pyarrow.parquet as pq
 from mission_runner.batch_loop import AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS
 from mission_runner.mission_config import add_max_duration_option, check_max_duration_option
 from mission_runner.mission_stats import distribution, smaller_is_worse
-from mission_runner.study import add_runner_options, check_runner_options, run_study
+from mission_runner.study import (
+    add_runner_options, check_runner_options, OneLineParser, run_study)
 from mission_runner.study_cell import AXES, CONTROLLERS, fly, metric_columns, Study
 from mission_runner.study_file import make_plan, StudyPlan
 from mission_runner.study_report import TABLE_NAME, write_outputs
@@ -235,15 +236,8 @@ def _label(name: str) -> str:
     return name.replace('_', ' ')
 
 
-class _Parser(argparse.ArgumentParser):
-    """Errors as one line, ``monte_carlo: error: ...``, and exit status 2."""
-
-    def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(2, f'{self.prog}: error: {message}\n')
-
-
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('--runs', type=int, required=True, help='number of missions N')
     parser.add_argument('--seed', type=int, default=0, help='first wind seed S (default 0)')
     parser.add_argument('--workers', type=int, default=None,
@@ -321,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f'{PROG}: error: {str(err).removeprefix(f"{config}: axis ")}', file=sys.stderr)
         return 2
     status, out_dir, run = run_study(plan, args, 'monte_carlo',
-                                     f'seed{args.seed}_n{args.runs}', args.workers)
+                                     f'seed{args.seed}_n{args.runs}', args.workers, PROG)
     if status:
         return status
     write_outputs(plan, out_dir, run)

@@ -36,8 +36,8 @@ PROG = 'study'
 INPUT_NAME = 'study_input.json'    # written before the first task: what --resume compares
 
 
-class _Parser(argparse.ArgumentParser):
-    """Errors as one line, ``study: error: ...``, and exit status 2."""
+class OneLineParser(argparse.ArgumentParser):
+    """Errors as one line, ``<prog>: error: ...``, and exit status 2."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f'{self.prog}: error: {message}\n')
@@ -67,7 +67,7 @@ def check_runner_options(parser: argparse.ArgumentParser, args: argparse.Namespa
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
     parser.add_argument('study_file', type=Path, help='the study, YAML (config/studies/*.yaml)')
     parser.add_argument('--workers', type=int, default=None,
                         help='local worker processes (default: the number of CPU cores)')
@@ -146,7 +146,7 @@ def raise_interrupt(signum: int, frame: Any) -> None:
 
 
 def execute(plan: StudyPlan, out_dir: Path, scheduler: str | None, workers: int | None,
-            chunk: int | None) -> dict[str, Any]:
+            chunk: int | None, prog: str) -> dict[str, Any]:
     """Fly the missing chunks of ``plan`` into ``out_dir``; the run's record for study.json."""
     done = sum(len(s) for key, s in done_seeds(out_dir).items()
                if key in {c.key for c in plan.cells})
@@ -156,7 +156,7 @@ def execute(plan: StudyPlan, out_dir: Path, scheduler: str | None, workers: int 
         threads = cluster_workers(client)
         size = chunk or chunk_size(plan.missions, threads)
         where = scheduler or f'local cluster, {threads} worker(s)'
-        print(f'{PROG}: {len(plan.cells)} cells x {len(plan.seeds)} seeds = {plan.missions} '
+        print(f'{prog}: {len(plan.cells)} cells x {len(plan.seeds)} seeds = {plan.missions} '
               f'missions ({done} done) on {where}, chunks of {size} seeds; dashboard '
               f'{client.dashboard_link}; writing {out_dir}', flush=True)
         progress = Progress(plan.missions, done)
@@ -171,19 +171,19 @@ def execute(plan: StudyPlan, out_dir: Path, scheduler: str | None, workers: int 
 
 
 def run_study(plan: StudyPlan, args: argparse.Namespace, kind: str, suffix: str,
-              workers: int | None) -> tuple[int, Path | None, dict[str, Any]]:
+              workers: int | None, prog: str = PROG) -> tuple[int, Path | None, dict[str, Any]]:
     """Prepare the folder (``runs/<kind>_<time>_<suffix>`` by default) and fly every chunk:
     (exit status, folder, run record); errors and interruptions print one line."""
     out_dir = None
     try:
         out_dir = prepare_output(plan, args.out, args.resume, kind, suffix)
-        run = execute(plan, out_dir, args.scheduler, workers, args.chunk_size)
+        run = execute(plan, out_dir, args.scheduler, workers, args.chunk_size, prog)
     except ConfigError as err:
-        print(f'{PROG}: error: {err}', file=sys.stderr)
+        print(f'{prog}: error: {err}', file=sys.stderr)
         return 2, None, {}
     except KeyboardInterrupt:
         out = args.out or 'DIR'
-        print(f'{PROG}: interrupted; the finished chunks are in {out_dir}; continue with '
+        print(f'{prog}: interrupted; the finished chunks are in {out_dir}; continue with '
               f'--resume --out {out}', file=sys.stderr)
         return 130, out_dir, {}
     return 0, out_dir, run
