@@ -131,12 +131,7 @@ def plot_one_axis(plan: StudyPlan, table: pa.Table, group: list[str], out_dir: P
         ticks.append((ax, 'x', positions, texts))
         set_ticks(ax, 'x', positions, texts, first_step(texts))
     fig.suptitle(f'{plan.path.name}: {len(plan.seeds)} seeds a cell', fontsize=11)
-    fig.tight_layout()
-    fit_ticks(fig, ticks)
-    path = out_dir / f"metrics_vs_{'_'.join(group).replace('.', '-')}.png"
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-    return path
+    return save(fig, ticks, out_dir / f"metrics_vs_{'_'.join(group).replace('.', '-')}.png")
 
 
 def plot_heatmap(plan: StudyPlan, table: pa.Table, rows: list[str], columns: list[str],
@@ -172,9 +167,14 @@ def plot_heatmap(plan: StudyPlan, table: pa.Table, rows: list[str], columns: lis
     ax.set_xlabel(' / '.join(columns))
     ax.set_ylabel(' / '.join(rows))
     ax.set_title(f'{plan.path.name}: {what}, {len(plan.seeds)} seeds a cell', fontsize=10)
+    return save(fig, ticks, out_dir / f'heatmap_{name}.png')
+
+
+def save(fig: Any, ticks: list[tuple[Any, str, np.ndarray, list[str]]], path: Path) -> Path:
+    """Lay ``fig`` out, fit its tick labels, write it to ``path`` and close it."""
+    import matplotlib.pyplot as plt
     fig.tight_layout()
     fit_ticks(fig, ticks)
-    path = out_dir / f'heatmap_{name}.png'
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return path
