@@ -181,9 +181,10 @@ def save(fig: Any, ticks: list[tuple[Any, str, np.ndarray, list[str]]], path: Pa
 
 
 def plot_study(plan: StudyPlan, table: pa.Table, out_dir: Path) -> list[Path]:
-    """The plots the study's number of dimensions calls for (module docstring)."""
-    dims = dimensions(plan)
-    if len(dims) == 1 and len(plan.cells) > 1:
+    """The plots the study's number of dimensions calls for (module docstring); a dimension
+    of one value does not count (monte_carlo's one cell gets none)."""
+    dims = [group for group in dimensions(plan) if len(plan.axes[group[0]]) > 1]
+    if len(dims) == 1:
         return [plot_one_axis(plan, table, dims[0], out_dir)]
     if len(dims) == 2:
         return [plot_heatmap(plan, table, dims[0], dims[1], name, out_dir)
