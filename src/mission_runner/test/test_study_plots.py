@@ -69,3 +69,11 @@ def test_one_axis_and_heatmap_labels_do_not_overlap(count, tmp_path, monkeypatch
         for ax in figure.axes[:1]:
             assert 2 <= len([t for t in ax.get_xticklabels() if t.get_text()]) <= \
                 study_plots.MAX_LABELS
+
+
+def test_a_dimension_of_one_value_does_not_count(tmp_path):
+    one_cell = fake_plan({'wind_scale': [1.0], 'wind_model': ['gust']}, 5)
+    assert study_plots.plot_study(one_cell, fake_table(1, 5), tmp_path) == []
+    line = fake_plan({'wind_scale': [1.0], 'quad_sim_node.mass': [0.9, 1.0, 1.1]}, 5)
+    written = study_plots.plot_study(line, fake_table(3, 5), tmp_path)
+    assert [p.name for p in written] == ['metrics_vs_quad_sim_node-mass.png']
