@@ -4,8 +4,8 @@
   <name>mcap_bag</name>
   <version>0.1.0</version>
   <description>
-    Recording and replay of the mission's topics as rosbag2 MCAP bags without rosbag2: the
-    bag format, writer and reader, the recorder node, the replay node and a bag summary.
+    Records and replays the mission topics as rosbag2 MCAP bags without rosbag2: the bag
+    format, writer and reader, the recorder node, the replay node and a bag summary tool.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>

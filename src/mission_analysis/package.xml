@@ -4,8 +4,8 @@
   <name>mission_analysis</name>
   <version>0.1.0</version>
   <description>
-    Evidence from flights: the paper's figures, metrics and report from a recorded bag or an
-    offline history.
+    Computes the paper's figures (Figs. 3-8), the flight metrics and a report from a
+    recorded bag or an offline runner's history.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>

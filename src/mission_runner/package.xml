@@ -4,11 +4,9 @@
   <name>mission_runner</name>
   <version>0.1.0</version>
   <description>
-    The mission composed. Without ROS: the whole config validated as one, the closed loop of
-    the plant, guidance, attitude and waypoint cores in the node graph's order, the offline
-    runner, and the same loop vectorised over wind seeds for the Monte Carlo study. With ROS:
-    inner_loop, the plant and attitude PD nodes in one process; flight_stack, those two with
-    the waypoint manager and the guidance.
+    Composes the plant, waypoint, guidance and attitude cores into a mission: the offline
+    runner, the Monte Carlo loop over wind seeds, and the nodes composed into one process
+    (inner_loop, flight_stack).
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>

@@ -4,9 +4,10 @@
   <name>quad_common</name>
   <version>0.1.0</version>
   <description>
-    Shared, ROS-free helpers for the quadrotor SMC waypoint-guidance project: quaternion
-    and rotation-matrix utilities, and the parameter schemas that load and validate the
-    ROS 2 parameter files (config/*.yaml) for the nodes and the offline runner.
+    Shared helpers of the SMC waypoint-guidance workspace: quaternion maths, the parameter
+    schemas that load and validate the ROS 2 parameter files with one-line errors, the
+    topic contract, stamp matching, and the ROS plumbing (parameters, QoS, conversions,
+    main) every node uses.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>

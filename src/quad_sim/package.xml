@@ -4,9 +4,9 @@
   <name>quad_sim</name>
   <version>0.1.0</version>
   <description>
-    Quadrotor plant simulation for the SMC waypoint-guidance project: rigid-body dynamics
-    with first-order motor lag and a bounded random wind force, its parameters, and the
-    node that steps it in sim time.
+    Simulates the quadrotor plant of the paper (Table 1): a 6-DOF rigid body with four
+    rotors, motor lag, ground contact and a bounded random wind force, stepped in sim time
+    by quad_sim_node.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>

@@ -4,8 +4,9 @@
   <name>smc_guidance</name>
   <version>0.1.0</version>
   <description>
-    Discrete-time quasi-sliding-mode position guidance of a multirotor under a bounded
-    wind disturbance, and the attitude PD loop that tracks its thrust-vector command.
+    Implements the paper's discrete-time quasi-sliding-mode waypoint guidance (eqs. 5-23),
+    its thrust and attitude setpoints (Section 3.5), the saturated attitude PD inner loop
+    (Section 4.1) and a cascaded PID baseline, as numpy cores and two nodes.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>

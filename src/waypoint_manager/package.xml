@@ -4,8 +4,9 @@
   <name>waypoint_manager</name>
   <version>0.1.0</version>
   <description>
-    Waypoint sequencing for the multirotor guidance: activates the next waypoint when the
-    vehicle enters the detection sphere of the current one and reports mission completion.
+    Sequences the waypoints of a mission: activates the next waypoint when the vehicle
+    enters the detection sphere of the current one (eq. 19), holds the last, reports
+    completion and resumes a mission after a restart.
   </description>
   <maintainer email="maintainers@users.noreply.smcwaypoint.example">Smcwaypoint maintainers</maintainer>
   <license>Apache-2.0</license>
