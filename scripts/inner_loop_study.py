@@ -258,17 +258,21 @@ def ablation_table(summary: dict) -> str:
              'worst mission, the largest |s^i|/delta_d^i (median, worst), and how many missions '
              'left the band on some tick.',
              '',
-             '| plant | band, median (%) | band, worst (%) | max \\|s\\|/delta_d, median | '
-             'max \\|s\\|/delta_d, worst | missions leaving the band | thrust deficit (N) | '
-             'success |',
+             '| plant | missions | band, median (%) | band, worst mission (%) | '
+             'max \\|s\\|/delta_d, median | max \\|s\\|/delta_d, worst | '
+             'missions leaving the band | thrust deficit (N) |',
              '|---|---|---|---|---|---|---|---|']
     for row in summary['rows']:
         m = row['medians']
         lines.append(
-            f"| {row['name']} | {cells(m, 'band_fraction', percent=True)} | "
+            f"| {row['name']} | {row['runs']} | {cells(m, 'band_fraction', percent=True)} | "
             f"{cells(m, 'band_fraction_worst', percent=True)} | {cells(m, 'band_ratio_max')} | "
             f"{cells(m, 'band_ratio_max_worst', 4)} | {m['missions_outside_band']} | "
-            f"{cells(m, 'thrust_deficit_n')} | {100 * m['success_rate']:.1f} % |")
+            f"{cells(m, 'thrust_deficit_n')} |")
+    failed = [f"{row['name']} {100 * row['medians']['success_rate']:.1f} %"
+              for row in summary['rows'] if row['medians']['success_rate'] < 1.0]
+    lines.append('\nMissions completed: ' + '; '.join(failed) + '; every other row 100 %.'
+                 if failed else '\nEvery mission completed in every row.')
     return '\n'.join(lines) + '\n'
 
 

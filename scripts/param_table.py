@@ -2,7 +2,7 @@
 """Print the parameter tables of docs/parameters.md from the nodes' parameter schemas.
 
 The schemas in the packages are the single source of every name, unit, default and source;
-``test/test_readme.py`` fails when docs/parameters.md no longer holds this output.
+``test/test_docs.py`` fails when docs/parameters.md no longer holds this output.
     python scripts/param_table.py            # print the tables
     python scripts/param_table.py --write    # write them into docs/parameters.md (its markers)
 """

@@ -1,10 +1,6 @@
-"""The docs and the paper config stay true to the code's parameter schemas."""
+"""The paper config stays true to the code's parameter schemas (the docs: test_docs.py)."""
 
 from __future__ import annotations
-
-import re
-import subprocess
-import sys
 
 from quad_common.params import load_params_file, node_values
 from mission_runner.mission_config import MissionConfig
@@ -12,17 +8,6 @@ from quad_sim.sim_run_params import SIM_NODE_PARAMS
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS
 from waypoint_manager.mission_progress import WAYPOINT_NODE_PARAMS
-
-
-def test_the_parameter_tables_are_generated_from_the_schemas(repo_root):
-    table = subprocess.run([sys.executable, str(repo_root / 'scripts/param_table.py')],
-                           capture_output=True, text=True, check=True).stdout
-    doc = (repo_root / 'docs/parameters.md').read_text()
-    block = re.search(r'<!-- param-table:begin -->\n(.*?)<!-- param-table:end -->', doc,
-                      re.S)
-    assert block, 'docs/parameters.md lost its param-table markers'
-    assert block.group(1) == table, 'docs/parameters.md tables are stale: ' \
-                                    'run python scripts/param_table.py'
 
 
 def test_paper_config_sets_every_parameter_to_its_paper_default(repo_root):
