@@ -285,19 +285,22 @@ def howto_blocks() -> list[tuple[str, str]]:
 @pytest.fixture(scope='module')
 def workdir(tmp_path_factory):
     """A folder that looks like the repository, with a real run of the paper mission."""
-    work = tmp_path_factory.mktemp('howto')
-    for name in ('config', 'scripts', 'install', 'src', 'docs'):
-        (work / name).symlink_to(REPO / name)
-    full = work / 'full'
-    full.mkdir()
-    (full / 'a_file').write_text('an output folder that is not empty\n')
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)   # run_mission.sh picks a free one of its own
+    # Built here first, so that the scripts' set-up in the look-alike folder has nothing to do.
+    ready = run(['bash', '-c', 'source scripts/setup_env.sh'], env=env)
+    assert ready.returncode == 0, ready.stderr
+    work = tmp_path_factory.mktemp('howto')
+    for entry in REPO.iterdir():
+        if entry.name not in ('runs', '.git'):
+            (work / entry.name).symlink_to(entry)
+    full = tmp_path_factory.mktemp('not_empty')
+    (full / 'a_file').write_text('an output folder that is not empty\n')
     flight = run([REPO / 'scripts/run_mission.sh', '--seed', 0, '--out', work / 'runs/paper0'],
                  env=env)
     assert flight.returncode == 0, flight.stdout + flight.stderr
     assert 'run_mission.sh: mission COMPLETED' in flight.stdout   # what the README says it prints
-    return work
+    return {'work': work, 'full': full}
 
 
 def check_ros2_call(words: list[str], work: Path) -> None:
@@ -346,12 +349,12 @@ def check_ros2_call(words: list[str], work: Path) -> None:
 def test_the_readme_howto_runs_as_written(workdir, ros_env, tmp_path, title, code):
     calls = tmp_path / 'ros2_calls.txt'
     calls.write_text('')
-    env = dict(ros_env, QUAD_DOCS_REPO=str(REPO), QUAD_DOCS_FULL=str(workdir / 'full'),
+    env = dict(ros_env, QUAD_DOCS_REPO=str(REPO), QUAD_DOCS_FULL=str(workdir['full']),
                QUAD_DOCS_CALLS=str(calls))
-    result = run(['bash', '-c', SHIMS + code], cwd=workdir, env=env, timeout=900)
+    result = run(['bash', '-c', SHIMS + code], cwd=workdir['work'], env=env, timeout=900)
     assert result.returncode == 0, f'{title}:\n{code}\n{result.stdout}\n{result.stderr}'
     for line in calls.read_text().splitlines():
-        check_ros2_call(shlex.split(line), workdir)
+        check_ros2_call(shlex.split(line), workdir['work'])
 
 
 def test_the_howtos_are_run():
