@@ -1,5 +1,5 @@
-# Connect another simulator or a vehicle to the waypoint manager and the guidance (README,
-# "Connect another simulator or a vehicle"). Layer it over the mission's file, e.g.:
+# Connect another simulator or a vehicle to the waypoint manager and the guidance
+# (docs/external_plant.md). Layer it over the mission's file, e.g.:
 #   smc_guidance_node --ros-args --params-file config/paper_mission.yaml \
 #       --params-file config/external_plant.yaml
 # The mission, T and the guidance gains come from the first file; this one says who the plant

@@ -10,7 +10,7 @@ SAMPLING_TIME = ParamSpec(
 ATTITUDE_RATE = ParamSpec(
     'attitude_rate', 500.0, 'Hz',
     'attitude PD and published-state rate, a whole number of physics steps',
-    'ours, scripts/inner_loop_study.py (README: the inner loop)',
+    'ours, scripts/inner_loop_study.py (docs/inner_loop.md)',
     minimum=1.0, maximum=1.0e5)
 GRAVITY = ParamSpec(
     'gravity', 9.81, 'm/s^2', 'magnitude g of g_G = [0, 0, -g] (eqs. 1, 5)', 'ours',
