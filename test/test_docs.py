@@ -68,7 +68,7 @@ FIGURES_OF_THE_PAPER_MISSION = ('fig3_path_3d', 'fig4_phase_plane_x', 'fig5_phas
 
 
 def prose(path: Path) -> str:
-    """The Markdown of ``path`` with its fenced code blocks blanked out (line count kept)."""
+    """Return the Markdown of ``path``, its fenced code blocks blanked (line count kept)."""
     text = path.read_text()
     return FENCE.sub(lambda m: '\n' * m.group(0).count('\n'), text)
 
@@ -137,7 +137,7 @@ def test_the_parameter_tables_are_generated_from_the_schemas():
 
 @pytest.fixture(scope='module')
 def small_studies(tmp_path_factory, ros_executable):
-    """The three study generators, each run on a two-mission study (a few seconds)."""
+    """Run the three study generators, each on a two-mission study (a few seconds)."""
     base = tmp_path_factory.mktemp('studies')
     monte = run([ros_executable('mission_runner', 'monte_carlo'), '--runs', 2, '--seed', 0,
                  '--workers', 1, '--out', base / 'monte_carlo'])
@@ -155,7 +155,7 @@ def small_studies(tmp_path_factory, ros_executable):
 def assert_same_form(block: str, generated: str, name: str) -> list[list[str]]:
     """Assert the block's table has the generator's header and width; return its rows."""
     doc_rows, gen_rows = table_rows(block), table_rows(generated)
-    assert doc_rows[:2] == gen_rows[:2], f'{name}: the table header is not the generator\'s'
+    assert doc_rows[:2] == gen_rows[:2], f'{name}: the table header differs from the generator output'
     for row in doc_rows[2:]:
         assert len(row) == len(gen_rows[0]), f'{name}: row {row[0]} has {len(row)} cells'
     return doc_rows[2:]
@@ -251,7 +251,7 @@ def test_the_flight_figures_are_what_todays_code_draws(tmp_path, ros_executable,
     differ = [shown for made, shown in figures.items()
               if not same_pixels(tmp_path / 'analysis' / f'{made}.png',
                                  REPO / 'docs/figures' / f'{shown}.png')]
-    assert not differ, (f'docs/figures {differ} are not what today\'s code draws: regenerate '
+    assert not differ, (f'docs/figures {differ} differ from what the code draws now: regenerate '
                         'them with the command written under them')
 
 
@@ -284,7 +284,7 @@ def howto_blocks() -> list[tuple[str, str]]:
 
 @pytest.fixture(scope='module')
 def workdir(tmp_path_factory):
-    """A folder that looks like the repository, with a real run of the paper mission."""
+    """Make a folder that looks like the repository, with a real run of the paper mission."""
     env = dict(os.environ)
     env.pop('ROS_DOMAIN_ID', None)   # run_mission.sh picks a free one of its own
     # Built here first, so that the scripts' set-up in the look-alike folder has nothing to do.
@@ -383,8 +383,8 @@ def test_the_readme_is_a_front_door():
         assert kind in short_types, f'{kind} is no type of the topic contract'
     for topic, kind in re.findall(r'(/[a-z_/]+)(?:<br/>| )([a-z_]+_msgs/\w+)', mermaid):
         assert TOPIC_TYPES[topic] == kind.replace('/', '/msg/'), f'{topic} is no {kind}'
-    listed = {Path(p).name for p in re.findall(r'\]\(docs/([a-z_]+\.md)\)',
-                                                text.split('\n## Documents\n', 1)[1])}
+    documents = text.split('\n## Documents\n', 1)[1]
+    listed = set(re.findall(r'\]\(docs/([a-z_]+\.md)\)', documents))
     assert listed == {p.name for p in DOCS}, 'the Documents table misses a document'
     layout = text.split('\n## Layout\n', 1)[1].split('\n## ', 1)[0]
     for package in PACKAGES:
