@@ -155,7 +155,7 @@ def small_studies(tmp_path_factory, ros_executable):
 def assert_same_form(block: str, generated: str, name: str) -> list[list[str]]:
     """Assert the block's table has the generator's header and width; return its rows."""
     doc_rows, gen_rows = table_rows(block), table_rows(generated)
-    assert doc_rows[:2] == gen_rows[:2], f'{name}: the table header differs from the generator output'
+    assert doc_rows[:2] == gen_rows[:2], f'{name}: the header differs from the generator output'
     for row in doc_rows[2:]:
         assert len(row) == len(gen_rows[0]), f'{name}: row {row[0]} has {len(row)} cells'
     return doc_rows[2:]
