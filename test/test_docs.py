@@ -299,7 +299,10 @@ def workdir(tmp_path_factory):
     flight = run([REPO / 'scripts/run_mission.sh', '--seed', 0, '--out', work / 'runs/paper0'],
                  env=env)
     assert flight.returncode == 0, flight.stdout + flight.stderr
-    assert 'run_mission.sh: mission COMPLETED' in flight.stdout   # what the README says it prints
+    printed = re.search(r'```text\n(.*?)```', README.read_text(), re.S).group(1)
+    for line in printed.splitlines():   # what the README says it prints, but for elisions
+        if '...' not in line and 'pid' not in line:
+            assert line in flight.stdout + flight.stderr, f'run_mission.sh no longer prints {line}'
     return {'work': work, 'full': full}
 
 
