@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Microbenchmarks of the cores on the paper mission's numbers (a benchmark, not a test).
+"""
+Microbenchmarks of the cores on the paper mission's numbers (a benchmark, not a test).
 
     python scripts/benchmark_cores.py [--repeats N]
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark the node graph on the paper mission (a benchmark, not a test).
+"""
+Benchmark the node graph on the paper mission (a benchmark, not a test).
 
     python scripts/benchmark_graph.py [--runs N] [--seed S] [--attitude-rates 500 100]
                                       [--config FILE] [--compose inner-loop stack none]
@@ -56,7 +57,7 @@ PROCESSES = {'inner-loop': ('inner_loop', 'smc_guidance_node', 'waypoint_manager
 
 
 def config_at(rate: float, base: Path, folder: Path) -> Path:
-    """``base`` with the shared ``attitude_rate`` set to ``rate`` (Hz)."""
+    """Return ``base`` with the shared ``attitude_rate`` set to ``rate`` (Hz)."""
     sections = yaml.safe_load(base.read_text())
     sections['/**']['ros__parameters']['attitude_rate'] = float(rate)
     path = folder / f'config_{rate:g}Hz.yaml'
@@ -97,7 +98,11 @@ def fly(config: Path, out: Path, seed: int, compose: str,
 
 def fly_realtime(config: Path, folder: Path, seed: int, factors: list[float],
                  ways: list[str]) -> int:
-    """The real-time latency table: each factor and way, idle and with one core kept busy."""
+    """
+    Return the real-time latency table: each factor and way.
+
+    Idle and with one core kept busy.
+    """
     rows = []
     for factor, compose in ((f, c) for f in factors for c in ways):
         row = []

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark the vectorised Monte Carlo on the paper mission (a benchmark, not a test).
+"""
+Benchmark the vectorised Monte Carlo on the paper mission (a benchmark, not a test).
 
     python scripts/benchmark_monte_carlo.py [--runs N] [--seed S] [--workers W]
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""The SMC-vs-PID comparison table (markdown) from monte_carlo runs.
+"""
+The SMC-vs-PID comparison table (markdown) from monte_carlo runs.
 
     python scripts/compare_controllers.py [--runs N] [--seed S] [--out DIR]
     python scripts/compare_controllers.py --from DIR    # tabulate runs made earlier

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""The inner loop the paper assumes: attitude-rate study and Assumption 1 ablation (a study).
+"""
+The inner loop the paper assumes: attitude-rate study and Assumption 1 ablation (a study).
 
     python scripts/inner_loop_study.py rates [--runs N] [--rates 100 200 ...] [--winds 1 2 5]
     python scripts/inner_loop_study.py ablation [--runs N] [--rate R] [--rows I ...]
@@ -76,7 +77,8 @@ ABLATION = (
 
 
 class InnerLoopProbe:
-    """Stands in for the batch loop's attitude PD: same torques, plus the per-step metrics.
+    """
+    Stands in for the batch loop's attitude PD: same torques, plus the per-step metrics.
 
     Called once per attitude step by ``BatchClosedLoop.step`` (after the tick's setpoints
     are set); accumulates the sign changes of the torque command and the thrust deficit per
@@ -167,7 +169,8 @@ def medians(results: dict[str, np.ndarray]) -> dict[str, list[float] | float]:
 
 def write_config(base: Path, out_dir: Path, name: str, rate: float,
                  plant: dict[str, object]) -> Path:
-    """``base`` with the attitude rate and the plant switches set, as ``out_dir/name.yaml``.
+    """
+    Return ``base`` with the attitude rate and the plant switches set, as ``out_dir/name.yaml``.
 
     ``wind_period: 'attitude step'`` means one attitude step. Validated by loading it.
     """
@@ -210,7 +213,11 @@ def rates_table(summary: dict) -> str:
 
 
 def choose_rate(summary: dict) -> tuple[float | None, list[str]]:
-    """The rule (module docstring) at wind x1; returns the rate and why each lower one failed."""
+    """
+    Return the rule (module docstring) at wind x1.
+
+    Returns the rate and why each lower one failed.
+    """
     rows = {r['rate']: r['medians'] for r in summary['rows'] if r['wind_scale'] == 1.0}
     top = max(rows)
     reference = rows[top]
@@ -338,8 +345,11 @@ def fly_ablation(args: argparse.Namespace, rate: float, out_dir: Path) -> list[d
 
 
 def merged(folders: list[Path]) -> dict:
-    """The rows of several runs of one mode (each folder's ``rates.json`` or
-    ``ablation.json``), in table order."""
+    """
+    Return the rows of several runs of one mode.
+
+    (each folder's ``rates.json`` or ``ablation.json``), in table order.
+    """
     docs = [json.loads(next(d.glob('*.json')).read_text()) for d in folders]
     modes = {d['mode'] for d in docs}
     if len(modes) != 1:

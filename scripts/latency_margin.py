@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""How much setpoint latency the SMC law of eq. 23 tolerates on the paper mission (a study).
+"""
+How much setpoint latency the SMC law of eq. 23 tolerates on the paper mission (a study).
 
     python scripts/latency_margin.py [--seeds N] [--max-steps D] [--workers W]
 

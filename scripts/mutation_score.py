@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Mutation score of the numeric cores (a benchmark that prints figures, not a CI test).
+"""
+Mutation score of the numeric cores (a benchmark that prints figures, not a CI test).
 
     source scripts/setup_env.sh && python scripts/mutation_score.py [MODULE ...] [--list]
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Print the parameter tables of docs/parameters.md from the nodes' parameter schemas.
+"""
+Print the parameter tables of docs/parameters.md from the nodes' parameter schemas.
 
 The schemas in the packages are the single source of every name, unit, default and source;
 ``test/test_readme.py`` fails when docs/parameters.md no longer holds this output.

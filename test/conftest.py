@@ -1,4 +1,5 @@
-"""Fixtures for the system tests: where the workspace is, and a ROS environment of their own.
+"""
+Fixtures for the system tests: where the workspace is, and a ROS environment of their own.
 
 System tests start the installed node executables as subprocesses (launch_testing is not on
 PyPI). Run them with ``scripts/run_tests.sh``, which builds the workspace and sources it
@@ -31,7 +32,8 @@ _FIRST_DOMAIN, _LAST_DOMAIN = 1, 101
 
 
 def _domain_looks_free(domain_id: int) -> bool:
-    """Whether no DDS participant on this host holds domain ``domain_id``'s first unicast port.
+    """
+    Whether no DDS participant on this host holds domain ``domain_id``'s first unicast port.
 
     Fast DDS gives participant 0 of domain d the metatraffic unicast port 7410 + 250 d; if we
     can bind it, no local participant of that domain was started before us (a cheap hint, not
@@ -62,7 +64,7 @@ _DOMAINS = _domain_ids()
 
 @pytest.fixture(scope='session')
 def repo_root() -> Path:
-    """The repository's top directory (holds config/, scripts/, src/, install/)."""
+    """Return the repository's top directory (holds config/, scripts/, src/, install/)."""
     return REPO_ROOT
 
 
@@ -77,8 +79,11 @@ def _new_ros_env() -> Dict[str, str]:
 
 @pytest.fixture
 def ros_env() -> Dict[str, str]:
-    """Environment for the subprocesses of one test: a copy of ``os.environ`` with a
-    ROS_DOMAIN_ID that no other test of this run uses and DDS discovery kept on localhost.
+    """
+    Environment for the subprocesses of one test.
+
+    A copy of ``os.environ`` with a ROS_DOMAIN_ID that no other test of this run uses and DDS
+    discovery kept on localhost.
 
     Python output is unbuffered and log colours are off, so the logs a failing test prints
     come whole and plain.
@@ -88,15 +93,22 @@ def ros_env() -> Dict[str, str]:
 
 @pytest.fixture(scope='session')
 def new_ros_env() -> Callable[[], Dict[str, str]]:
-    """``new_ros_env()``: an environment like ``ros_env``'s, with a domain of its own, for
-    fixtures that outlive one test (module-scoped recordings)."""
+    """
+    ``new_ros_env()``: an environment like ``ros_env``'s, with a domain of its own.
+
+    For fixtures that outlive one test (module-scoped recordings).
+    """
     return _new_ros_env
 
 
 @pytest.fixture(scope='session')
 def ros_executable(repo_root: Path) -> Callable[[str, str], Path]:
-    """``ros_executable(package, name)``: the installed console script, where ``ros2 run``
-    would find it (``install/<package>/lib/<package>/<name>``); fails the test if missing."""
+    """
+    ``ros_executable(package, name)``: the installed console script.
+
+    Where ``ros2 run`` would find it (``install/<package>/lib/<package>/<name>``); fails the test
+    if missing.
+    """
     def find(package: str, name: str) -> Path:
         path = repo_root / 'install' / package / 'lib' / package / name
         if not os.access(path, os.X_OK):
@@ -119,8 +131,11 @@ os.environ[_RUN_MARK] = _add_mark(_RUN_MARK, str(os.getpid()))
 
 
 def _marked_processes(variable: str, mark: str) -> List[int]:
-    """Pids of live processes (of this user) whose environment's ``variable`` holds ``mark``;
-    not this process (its environment is that of its start) nor zombies (theirs reads empty)."""
+    """
+    Pids of live processes (of this user) whose environment's ``variable`` holds ``mark``.
+
+    Not this process (its environment is that of its start) nor zombies (theirs reads empty).
+    """
     return [pid for pid, value in environment_values(variable).items()
             if pid != os.getpid() and mark in value.split(':')]
 

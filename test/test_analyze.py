@@ -1,5 +1,8 @@
-"""System test of ``analyze``: a node-graph bag and the offline runner's history of the same
-seed give the same record and the same metrics; every output is written; bad input is one line.
+"""
+System test of ``analyze``.
+
+A node-graph bag and the offline runner's history of the same seed give the same record and the
+same metrics; every output is written; bad input is one line.
 
 One module-scoped set of flights serves every test: scripts/run_mission.sh with seed 5, the
 offline runner with seed 5, both analysed by the installed ``analyze`` executable.
@@ -72,8 +75,11 @@ def test_analyze_writes_every_figure_metrics_and_report(flights):
 
 
 def assert_same(a, b, path: str = '', key: str = '') -> None:
-    """Equal structure and values: lengths (keys ending in _m) within LENGTH_TOLERANCE, other
-    floats within RELATIVE_TOLERANCE (and LENGTH_TOLERANCE absolute), the rest equal."""
+    """
+    Equal structure and values: lengths (keys ending in _m) within LENGTH_TOLERANCE.
+
+    Other floats within RELATIVE_TOLERANCE (and LENGTH_TOLERANCE absolute), the rest equal.
+    """
     if isinstance(a, dict):
         assert set(a) == set(b), path
         for name in a:
@@ -101,9 +107,12 @@ def test_graph_bag_and_offline_history_give_the_same_metrics(flights):
 
 
 def test_graph_bag_and_offline_history_give_the_same_record(flights):
-    """Times, ticks and waypoints equal; every float array within 1e-9 (the graph and the
-    runner agree to 1e-9 m): s_bar recomputed from the bag (eq. 21) is the guidance's own, and
-    the applied u rebuilt from the setpoints is the applied u."""
+    """
+    Times, ticks and waypoints equal; every float array within 1e-9.
+
+    (the graph and the runner agree to 1e-9 m): s_bar recomputed from the bag (eq. 21) is the
+    guidance's own, and the applied u rebuilt from the setpoints is the applied u.
+    """
     bag = from_bag(flights['graph'] / 'bag', flights['graph'] / 'config.yaml')
     history = from_history(flights['offline'] / 'history.npz', flights['config'])
     for name in ('state_t_ns', 'tick_t_ns', 'tick_k', 'active_index', 'active_waypoint',
@@ -132,8 +141,11 @@ def test_metrics_agree_with_the_offline_runners_summary(flights):
 
 
 def test_limit_metrics_agree_with_the_guidance_flags(flights, ros_executable, tmp_path):
-    """With the optional limits on, the ticks at each limit (u of eq. 23 vs the applied u)
-    are the ticks the guidance flagged."""
+    """
+    With the optional limits on, the ticks at each limit.
+
+    (u of eq. 23 vs the applied u) are the ticks the guidance flagged.
+    """
     config = tmp_path / 'limits.yaml'
     text = flights['config'].read_text()
     for old, new in (('control_input_limit: [0.0, 0.0, 0.0]',
@@ -167,7 +179,7 @@ def test_bag_without_config_is_one_line_error(flights, tmp_path):
 
 
 def test_truncated_bag_is_analysed_as_far_as_it_is_readable(flights, tmp_path):
-    """A recorder killed mid-flight: the first half of the file, no summary."""
+    """Check that a recorder killed mid-flight: the first half of the file, no summary."""
     shutil.copytree(flights['graph'] / 'bag', tmp_path / 'bag')
     shutil.copy(flights['graph'] / 'config.yaml', tmp_path / 'config.yaml')
     mcap = next((tmp_path / 'bag').glob('*.mcap'))

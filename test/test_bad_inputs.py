@@ -1,4 +1,5 @@
-"""Bad and stale inputs (issue 5, points 2 and 3): one node under test, fed by the test.
+"""
+Bad and stale inputs (issue 5, points 2 and 3): one node under test, fed by the test.
 
 Each test starts one installed node executable with the paper mission's parameter file and
 drives it through its topics from a :class:`TopicDriver` in the test process: a message with
@@ -91,9 +92,12 @@ def waypoint(t: int, w, frame: str = topics.WORLD_FRAME) -> PointStamped:
 
 @pytest.fixture
 def start_node(ros_env, ros_executable, repo_root):
-    """``start_node(package, node, params, feeds, collects)``: the node under test started
-    with the paper mission's parameters plus ``params`` (``name:=value``), and a driver whose
-    publishers and subscriptions have all matched it."""
+    """
+    ``start_node(package, node, params, feeds, collects)``.
+
+    The node under test started with the paper mission's parameters plus ``params``
+    (``name:=value``), and a driver whose publishers and subscriptions have all matched it.
+    """
     started: list[tuple[LoggedProcess, TopicDriver]] = []
 
     def start(package: str, node: str, params: tuple[str, ...], feeds: dict, collects: dict
@@ -116,7 +120,11 @@ def start_node(ros_env, ros_executable, repo_root):
 
 
 def reply(process: LoggedProcess, driver: TopicDriver, topic: str, t: int):
-    """What the node under test published on ``topic`` stamped ``t`` (fails after a timeout)."""
+    """
+    Return what the node under test published on ``topic`` stamped ``t``.
+
+    (fails after a timeout).
+    """
     msg = driver.wait_for(topic, t, REPLY_TIMEOUT_S)
     assert msg is not None, (f'nothing on {topic} stamped {t / 1e9:.2f} s; got '
                              f'{driver.stamps(topic)}\n{logs(process)}')
@@ -134,7 +142,7 @@ def assert_wrench(wrench: WrenchStamped, thrust: float, torque) -> None:
 
 
 def feed_pd_state(driver: TopicDriver, t: int, orientation=LEVEL, rates=(0.0, 0.0, 0.0)) -> None:
-    """The PD's state: /quad/odometry, world -> base_link, the body rates in its twist."""
+    """Return the PD's state: /quad/odometry, world -> base_link, the body rates in its twist."""
     msg = Odometry(header=header(t), child_frame_id=topics.BODY_FRAME)
     msg.pose.pose.position = point((0.0, 0.0, 3.0))
     msg.pose.pose.orientation = quaternion(orientation)
@@ -218,7 +226,7 @@ def test_pd_in_real_time_holds_level_at_hover_thrust_once_setpoints_stop(start_n
 
 
 def test_pd_in_real_time_publishes_nothing_before_the_first_setpoints(start_node):
-    """A guidance that starts late (its first tick after 0) must not stall the PD."""
+    """Check that a guidance that starts late (its first tick after 0) must not stall the PD."""
     pd, driver = start_node('smc_guidance', 'attitude_pd_node', (
         'attitude_pd_node:lockstep:=false',), PD_FEEDS, PD_OUT)
     for k in range(5):
@@ -276,7 +284,7 @@ def feed_tick(driver: TopicDriver, k: int, position, velocity, w,
 
 
 def assert_setpoints(process: LoggedProcess, driver: TopicDriver, k: int, surface) -> None:
-    """The tick's setpoints are published, finite, and s_k is the hand-derived one."""
+    """Return the tick's setpoints are published, finite, and s_k is the hand-derived one."""
     t = k * TICK_NS
     np.testing.assert_allclose(
         xyz(reply(process, driver, topics.SLIDING_SURFACE, t).vector), surface, atol=1e-12)
@@ -335,9 +343,12 @@ def test_guidance_started_mid_mission_says_so_and_starts_a_reaching_phase(start_
 
 def test_guidance_waits_for_its_setpoint_consumers_then_serves_the_newest_tick(
         start_node, ros_env):
-    """No reaching phase while nobody applies the setpoints (a restart before the PD matched):
-    ticks wait; once the consumer (default: attitude_pd_node) has matched, only the newest
-    is computed."""
+    """
+    No reaching phase while nobody applies the setpoints (a restart before the PD matched).
+
+    Ticks wait; once the consumer (default: attitude_pd_node) has matched, only the newest is
+    computed.
+    """
     guidance, driver = start_node('smc_guidance', 'smc_guidance_node', (), GUIDANCE_FEEDS,
                                   GUIDANCE_OUT)
     for k in (50, 51):

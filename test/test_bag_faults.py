@@ -1,5 +1,8 @@
-"""The bag is never lost: a recorder stopped mid-mission finishes its bag, one killed leaves
-every completed chunk readable, and ``analyze`` and ``bag_replay`` use what is there.
+"""
+The bag is never lost: a recorder stopped mid-mission finishes its bag.
+
+One killed leaves every completed chunk readable, and ``analyze`` and ``bag_replay`` use what is
+there.
 
 One lockstep paper mission (seed 3) is flown with four recorders (support.mission_graph):
 ``reference`` records all of it and gets SIGINT at the end, as run_mission.sh does. When w1 is
@@ -80,10 +83,14 @@ def topic_messages(bag: Path) -> dict[str, list[tuple[int, bytes]]]:
 
 
 def comparable(topic: str, rows: list[tuple[int, bytes]]) -> list:
-    """What two recorders must agree on: (log time, data), or only the data of a type with no
-    leading stamp (MarkerArray), which a recorder logs at the latest /clock it has seen when
-    it gets it. Seen in fresh-clone runs: the latched markers of t = 0 logged at 0.4 s by one
-    recorder and at 0 by another; a detection's (stamped 12.1 s inside) at 12.0 s by one."""
+    """
+    Return what two recorders must agree on: (log time, data).
+
+    Or only the data of a type with no leading stamp (MarkerArray), which a recorder logs at the
+    latest /clock it has seen when it gets it. Seen in fresh-clone runs: the latched markers of t =
+    0 logged at 0.4 s by one recorder and at 0 by another; a detection's (stamped 12.1 s inside) at
+    12.0 s by one.
+    """
     if bag_format.has_leading_stamp(topics.TOPIC_TYPES[topic]):
         return rows
     return [data for _, data in rows]
@@ -140,8 +147,11 @@ def test_sigterm_drains_everything_sent_before_it(mission):
 
 
 def test_a_killed_recorder_loses_at_most_the_open_chunk(mission, capsys):
-    """Everything the killed recorder had received is what the sigterm recorder drained; it
-    lost at most one chunk_size of message records, the rest is readable, in order."""
+    """
+    Everything the killed recorder had received is what the sigterm recorder drained.
+
+    It lost at most one chunk_size of message records, the rest is readable, in order.
+    """
     bag = mission['bags']['sigkill']
     info = bag_format.read_metadata(bag)
     assert {t['topic_metadata']['name'] for t in info['topics_with_message_count']} == \

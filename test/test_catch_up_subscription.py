@@ -1,4 +1,5 @@
-"""The catch-up subscription of a loop input (``ros_main.CatchUp``) carries no QoS event handler.
+"""
+The catch-up subscription of a loop input (``ros_main.CatchUp``) carries no QoS event handler.
 
 A catch-up subscription is destroyed once the input's own subscription delivers. A QoS event
 handler of a destroyed subscription whose event is still queued makes rclpy's events executor

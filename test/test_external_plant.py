@@ -1,4 +1,5 @@
-"""A plant written as an outsider would write it drives the waypoint manager and the guidance.
+"""
+A plant written as an outsider would write it drives the waypoint manager and the guidance.
 
 The plant here shares no code with ``quad_sim`` or the nodes: it builds its own messages and
 publishes with rclpy's default QoS (``create_publisher(Type, topic, 10)``: reliable, volatile,
@@ -129,8 +130,11 @@ class DoubleIntegratorPlant:
             self.executor.spin_once(timeout_sec=0.05)
 
     def wait_matched(self, subscribers: int, inputs: tuple[str, ...], timeout: float) -> bool:
-        """Each state publisher has ``subscribers`` matched, the subscriptions of ``inputs``
-        a publisher each."""
+        """
+        Each state publisher has ``subscribers`` matched.
+
+        The subscriptions of ``inputs`` a publisher each.
+        """
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             if (all(p.get_subscription_count() >= subscribers
@@ -154,13 +158,17 @@ class DoubleIntegratorPlant:
         self.twist_pub.publish(twist)
 
     def latest(self, topic: str, t: int):
-        """The newest message on ``topic`` stamped ``t`` or earlier, or None."""
+        """Return the newest message on ``topic`` stamped ``t`` or earlier, or None."""
         with self.changed:
             stamps = [s for s in self.inbox[topic] if s <= t]
             return self.inbox[topic][max(stamps)] if stamps else None
 
     def wait_for(self, topics: tuple[str, ...], t: int, timeout: float) -> dict | None:
-        """The messages stamped ``t`` on every topic of ``topics`` (None after ``timeout``)."""
+        """
+        Return the messages stamped ``t`` on every topic of ``topics``.
+
+        (None after ``timeout``).
+        """
         deadline = time.monotonic() + timeout
         with self.changed:
             while not all(t in self.inbox[topic] for topic in topics):
@@ -171,7 +179,7 @@ class DoubleIntegratorPlant:
             return {topic: self.inbox[topic][t] for topic in topics}
 
     def missing(self, t: int) -> list[str]:
-        """The reply topics without a message stamped ``t``."""
+        """Return the reply topics without a message stamped ``t``."""
         with self.changed:
             return [topic for topic in self.inbox if t not in self.inbox[topic]]
 
@@ -274,8 +282,12 @@ def test_single_volatile_state_published_once_reaches_the_waypoint_manager(
 
 def test_waypoint_manager_answers_its_first_tick_only_once_its_status_consumers_hear_it(
         ros_env, nodes_under_test):
-    """A volatile subscription gets only what is sent after it matched: the first tick waits
-    for the nodes of status_consumers (here the plant), so one that comes late still gets it."""
+    """
+    Check that a volatile subscription gets only what is sent after it matched.
+
+    The first tick waits for the nodes of status_consumers (here the plant), so one that comes late
+    still gets it.
+    """
     (manager,) = nodes_under_test('waypoint_manager_node')
     source = TopicDriver(ros_env, {'/quad/pose': PoseStamped, '/quad/twist': TwistStamped},
                          {}, name='state_source')
@@ -353,9 +365,12 @@ def test_bad_qos_override_is_one_line(ros_env, ros_executable, override, reason)
 
 def test_best_effort_plant_in_real_time_completes_the_mission(ros_env, nodes_under_test,
                                                               repo_root, tmp_path):
-    """The independent plant publishing BEST_EFFORT at wall-clock pace (one tick per 0.1 s
-    of wall time, the latest u_k it holds applied), the nodes told so by the switch that
-    external_plant.yaml documents."""
+    """
+    Check that the independent plant publishing BEST_EFFORT at wall-clock pace.
+
+    (one tick per 0.1 s of wall time, the latest u_k it holds applied), the nodes told so by the
+    switch that external_plant.yaml documents.
+    """
     text = (repo_root / 'config/external_plant.yaml').read_text()
     plant_file = tmp_path / 'best_effort_plant.yaml'
     assert text.count('reliability: reliable') == 2     # pose and twist subscriptions

@@ -1,4 +1,5 @@
-"""``inner_loop`` (mission_runner): the simulator and the attitude PD composed in one process.
+"""
+``inner_loop`` (mission_runner): the simulator and the attitude PD composed in one process.
 
 A test driver in a process of its own stands in for the guidance: it feeds the setpoints
 and, with default QoS, collects what an outside subscriber gets of the inner loop's two
@@ -39,8 +40,11 @@ def setpoints(t: int) -> tuple[QuaternionStamped, Vector3Stamped]:
 
 def start_composition(ros_env, ros_executable, repo_root, *params: str,
                       executable: str = 'inner_loop') -> LoggedProcess:
-    """``executable`` of mission_runner with the paper mission's parameters plus ``params``
-    (``node:name:=value``)."""
+    """
+    ``executable`` of mission_runner with the paper mission's parameters plus ``params``.
+
+    (``node:name:=value``).
+    """
     return LoggedProcess(executable, [
         ros_executable('mission_runner', executable), '--ros-args', '--params-file',
         repo_root / 'config/paper_mission.yaml', *[a for p in params for a in ('-p', p)]],

@@ -1,4 +1,5 @@
-"""One dependency direction for the whole tree, read from the imports of every module.
+"""
+One dependency direction for the whole tree, read from the imports of every module.
 
 Layers, bottom to top (README, Layout): quad_common; the plant (quad_sim), the guidance
 (smc_guidance), the waypoint manager (waypoint_manager) and the bag (mcap_bag) side by side;
@@ -26,8 +27,12 @@ IMPORT_CALLS = ('import_module', 'importorskip')  # importlib.import_module, pyt
 
 
 def imported_packages(source: str) -> list[tuple[int, str]]:
-    """(line, top-level package) of every absolute import in ``source``, nested ones and
-    ``import_module('x.y')`` / ``importorskip('x.y')`` with a literal name included."""
+    """
+    (line, top-level package) of every absolute import in ``source``.
+
+    Nested ones and ``import_module('x.y')`` / ``importorskip('x.y')`` with a literal name
+    included.
+    """
     found = []
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):

@@ -1,4 +1,5 @@
-"""System tests of the node graph: scripts/run_mission.sh with real processes and real DDS.
+"""
+System tests of the node graph: scripts/run_mission.sh with real processes and real DDS.
 
 One module-scoped set of flights serves every test: the paper mission twice with seed 3
 (determinism), once more with every node in one process and once with each in its own
@@ -117,8 +118,11 @@ def test_every_contract_topic_with_its_type_and_frame(first_bag):
 
 
 def test_odometry_twist_is_the_body_frame_twist(first_bag):
-    """/quad/odometry's linear twist is /quad/twist's world velocity seen from the body
-    (R(q)^T v), its angular twist the same body rates, at every observed state."""
+    """
+    /quad/odometry's linear twist is /quad/twist's world velocity seen from the body (R(q)^T v).
+
+    Its angular twist the same body rates, at every observed state.
+    """
     odometry = {r.log_time_ns: r.message for r in first_bag[topics.ODOMETRY]}
     for pose, twist in zip(first_bag[topics.POSE], first_bag[topics.TWIST]):
         state = odometry[twist.log_time_ns]
@@ -195,8 +199,12 @@ def test_rosbags_reads_every_message(flights, first_bag):
 
 
 def test_other_observation_and_clock_rates_fly_the_same_mission(flights, repo_root, tmp_path):
-    """/quad/pose and /quad/twist at 20 Hz, /clock at 25 Hz: every node acts on stamps, so the
-    flight is the offline runner's to 1e-9 m at every step, and each stream keeps its period."""
+    """
+    /quad/pose and /quad/twist at 20 Hz, /clock at 25 Hz: every node acts on stamps.
+
+    So the flight is the offline runner's to 1e-9 m at every step, and each stream keeps its
+    period.
+    """
     sections = yaml.safe_load((repo_root / 'config/paper_mission.yaml').read_text())
     sections['quad_sim_node']['ros__parameters'].update(observation_rate=20.0, clock_rate=25.0)
     config = tmp_path / 'rates.yaml'

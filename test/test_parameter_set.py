@@ -1,5 +1,8 @@
-"""`ros2 param set` on every node: a bad value is refused with its reason and the old value
-stays in force; a good one takes effect; what sets up the run is fixed while the node runs.
+"""
+`ros2 param set` on every node.
+
+A bad value is refused with its reason and the old value stays in force; a good one takes effect;
+what sets up the run is fixed while the node runs.
 
 The nodes are built in this process (each on a context of its own, not spun): the set
 callbacks are the ones `ros2 param set` reaches through the node's parameter services.

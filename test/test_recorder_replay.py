@@ -1,4 +1,5 @@
-"""System tests of ``mcap_recorder`` and ``bag_replay``: real processes, real DDS.
+"""
+System tests of ``mcap_recorder`` and ``bag_replay``: real processes, real DDS.
 
 A helper (``support/publish_contract.py``) publishes known messages on every contract topic;
 the installed ``mcap_recorder`` records them and is stopped with SIGINT; the bag is read back
@@ -63,8 +64,12 @@ def publish(env, *args: str, timeout: float = 30) -> LoggedProcess:
 
 def record(ros_executable, env, bag_dir: Path, count: int, rate: float,
            *params: str) -> tuple[LoggedProcess, LoggedProcess, float]:
-    """Record ``count`` messages per topic; returns the recorder, the publisher and the CPU
-    seconds the recorder used from its start of recording to the publisher's end."""
+    """
+    Record ``count`` messages per topic; returns the recorder.
+
+    The publisher and the CPU seconds the recorder used from its start of recording to the
+    publisher's end.
+    """
     recorder = start_recorder(ros_executable, env, bag_dir, *params)
     cpu_start = recorder.cpu_seconds()
     publisher = publish(env, '--count', str(count), '--rate', str(rate))
@@ -207,8 +212,12 @@ def test_mcap_ros2_decodes_every_message(recording):
 
 
 def unusable_bag_dir(case: str, tmp_path: Path) -> Path:
-    """A bag_dir the recorder must refuse. Root writes into a 0555 folder, so for root the
-    read-only case is under /sys, where not even root creates a directory."""
+    """
+    Return a bag_dir the recorder must refuse.
+
+    Root writes into a 0555 folder, so for root the read-only case is under /sys, where not even
+    root creates a directory.
+    """
     if case == 'exists':
         return tmp_path
     if case == 'under-a-file':
@@ -269,8 +278,11 @@ def test_a_failing_write_stops_the_recorder_with_one_line(ros_executable, ros_en
 
 
 def test_killed_recorder_leaves_a_recognisable_readable_bag(ros_executable, ros_env, tmp_path):
-    """SIGKILL (no drain, no summary): metadata.yaml lists every topic, and the completed
-    chunks, all but at most the last chunk_size bytes of messages, are readable."""
+    """
+    SIGKILL (no drain, no summary): metadata.yaml lists every topic, and the completed chunks.
+
+    All but at most the last chunk_size bytes of messages, are readable.
+    """
     bag_dir = tmp_path / 'killed'
     recorder = start_recorder(ros_executable, ros_env, bag_dir, f'chunk_size:={CHUNK_SIZE}')
     publisher = publish(ros_env, '--count', str(COUNT), '--rate', '200')
@@ -307,8 +319,11 @@ def test_recorder_keeps_up_with_the_graph(ros_executable, ros_env, tmp_path):
 
 def test_recorder_records_a_topic_outside_the_contract(ros_executable, ros_env, tmp_path,
                                                        monkeypatch):
-    """A topic not in the contract is subscribed once the graph shows its type; without a
-    leading stamp its log time is the node's clock (wall time here: use_sim_time false)."""
+    """
+    Check that a topic not in the contract is subscribed once the graph shows its type.
+
+    Without a leading stamp its log time is the node's clock (wall time here: use_sim_time false).
+    """
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', ros_env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
     recorder = start_recorder(ros_executable, ros_env, tmp_path / 'extra',
                               'topics:=[/chatter, /quad/pose]', 'use_sim_time:=false')
@@ -340,10 +355,13 @@ def test_recorder_records_a_topic_outside_the_contract(ros_executable, ros_env, 
 
 def test_recorder_gets_what_a_publisher_sent_before_the_recorder_matched_it(
         ros_executable, ros_env, tmp_path, monkeypatch):
-    """A node restarted in flight answers at once; the recorder may match its publishers a
-    second later. Poses sent by a transient-local publisher (ours) before any match come from
-    its history; a volatile publisher (rclpy's default, an external plant) is recorded too,
-    from the match on."""
+    """
+    Check that a node restarted in flight answers at once.
+
+    The recorder may match its publishers a second later. Poses sent by a transient-local publisher
+    (ours) before any match come from its history; a volatile publisher (rclpy's default, an
+    external plant) is recorded too, from the match on.
+    """
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', ros_env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
     recorder = start_recorder(ros_executable, ros_env, tmp_path / 'late',
                               f'topics:=[{topics.POSE}, {topics.ACTIVE_WAYPOINT}]')

@@ -1,6 +1,8 @@
-"""A loop node killed mid-mission (SIGKILL) and started again: the mission resumes and
-completes; one that stays away ends the run after the grace period, named; a killed recorder
-stops the run, and what it wrote is analysed.
+"""
+A loop node killed mid-mission (SIGKILL) and started again: the mission resumes and completes.
+
+One that stays away ends the run after the grace period, named; a killed recorder stops the run,
+and what it wrote is analysed.
 
 Each test flies the paper mission with ``scripts/run_mission.sh`` (lockstep unless said),
 kills one node by the pid the script printed, and starts it again with the command the
@@ -30,8 +32,11 @@ STEP_NS = round(1e9 / ATTITUDE_RATE.default)   # the paper config's attitude ste
 
 @pytest.fixture
 def launch():
-    """``launch(name, args, env)``: a LoggedProcess stopped (SIGINT, then SIGKILL) at teardown,
-    the last launched first (a restarted node before the mission script)."""
+    """
+    ``launch(name, args, env)``: a LoggedProcess stopped (SIGINT, then SIGKILL) at teardown.
+
+    The last launched first (a restarted node before the mission script).
+    """
     started: list[LoggedProcess] = []
 
     def start(name: str, args: list, env: dict) -> LoggedProcess:
@@ -137,10 +142,14 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
 
 def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
         launch, repo_root, ros_env, tmp_path):
-    """What the run did around the gap, in sim time and in order, however loaded the machine:
-    the last setpoint A of the killed guidance, the PD's hold from A + 0.51 s (timeout 0.5 s),
-    hover wrenches until the restarted guidance's first tick M, the PD taking its setpoints
-    at B >= M, and the bag summary's span A + 0.1 .. M - 0.1 s without setpoints."""
+    """
+    Check that what the run did around the gap, in sim time and in order.
+
+    However loaded the machine: the last setpoint A of the killed guidance, the PD's hold from A +
+    0.51 s (timeout 0.5 s), hover wrenches until the restarted guidance's first tick M, the PD
+    taking its setpoints at B >= M, and the bag summary's span A + 0.1 . M - 0.1 s without
+    setpoints.
+    """
     # 60 s of sim time at most (not 120): undisturbed the mission completes at 33.3 s (README);
     # the restart adds the hold and a new reaching phase, and a run that crashed ends sooner
     config = tmp_path / 'shorter.yaml'

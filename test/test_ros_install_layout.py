@@ -1,5 +1,7 @@
-"""The workspace on a full ROS 2 Jazzy install (Ubuntu 24.04, ``/opt/ros/jazzy``), stood in for
-by one built here from the same PyPI wheels, in the layout of the Ubuntu packages:
+"""
+The workspace on a full ROS 2 Jazzy install (Ubuntu 24.04, ``/opt/ros/jazzy``).
+
+Stood in for by one built here from the same PyPI wheels, in the layout of the Ubuntu packages:.
 
 - a "system" Python 3.12 with a prefix of its own (the interpreter, the standard library
   linked in) whose site-packages hold numpy 1.26.4 and PyYAML 6.0.1, Ubuntu 24.04's
@@ -58,7 +60,7 @@ def checked(args: list, env: dict, cwd: Path) -> str:
 
 
 def python312_prefix(env: dict) -> Path:
-    """The installation prefix of a Python 3.12 (this one, ``python3.12``, or pyenv's)."""
+    """Return the installation prefix of a Python 3.12 (this one, ``python3.12``, or pyenv's)."""
     probe = 'import sys; print(sys.base_prefix if sys.version_info[:2] == (3, 12) else "")'
     candidates = [[sys.executable], ['python3.12']]
     pyenv = shutil.which('pyenv', path=env.get('PATH'))
@@ -77,8 +79,11 @@ def python312_prefix(env: dict) -> Path:
 
 
 def make_system_python(base: Path, root: Path, env: dict) -> Path:
-    """A Python of its own prefix ``root``: ``base``'s interpreter and standard library
-    (linked), an empty site-packages, then pip and the system's numpy and PyYAML in it."""
+    """
+    Return a Python of its own prefix ``root``: ``base``'s interpreter and standard library.
+
+    (linked), an empty site-packages, then pip and the system's numpy and PyYAML in it.
+    """
     (root / 'bin').mkdir(parents=True)
     python = root / 'bin' / 'python3.12'
     shutil.copy2(base / 'bin' / 'python3.12', python)
@@ -97,8 +102,11 @@ def make_system_python(base: Path, root: Path, env: dict) -> Path:
 
 
 def make_ros_install(python: Path, prefix: Path, repo_root: Path, env: dict) -> Path:
-    """``prefix`` laid out as /opt/ros/jazzy from the ROS wheels of constraints.txt; returns
-    its setup.bash."""
+    """
+    ``prefix`` laid out as /opt/ros/jazzy from the ROS wheels of constraints.txt.
+
+    Returns its setup.bash.
+    """
     wheels = [line.strip() for line in (repo_root / 'constraints.txt').read_text().splitlines()
               if line.startswith('ros-') and not line.startswith('ros-wheels-bootstrapper')]
     checked([python, '-m', 'pip', 'install', '--quiet', '--no-deps', '--no-warn-script-location',
@@ -133,7 +141,7 @@ export PATH="{prefix}/bin:$PATH"
 
 
 def copy_workspace(repo_root: Path, dest: Path, env: dict) -> None:
-    """The workspace's files as a fresh clone has them (tracked and new, not ignored)."""
+    """Return the workspace's files as a fresh clone has them (tracked and new, not ignored)."""
     listed = checked(['git', 'ls-files', '-z', '--cached', '--others', '--exclude-standard'],
                      env, repo_root)
     for name in filter(None, listed.split('\0')):
@@ -162,8 +170,11 @@ class RosInstall:
 
     @property
     def env(self) -> dict:
-        """A fresh shell's environment (taken now: it carries the running test's marks), with
-        QUAD_ROS_SETUP and QUAD_PYTHON naming the stand-in once it is built."""
+        """
+        Return a fresh shell's environment (taken now: it carries the running test's marks).
+
+        With QUAD_ROS_SETUP and QUAD_PYTHON naming the stand-in once it is built.
+        """
         env = {k: v for k, v in os.environ.items() if k not in OUTER_VARIABLES}
         env['PATH'] = os.pathsep.join(p for p in env['PATH'].split(os.pathsep)
                                       if p and not Path(p).resolve().is_relative_to(

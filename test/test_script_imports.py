@@ -1,4 +1,5 @@
-"""Every name the scripts import from our packages exists, also the imports inside functions.
+"""
+Every name the scripts import from our packages exists, also the imports inside functions.
 
 The study and benchmark scripts import lazily (inside functions, after argument parsing), so
 ``--help`` runs even when an import is stale; a package moved (issue 10) left
@@ -49,5 +50,9 @@ def test_every_import_of_our_packages_resolves(script):
 
 
 def test_the_scripts_import_our_packages():
-    """The test above has something to check (a rename of the packages would empty it)."""
+    """
+    Check that the test above has something to check.
+
+    (a rename of the packages would empty it).
+    """
     assert imported_names(ROOT / 'scripts' / 'inner_loop_study.py')

@@ -1,6 +1,9 @@
-"""The simulator alone, fed wrenches by the test: bad ones are rejected (the last valid wrench
-stands in), a stamp going backwards is dropped, and a wrench stream that stops is named after
-``peer_timeout`` and given up on after ``peer_grace_period`` (exit 3)."""
+"""
+The simulator alone, fed wrenches by the test: bad ones are rejected.
+
+(the last valid wrench stands in), a stamp going backwards is dropped, and a wrench stream that
+stops is named after ``peer_timeout`` and given up on after ``peer_grace_period`` (exit 3).
+"""
 
 from __future__ import annotations
 

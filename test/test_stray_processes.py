@@ -1,6 +1,9 @@
-"""run_mission.sh leaves nothing of a run behind: a process started with the run's mark
-(``QUAD_MISSION_RUN``, which every node command carries) that still runs once the nodes are
-stopped is named on stderr and stopped, by SIGKILL when it ignores SIGINT."""
+"""
+run_mission.sh leaves nothing of a run behind: a process started with the run's mark.
+
+(``QUAD_MISSION_RUN``, which every node command carries) that still runs once the nodes are stopped
+is named on stderr and stopped, by SIGKILL when it ignores SIGINT.
+"""
 
 from __future__ import annotations
 
@@ -17,8 +20,11 @@ FIND_MARK_WITHIN_S = 60.0   # the script starts its nodes within seconds; a load
 
 
 def run_mark(script_pid: int) -> str | None:
-    """The mark of the run of ``script_pid`` (it begins with that pid), from a node's
-    environment, or None while no node of it is up."""
+    """
+    Return the mark of the run of ``script_pid`` (it begins with that pid).
+
+    From a node's environment, or None while no node of it is up.
+    """
     return next((value for value in environment_values(MARK).values()
                  if value.startswith(f'{script_pid}-')), None)
 

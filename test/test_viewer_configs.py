@@ -1,5 +1,7 @@
-"""The viewer files under config/ parse and name only topics of the contract; the example
-parameter file for an external plant loads.
+"""
+The viewer files under config/ parse and name only topics of the contract.
+
+The example parameter file for an external plant loads.
 
 ``config/foxglove_mission.json`` (a Foxglove layout) and ``config/rviz_mission.rviz`` (an RViz 2
 config, YAML) name topics as strings beginning with ``/``: a topic, or a Foxglove message path

@@ -1,4 +1,5 @@
-"""Known messages for every topic of the contract: message ``index`` stamped ``stamp_ns``.
+"""
+Known messages for every topic of the contract: message ``index`` stamped ``stamp_ns``.
 
 Both ``publish_contract.py`` (which publishes them) and the tests (which check what a bag or a
 replay holds against them) build the same messages from the same (topic, index, stamp).

@@ -1,4 +1,5 @@
-"""The recorder, the replay, and the paper mission's node graph with several recorders.
+"""
+The recorder, the replay, and the paper mission's node graph with several recorders.
 
 :func:`start_recorder` starts the installed ``mcap_recorder``, :func:`replay` runs
 ``bag_replay``. :class:`MissionGraph` starts what ``scripts/run_mission.sh`` starts (the same
@@ -34,8 +35,11 @@ START_TIMEOUT_S = 30.0
 def start_recorder(ros_executable: Callable[[str, str], Path], env: Mapping[str, str],
                    bag_dir: Path, *params: str, name: str = 'mcap_recorder',
                    wrapper: tuple[str, ...] = ()) -> LoggedProcess:
-    """Start ``mcap_recorder`` on ``bag_dir`` (``params``: ``name:=value``); wait until it
-    records. ``name`` renames the node; ``wrapper`` is a command that runs it (prlimit ...)."""
+    """
+    Start ``mcap_recorder`` on ``bag_dir`` (``params``: ``name:=value``); wait until it records.
+
+    ``name`` renames the node; ``wrapper`` is a command that runs it (prlimit ...).
+    """
     args = [*wrapper, ros_executable('mcap_bag', 'mcap_recorder'), '--ros-args',
             '-r', f'__node:={name}', '-p', f'bag_dir:={bag_dir}',
             *[arg for p in params for arg in ('-p', p)]]
@@ -56,8 +60,11 @@ def replay(ros_executable: Callable[[str, str], Path], env: Mapping[str, str], *
 
 
 class MissionGraph:
-    """The lockstep paper mission with the recorders ``{node name: bag_dir}``; step 0 once
-    every recorder is ready. ``stop()`` ends what still runs as run_mission.sh does."""
+    """
+    The lockstep paper mission with the recorders ``{node name: bag_dir}``.
+
+    Step 0 once every recorder is ready. ``stop()`` ends what still runs as run_mission.sh does.
+    """
 
     def __init__(self, ros_executable: Callable[[str, str], Path], env: Mapping[str, str],
                  config: Path, recorders: Mapping[str, Path], seed: int) -> None:
@@ -106,7 +113,11 @@ class MissionGraph:
             os.kill(self.sim.proc.pid, signal.SIGCONT)
 
     def processes(self) -> list[LoggedProcess]:
-        """The simulator first, the other nodes, the recorders last (the order of stop())."""
+        """
+        Return the simulator first, the other nodes, the recorders last.
+
+        (the order of stop()).
+        """
         nodes = sorted(self.nodes.values(), key=lambda p: p.name != 'quad_sim_node')
         return [*nodes, *self.recorders.values()]
 

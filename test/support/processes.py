@@ -49,7 +49,7 @@ class LoggedProcess:
                 self._changed.wait(min(left, 0.1))
 
     def wait(self, timeout: float) -> int | None:
-        """The exit status, or None if still running after ``timeout`` s."""
+        """Return the exit status, or None if still running after ``timeout`` s."""
         try:
             status = self.proc.wait(timeout)
         except subprocess.TimeoutExpired:
@@ -64,8 +64,11 @@ class LoggedProcess:
         return self.wait(timeout)
 
     def kill(self) -> None:
-        """SIGKILL this process and every process it started (``ros2 run`` does not pass
-        SIGKILL on to its node, which would be left running)."""
+        """
+        SIGKILL this process and every process it started.
+
+        (``ros2 run`` does not pass SIGKILL on to its node, which would be left running).
+        """
         if self.proc.poll() is None:
             for pid in [*descendants(self.proc.pid), self.proc.pid]:
                 try:
@@ -75,8 +78,11 @@ class LoggedProcess:
             self.wait(5)
 
     def wait_until_idle(self, quiet: float, timeout: float) -> bool:
-        """Wait until the process used no CPU for ``quiet`` s (it took all it was sent and is
-        waiting); False after ``timeout`` s."""
+        """
+        Wait until the process used no CPU for ``quiet`` s.
+
+        (it took all it was sent and is waiting); False after ``timeout`` s.
+        """
         deadline = time.monotonic() + timeout
         last, since = self.cpu_seconds(), time.monotonic()
         while time.monotonic() < deadline:
@@ -96,7 +102,7 @@ class LoggedProcess:
 
 
 def descendants(pid: int) -> list[int]:
-    """The children of ``pid``, their children, ... (Linux /proc), deepest last."""
+    """Return the children of ``pid``, their children, ... (Linux /proc), deepest last."""
     found: list[int] = []
     kids: list[int] = []
     try:

@@ -1,4 +1,5 @@
-"""Publish known messages on every contract topic: ``publish_contract.py --count N ...``.
+"""
+Publish known messages on every contract topic: ``publish_contract.py --count N ...``.
 
 A helper process of the system tests. It creates one publisher per topic (RELIABLE,
 TRANSIENT_LOCAL as the contract's publishers, history deep enough to hold all N messages),

@@ -1,4 +1,5 @@
-"""Stand-in for the ``ros2`` CLI of a ROS 2 Jazzy install: only ``ros2 run``.
+"""
+Stand-in for the ``ros2`` CLI of a ROS 2 Jazzy install: only ``ros2 run``.
 
 It runs an executable the way ros2run 0.32 (Jazzy) does: found in
 ``<prefix>/lib/<package>/`` through the ament index, started as a child process

@@ -1,4 +1,5 @@
-"""An rclpy node inside the test process that drives one node under test through its topics.
+"""
+An rclpy node inside the test process that drives one node under test through its topics.
 
 :class:`TopicDriver` has its own :class:`Context` in the test's domain (``ROS_DOMAIN_ID`` and
 ``ROS_AUTOMATIC_DISCOVERY_RANGE`` of the environment the node under test got), publishers for
@@ -31,8 +32,11 @@ COLLECT_QOS = QoSProfile(depth=10000)
 
 
 class TopicDriver:
-    """Publishes on ``feeds`` and collects ``collects`` (both ``{topic: message class}``);
-    ``raw``: collects the serialized bytes instead of messages."""
+    """
+    Publishes on ``feeds`` and collects ``collects`` (both ``{topic: message class}``); ``raw``.
+
+    Collects the serialized bytes instead of messages.
+    """
 
     def __init__(self, env: Mapping[str, str], feeds: Mapping[str, type],
                  collects: Mapping[str, type], name: str = 'test_driver',
@@ -72,8 +76,11 @@ class TopicDriver:
             self.changed.notify_all()
 
     def wait_matched(self, timeout: float) -> list[str]:
-        """Wait until every publisher has a subscriber and every subscription a publisher;
-        the topics still unmatched after ``timeout`` s (empty: all matched)."""
+        """
+        Wait until every publisher has a subscriber and every subscription a publisher.
+
+        The topics still unmatched after ``timeout`` s (empty: all matched).
+        """
         deadline = time.monotonic() + timeout
         while True:
             unmatched = ([t for t, p in self.publishers.items() if p.get_subscription_count() < 1]
@@ -87,12 +94,16 @@ class TopicDriver:
         self.publishers[topic].publish(msg)
 
     def stamps(self, topic: str) -> list[int]:
-        """The header stamps (ns) of what arrived on ``topic``, in arrival order."""
+        """Return the header stamps (ns) of what arrived on ``topic``, in arrival order."""
         with self.changed:
             return [stamp_ns(msg.header.stamp) for msg in self.received[topic]]
 
     def wait_for(self, topic: str, stamp: int, timeout: float) -> Any | None:
-        """The first message on ``topic`` stamped ``stamp`` (ns), or None after ``timeout`` s."""
+        """
+        Return the first message on ``topic`` stamped ``stamp`` (ns).
+
+        Or None after ``timeout`` s.
+        """
         deadline = time.monotonic() + timeout
         with self.changed:
             while True:

@@ -1,4 +1,5 @@
-"""The on-disk layout of a rosbag2 bag directory with MCAP storage, as ROS 2 Jazzy writes it.
+"""
+The on-disk layout of a rosbag2 bag directory with MCAP storage, as ROS 2 Jazzy writes it.
 
 No rclpy here: the recorder, the replay and the tests share these pieces.
 
@@ -76,13 +77,14 @@ def split_type_name(type_name: str) -> tuple[str, str]:
 
 
 def full_type_name(type_name: str) -> str:
-    """The ROS 2 spelling ``pkg/msg/Type`` of ``pkg/Type`` or ``pkg/msg/Type``."""
+    """Return the ROS 2 spelling ``pkg/msg/Type`` of ``pkg/Type`` or ``pkg/msg/Type``."""
     package, name = split_type_name(type_name)
     return f'{package}/msg/{name}'
 
 
 def message_class(type_name: str) -> type:
-    """The generated Python class of a message type (``import <pkg>.msg``, then the name).
+    """
+    Return the generated Python class of a message type (``import <pkg>.msg``, then the name).
 
     Raise :class:`BagFormatError` with a one-line reason when it is not installed.
     """
@@ -157,7 +159,7 @@ def _resolve(base: str, package: str) -> str | None:
 
 
 def _definition_text(short_name: str) -> tuple[str, list[str]]:
-    """The .msg text of a type (bare ``Header`` spelled out) and its sorted dependencies."""
+    """Return the .msg text of a type (bare ``Header`` spelled out) and its sorted dependencies."""
     package = short_name.split('/')[0]
     text = _msg_text(short_name)
     lines = text.split('\n')
@@ -178,7 +180,8 @@ def _definition_text(short_name: str) -> tuple[str, list[str]]:
 
 
 def message_definition(type_name: str) -> str:
-    """The full ``ros2msg`` schema text of a message type, as ``ros2 bag record`` stores it.
+    """
+    Return the full ``ros2msg`` schema text of a message type, as ``ros2 bag record`` stores it.
 
     The type's .msg text (from ``<share of pkg>/msg/<Type>.msg`` in the ament index), then each
     message type it uses, recursively and each once: a newline, a line of 80 ``=``, a line
@@ -202,7 +205,8 @@ def message_definition(type_name: str) -> str:
 
 @lru_cache(maxsize=None)
 def has_leading_stamp(type_name: str) -> bool:
-    """Whether a type's serialized form starts with a ``builtin_interfaces/Time``.
+    """
+    Whether a type's serialized form starts with a ``builtin_interfaces/Time``.
 
     True for ``Time`` itself and for types whose first field is (recursively) such a type:
     ``rosgraph_msgs/Clock`` and every type with a ``std_msgs/Header`` first.
@@ -219,7 +223,7 @@ def has_leading_stamp(type_name: str) -> bool:
 
 @lru_cache(maxsize=None)
 def type_description_hash(type_name: str) -> str:
-    """The type's RIHS01 hash from the ``<Type>.json`` that rosidl installs, or ''."""
+    """Return the type's RIHS01 hash from the ``<Type>.json`` that rosidl installs, or ''."""
     package, name = split_type_name(type_name)
     try:
         path = Path(get_package_share_directory(package)) / 'msg' / f'{name}.json'
@@ -279,7 +283,7 @@ def _dump(data: Any) -> str:
 
 
 def serialize_qos_profiles(profiles: Iterable[Mapping[str, Any]]) -> str:
-    """The channel-metadata string of ``offered_qos_profiles``: the YAML list as text."""
+    """Return the channel-metadata string of ``offered_qos_profiles``: the YAML list as text."""
     profiles = [dict(profile) for profile in profiles]
     return _dump(profiles) if profiles else ''
 
@@ -321,7 +325,8 @@ class BagSummary:
 
 
 def bag_metadata(summary: BagSummary) -> dict[str, Any]:
-    """The ``rosbag2_bagfile_information`` mapping of a version-9 ``metadata.yaml``.
+    """
+    Return the ``rosbag2_bagfile_information`` mapping of a version-9 ``metadata.yaml``.
 
     Keys in the order rosbag2's encoder writes them. Without messages, ``starting_time`` is
     2**63 - 1 and ``duration`` 0, as rosbag2 and rosbags write an empty bag.
@@ -363,12 +368,16 @@ def bag_metadata(summary: BagSummary) -> dict[str, Any]:
 
 
 def metadata_yaml(summary: BagSummary) -> str:
-    """The text of ``metadata.yaml``."""
+    """Return the text of ``metadata.yaml``."""
     return _dump({'rosbag2_bagfile_information': bag_metadata(summary)})
 
 
 def serialized_metadata(summary: BagSummary) -> str:
-    """The value of the MCAP ``rosbag2`` metadata record (the mapping without its top key)."""
+    """
+    Return the value of the MCAP ``rosbag2`` metadata record.
+
+    (the mapping without its top key).
+    """
     return _dump(bag_metadata(summary))
 
 
@@ -382,7 +391,7 @@ def write_metadata(bag_dir: str | Path, summary: BagSummary) -> Path:
 
 
 def read_metadata(bag_dir: str | Path) -> dict[str, Any]:
-    """The ``rosbag2_bagfile_information`` mapping of a bag directory's metadata.yaml."""
+    """Return the ``rosbag2_bagfile_information`` mapping of a bag directory's metadata.yaml."""
     path = Path(bag_dir) / METADATA_FILE
     try:
         data = yaml.safe_load(path.read_text(encoding='utf-8'))

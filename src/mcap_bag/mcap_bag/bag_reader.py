@@ -1,4 +1,5 @@
-"""Read the messages of a bag directory (or one .mcap file), chunk by chunk (no rclpy).
+"""
+Read the messages of a bag directory (or one .mcap file), chunk by chunk (no rclpy).
 
 The replay uses this core. :func:`open_bag` checks that the path is a bag and lists its
 topics; :meth:`Bag.messages` yields each message's topic, type, log time and CDR bytes. A
@@ -63,10 +64,12 @@ class Bag:
     problems: list[str] = field(default_factory=list)
 
     def messages(self, topics: Iterable[str] | None = None) -> Iterator[BagMessage]:
-        """The messages of ``topics`` (all when None): file by file, chunk by chunk in file
-        order, each chunk's messages in log-time order (a recorder's chunks follow each other
-        in time, so this is log-time order up to the messages that arrived late at a chunk
-        boundary; each topic's messages are in the order they were recorded).
+        """
+        Return the messages of ``topics`` (all when None): file by file.
+
+        Chunk by chunk in file order, each chunk's messages in log-time order (a recorder's chunks
+        follow each other in time, so this is log-time order up to the messages that arrived late
+        at a chunk boundary; each topic's messages are in the order they were recorded).
 
         What a file does not yield (a damaged chunk, the cut end of a truncated file) is
         said in one line appended to :attr:`problems`.
@@ -100,9 +103,12 @@ class _Tracker:
 
 def _decode(records: Iterable[object], schemas: dict[int, Schema],
             channels: dict[int, Channel], wanted: set[str]) -> list[BagMessage]:
-    """The wanted messages among ``records`` (a chunk's content, or one record), in log-time
-    order; schema and channel records among them are noted. McapError for a message whose
-    channel or schema is unknown."""
+    """
+    Return the wanted messages among ``records`` (a chunk's content, or one record).
+
+    In log-time order; schema and channel records among them are noted. McapError for a message
+    whose channel or schema is unknown.
+    """
     messages = []
     for record in records:
         if isinstance(record, Message):
@@ -160,8 +166,11 @@ def _read_indexed(bag_file: _File, wanted: set[str],
 
 def _read_records(bag_file: _File, wanted: set[str],
                   problems: list[str]) -> Iterator[BagMessage]:
-    """A file whose writer did not finish (no summary) or whose summary is damaged: its
-    records in file order, up to the first incomplete or damaged one or the data's end."""
+    """
+    Return a file whose writer did not finish (no summary) or whose summary is damaged.
+
+    Its records in file order, up to the first incomplete or damaged one or the data's end.
+    """
     tracker, good_until = _Tracker(), 0
     size = bag_file.path.stat().st_size
     schemas: dict[int, Schema] = {}
@@ -220,8 +229,11 @@ def _check_mcap(path: Path) -> None:
 
 
 def _checked_summary(path: Path) -> tuple[Summary | None, bool]:
-    """The file's summary with a chunk index, if its CRC (in the footer) matches; and
-    whether the file had a summary that failed that check."""
+    """
+    Return the file's summary with a chunk index, if its CRC (in the footer) matches.
+
+    And whether the file had a summary that failed that check.
+    """
     try:
         with path.open('rb') as stream:
             summary = make_reader(stream).get_summary()
@@ -279,7 +291,8 @@ def _inspect(path: Path) -> _File:
 
 
 def open_bag(path: str | Path) -> Bag:
-    """Open a bag directory (``metadata.yaml`` + .mcap files) or a single .mcap file.
+    """
+    Open a bag directory (``metadata.yaml`` + .mcap files) or a single .mcap file.
 
     Raise :class:`mcap_bag.bag_format.BagFormatError` (one-line message) when the path does not
     exist or is not such a bag.
@@ -324,7 +337,7 @@ def _metadata_topics(info: dict | None) -> Iterator[tuple[str, str]]:
 
 
 def _storage_files(bag_dir: Path, info: dict | None) -> list[Path]:
-    """The storage files metadata.yaml (``info``) lists, or without it the .mcap files."""
+    """Return the storage files metadata.yaml (``info``) lists, or without it the .mcap files."""
     metadata = bag_dir / fmt.METADATA_FILE
     if info is not None:
         storage = info.get('storage_identifier')

@@ -1,4 +1,5 @@
-"""Read a recorded bag back decoded: messages by topic, and the MCAP summary's counts.
+"""
+Read a recorded bag back decoded: messages by topic, and the MCAP summary's counts.
 
 Files are found and read by :mod:`mcap_bag.bag_reader` (tolerant of a truncated bag); each
 message's CDR bytes are decoded by ``mcap-ros2-support``'s decoder, built from the full
@@ -32,7 +33,7 @@ class Recorded:
 
 @lru_cache(maxsize=None)
 def decoder(type_name: str) -> Callable[[bytes], Any]:
-    """A CDR decoder for ``type_name`` (``pkg/msg/Type``), from its full definition."""
+    """Return a CDR decoder for ``type_name`` (``pkg/msg/Type``), from its full definition."""
     schema = Schema(id=1, name=type_name, encoding=fmt.SCHEMA_ENCODING,
                     data=fmt.message_definition(type_name).encode('utf-8'))
     return DecoderFactory().decoder_for(fmt.SERIALIZATION_FORMAT, schema)
@@ -56,5 +57,5 @@ def message_counts(bag: Path) -> dict[str, int]:
 
 
 def stamp_s(message: Any) -> float:
-    """The header stamp of a decoded message, in s."""
+    """Return the header stamp of a decoded message, in s."""
     return message.header.stamp.sec + message.header.stamp.nanosec * 1e-9

@@ -90,7 +90,7 @@ def _fail(message: str) -> int:
 
 
 def _select(bag: Bag, wanted: list[str] | None) -> list[str]:
-    """The topics to replay, or raise ValueError naming the first one not in the bag."""
+    """Return the topics to replay, or raise ValueError naming the first one not in the bag."""
     if wanted is None:
         return list(bag.topics)
     selected = []

@@ -1,4 +1,5 @@
-"""``python -m mcap_bag.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
+"""
+``python -m mcap_bag.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
 
 Prints, from sim time only: the message count of every topic, whether the state stream
 (``/quad/odometry``, every attitude step; ``/quad/pose`` in a bag without it) has a gap or
@@ -36,9 +37,12 @@ PER_TICK = (topics.MISSION_STATUS, topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPO
 
 
 def tick_grid(status_stamps: np.ndarray) -> np.ndarray:
-    """The guidance ticks (ns) from the first to the last ``/mission/status``, one sampling
-    period T apart (T: the median spacing of the status stamps), so that a status lost
-    on the way is a missing tick, not a shorter mission."""
+    """
+    Return the guidance ticks (ns) from the first to the last ``/mission/status``.
+
+    One sampling period T apart (T: the median spacing of the status stamps), so that a status lost
+    on the way is a missing tick, not a shorter mission.
+    """
     if status_stamps.size < 2:
         return status_stamps
     period = int(np.median(np.diff(status_stamps)))

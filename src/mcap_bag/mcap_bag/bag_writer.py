@@ -1,4 +1,5 @@
-"""Write a rosbag2-compatible MCAP bag directory from serialized messages (no rclpy).
+"""
+Write a rosbag2-compatible MCAP bag directory from serialized messages (no rclpy).
 
 The recorder node hands each message's CDR bytes and log time to :class:`BagWriter`; the
 layout is :mod:`mcap_bag.bag_format`'s. ``metadata.yaml`` is written when the bag is created
@@ -40,7 +41,8 @@ class BagWriteError(OSError):
 
 
 class _DirectFile:
-    """A write-only binary file without user-space buffering, for the MCAP writer.
+    """
+    A write-only binary file without user-space buffering, for the MCAP writer.
 
     The writer hands it whole records (a chunk with its message indexes at a time), so
     unbuffered writes cost nothing and a completed chunk is in the kernel's hands at once.
@@ -78,7 +80,8 @@ class _Channel:
 
 
 class BagWriter:
-    """One bag directory being written: ``open()``, ``add_topic()``, ``write()``, ``close()``.
+    """
+    One bag directory being written: ``open()``, ``add_topic()``, ``write()``, ``close()``.
 
     ``bag_dir`` must not exist yet (its parent directories are created). ``chunk_size`` is the
     uncompressed size in bytes at which a chunk is compressed (zstd) and written.

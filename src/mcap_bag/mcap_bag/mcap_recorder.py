@@ -1,4 +1,5 @@
-"""rclpy node ``mcap_recorder``: record topics into a rosbag2-compatible MCAP bag directory.
+"""
+rclpy node ``mcap_recorder``: record topics into a rosbag2-compatible MCAP bag directory.
 
 ``ros2 run mcap_bag mcap_recorder --ros-args -p bag_dir:=runs/flight1`` records every topic of
 the contract (:data:`quad_common.topics.TOPIC_TYPES`) as serialized bytes (no deserialization)
@@ -68,7 +69,7 @@ MAX_CHUNK_SIZE = 64 * 1024 * 1024
 
 
 def offered_qos_dict(profile: QoSProfile) -> dict[str, Any]:
-    """A publisher's offered QoS (as the graph reports it) in rosbag2's version-9 form."""
+    """Return a publisher's offered QoS (as the graph reports it) in rosbag2's version-9 form."""
     return fmt.qos_profile_dict(
         profile.history, profile.depth, profile.reliability, profile.durability,
         profile.deadline.nanoseconds, profile.lifespan.nanoseconds, profile.liveliness,
@@ -196,8 +197,12 @@ class McapRecorder(GraphNode):
         return on_message
 
     def _offered(self, name: str) -> list[dict[str, Any]]:
-        """The offered QoS of ``name``'s publishers: the graph showed one before the topic was
-        subscribed (``_discover``), so it knows them by its first message."""
+        """
+        Return the offered QoS of ``name``'s publishers.
+
+        The graph showed one before the topic was subscribed (``_discover``), so it knows them by
+        its first message.
+        """
         return [offered_qos_dict(info.qos_profile)
                 for info in self.get_publishers_info_by_topic(name)]
 
@@ -225,9 +230,12 @@ class McapRecorder(GraphNode):
             f'what the recorder asks for)')
 
     def _discover(self) -> None:
-        """Subscribe to each pending topic the graph shows a publisher of, with the QoS its
-        publishers offer (``offered_profile``); a contract topic only to publishers of its
-        contract type (a topic outside it takes the type the graph shows)."""
+        """
+        Subscribe to each pending topic the graph shows a publisher of.
+
+        With the QoS its publishers offer (``offered_profile``); a contract topic only to
+        publishers of its contract type (a topic outside it takes the type the graph shows).
+        """
         for name in list(self._pending):
             resolved = self.resolve_topic_name(name)
             infos = self.get_publishers_info_by_topic(resolved)

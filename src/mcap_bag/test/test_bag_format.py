@@ -1,4 +1,5 @@
-"""Unit tests of mcap_bag.bag_format: message definitions, CDR stamps, QoS and metadata.yaml.
+"""
+Unit tests of mcap_bag.bag_format: message definitions, CDR stamps, QoS and metadata.yaml.
 
 Message definitions are checked by the two readers of the field (mcap-ros2-support's dynamic
 decoder and rosbags' msg parser): both must parse our text and decode the bytes rclpy
@@ -38,7 +39,7 @@ STAMPED_CONTRACT_TYPES = [t for t in CONTRACT_TYPES if t not in UNSTAMPED_CONTRA
 
 
 def stamped(type_name: str, ns: int = STAMP_NS):
-    """A default message of ``type_name`` with its leading stamp (and frame) set."""
+    """Return a default message of ``type_name`` with its leading stamp (and frame) set."""
     msg = fmt.message_class(type_name)()
     sec, nanosec = divmod(ns, 10**9)
     if hasattr(msg, 'header'):
@@ -58,7 +59,7 @@ def stamped(type_name: str, ns: int = STAMP_NS):
 
 
 def plain(value):
-    """A decoded message (mcap_ros2 or rosbags object) as nested dicts and lists."""
+    """Return a decoded message (mcap_ros2 or rosbags object) as nested dicts and lists."""
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, (bytes, bytearray)):
@@ -112,8 +113,11 @@ def test_definition_holds_each_dependency_once(type_name):
 
 
 def test_pose_stamped_definition_matches_rosbags_own():
-    """rosbags generates rosbag2's ros2msg text from its Jazzy store; ours has the comments
-    too, but the same sections in the same order (rosbag2 sorts dependencies by name)."""
+    """
+    rosbags generates rosbag2's ros2msg text from its Jazzy store; ours has the comments too.
+
+    But the same sections in the same order (rosbag2 sorts dependencies by name).
+    """
     ours = fmt.message_definition('geometry_msgs/msg/PoseStamped')
     theirs, _ = get_typestore(Stores.ROS2_JAZZY).generate_msgdef(
         'geometry_msgs/msg/PoseStamped', ros_version=2)

@@ -1,4 +1,5 @@
-"""Fuzz tests of the bag reader: random bytes, and cut or damaged copies of a real bag.
+"""
+Fuzz tests of the bag reader: random bytes, and cut or damaged copies of a real bag.
 
 What the replay (``open_bag``, ``Bag.messages``), ``bag_summary`` (``read_topics``,
 ``message_counts``) and ``analyze`` (through ``open_bag`` and ``decoder``) read must never
@@ -36,9 +37,12 @@ POSITIONS = st.integers(min_value=0, max_value=2**20)
 
 
 class Original(NamedTuple):
-    """A small closed bag: its .mcap bytes, metadata.yaml bytes, messages (topic, log time,
-    data), each chunk's first and end offset in the file with the messages it holds, and where
-    the summary starts (the data section, ended by its DataEnd record, is before)."""
+    """
+    A small closed bag: its .mcap bytes, metadata.yaml bytes, messages (topic, log time, data).
+
+    Each chunk's first and end offset in the file with the messages it holds, and where the summary
+    starts (the data section, ended by its DataEnd record, is before).
+    """
 
     bytes: bytes
     metadata: bytes
@@ -72,7 +76,7 @@ def original(tmp_path_factory) -> Original:
 
 
 def copy_with(original, tmp_path: Path, data: bytes, metadata: bytes | None = None) -> Path:
-    """A bag directory like the original, its .mcap file (and metadata.yaml) replaced."""
+    """Return a bag directory like the original, its .mcap file (and metadata.yaml) replaced."""
     bag_dir = tmp_path / 'orig'
     if bag_dir.exists():
         shutil.rmtree(bag_dir)
@@ -84,8 +88,10 @@ def copy_with(original, tmp_path: Path, data: bytes, metadata: bytes | None = No
 
 
 def read_everything(path: Path) -> tuple[set[tuple[str, int, bytes]] | None, list[str]]:
-    """What every entry point reads from ``path`` (None when the reader refused it), and the
-    reader's problem lines.
+    """
+    Return what every entry point reads from ``path`` (None when the reader refused it).
+
+    And the reader's problem lines.
 
     Fails the test on any exception but the documented refusals, or a message not one line.
     """
@@ -165,9 +171,12 @@ def mutate(data: bytes, mutations) -> bytes:
 @FUZZ
 @given(where=POSITIONS, flip=st.integers(min_value=1, max_value=255))
 def test_a_damaged_byte_costs_at_most_its_chunk(tmp_path, original, where, flip):
-    """Chunk CRCs guard the data, the summary CRC guards the index: damage in a chunk loses
-    that chunk only, and says so; damage elsewhere (summary, footer, message indexes) loses
-    nothing."""
+    """
+    Chunk CRCs guard the data, the summary CRC guards the index.
+
+    Damage in a chunk loses that chunk only, and says so; damage elsewhere (summary, footer,
+    message indexes) loses nothing.
+    """
     data = bytearray(original.bytes)
     where %= len(data)
     data[where] ^= flip

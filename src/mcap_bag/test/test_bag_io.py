@@ -1,4 +1,5 @@
-"""Unit tests of mcap_bag.bag_writer and mcap_bag.bag_reader, without DDS.
+"""
+Unit tests of mcap_bag.bag_writer and mcap_bag.bag_reader, without DDS.
 
 Bags written by BagWriter must be read by rosbags (the rosbag2 reader of the Python world)
 and by our reader; a writer that never closed (a crash) leaves a bag whose completed chunks
@@ -41,7 +42,7 @@ def clock_bytes(index: int) -> bytes:
 
 def write_bag(bag_dir, count: int, chunk_size: int = 2048,
               close: bool = True) -> tuple[BagWriter, dict[str, list[bytes]]]:
-    """A bag of ``count`` clock and pose messages; the writer and the bytes written."""
+    """Return a bag of ``count`` clock and pose messages; the writer and the bytes written."""
     writer = BagWriter(bag_dir, chunk_size=chunk_size)
     writer.open()
     writer.add_topic(topics.CLOCK, 'rosgraph_msgs/msg/Clock', [QOS])
@@ -146,7 +147,7 @@ def test_writer_reports_a_directory_it_cannot_create(tmp_path):
 
 
 def test_writer_that_fails_after_creating_the_directory_leaves_none(tmp_path, monkeypatch):
-    """A failed open (here: metadata.yaml cannot be written) must not block a rerun."""
+    """Check that a failed open (here: metadata.yaml cannot be written) must not block a rerun."""
     def refuse(*args):
         raise OSError(28, 'No space left on device')
     monkeypatch.setattr(fmt, 'write_metadata', refuse)
@@ -179,7 +180,11 @@ def test_open_bag_refuses_what_is_not_a_bag(tmp_path, case, message):
 
 
 def test_bag_summary_counts_a_cut_bag_and_says_what_was_lost(tmp_path, capsys):
-    """A killed recorder's bag: the readable part counted, what was lost said, never whole."""
+    """
+    Check that a killed recorder's bag: the readable part counted, what was lost said.
+
+    Never whole.
+    """
     writer, _ = write_bag(tmp_path / 'cut', 300, chunk_size=4096, close=False)
     writer._file.close()
     assert bag_summary.main([str(tmp_path / 'cut')]) == 1
@@ -194,8 +199,12 @@ def test_bag_summary_counts_a_cut_bag_and_says_what_was_lost(tmp_path, capsys):
 
 
 def state_stream_bag(bag_dir, count: int, repeat: int | None = None, drop: int | None = None):
-    """``count`` states (clock, pose, twist, wrench each); the wrench of state ``repeat``
-    written twice (a restarted publisher), or that of state ``drop`` left out."""
+    """
+    ``count`` states (clock, pose, twist, wrench each).
+
+    The wrench of state ``repeat`` written twice (a restarted publisher), or that of state ``drop``
+    left out.
+    """
     stamped = {'geometry_msgs/msg/TwistStamped': topics.TWIST,
                'geometry_msgs/msg/WrenchStamped': topics.WRENCH_COMMAND}
     writer = BagWriter(bag_dir, chunk_size=4096)
@@ -238,7 +247,7 @@ def test_tick_grid_spans_first_to_last_status_one_period_apart():
 
 
 def stamped_bytes(type_name: str, stamp_ns: int) -> bytes:
-    """A ``type_name`` message stamped ``stamp_ns`` (its header, or a Clock's clock)."""
+    """Return a ``type_name`` message stamped ``stamp_ns`` (its header, or a Clock's clock)."""
     msg = fmt.message_class(type_name)()
     stamp = msg.clock if type_name == 'rosgraph_msgs/msg/Clock' else msg.header.stamp
     stamp.sec, stamp.nanosec = divmod(stamp_ns, 10**9)
@@ -246,9 +255,12 @@ def stamped_bytes(type_name: str, stamp_ns: int) -> bytes:
 
 
 def tick_bag(bag_dir, ticks: int, lost: dict[str, set[int]]) -> None:
-    """``ticks`` guidance ticks of 10 states each (0.1 s, 10 ms apart), every stream of the
-    contract written (the sampled ones at every state), except the messages of ``lost``
-    ({topic: tick indices})."""
+    """
+    ``ticks`` guidance ticks of 10 states each (0.1 s, 10 ms apart).
+
+    Every stream of the contract written (the sampled ones at every state), except the messages of
+    ``lost`` ({topic: tick indices}).
+    """
     per_state = {topic: topics.TOPIC_TYPES[topic]
                  for topic in (topics.POSE, *bag_summary.PER_STATE, *bag_summary.SAMPLED)}
     per_tick = {topic: topics.TOPIC_TYPES[topic] for topic in bag_summary.PER_TICK}
@@ -268,8 +280,12 @@ def tick_bag(bag_dir, ticks: int, lost: dict[str, set[int]]) -> None:
 
 
 def test_bag_summary_counts_a_lost_status_as_a_missing_tick(tmp_path, capsys):
-    """Statuses and active waypoints lost for ticks 3-5 (a restarted waypoint manager the
-    recorder matched late): those two streams are short, the setpoints are not."""
+    """
+    Statuses and active waypoints lost for ticks 3-5.
+
+    (a restarted waypoint manager the recorder matched late): those two streams are short, the
+    setpoints are not.
+    """
     lost = {topics.MISSION_STATUS: {3, 4, 5}, topics.ACTIVE_WAYPOINT: {3, 4, 5}}
     tick_bag(tmp_path / 'lost', 10, lost)
     assert bag_summary.main([str(tmp_path / 'lost')]) == 1
@@ -283,8 +299,11 @@ def test_bag_summary_counts_a_lost_status_as_a_missing_tick(tmp_path, capsys):
 
 
 def test_real_time_summary_lists_the_setpoint_gap_on_the_tick_grid(tmp_path, capsys):
-    """Setpoints absent for ticks 2-6 (a guidance away) and the status of tick 4 lost too: the
-    gap is listed as one span, 0.2 to 0.6 s, not split where the status is missing."""
+    """
+    Setpoints absent for ticks 2-6 (a guidance away) and the status of tick 4 lost too.
+
+    The gap is listed as one span, 0.2 to 0.6 s, not split where the status is missing.
+    """
     away = {2, 3, 4, 5, 6}
     lost = {topic: away for topic in bag_summary.PER_TICK[2:]}
     lost[topics.MISSION_STATUS] = {4}

@@ -1,4 +1,5 @@
-"""``analyze BAG [--out DIR] [--config FILE]``: the paper's figures and the metrics of a flight.
+"""
+``analyze BAG [--out DIR] [--config FILE]``: the paper's figures and the metrics of a flight.
 
 Also ``analyze --history NPZ --config FILE [--out DIR]`` for an offline runner's history.
 Writes the figures (PNG), ``metrics.json`` and ``report.md`` into DIR (default: the run
@@ -51,7 +52,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def run_folder(args: argparse.Namespace) -> Path:
-    """The folder of the run: the bag's parent, or the history's folder."""
+    """Return the folder of the run: the bag's parent, or the history's folder."""
     if args.history is not None:
         return args.history.resolve().parent
     bag = args.bag.resolve()

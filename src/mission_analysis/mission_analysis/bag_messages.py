@@ -1,4 +1,5 @@
-"""The node graph's bag as numpy arrays, by topic of the contract (no rclpy).
+"""
+The node graph's bag as numpy arrays, by topic of the contract (no rclpy).
 
 Read through :mod:`mcap_bag.bag_reader`, which reads a whole bag and, from a truncated or
 damaged one (a recorder killed before it wrote the summary), everything up to the first
@@ -54,7 +55,7 @@ def _xyz(v: Any) -> list[float]:
 
 
 def _row(topic: str, message: Any) -> list[float]:
-    """The numbers the analysis uses from one decoded message of ``topic``."""
+    """Return the numbers the analysis uses from one decoded message of ``topic``."""
     if topic == topics.POSE:
         q = message.pose.orientation
         return _xyz(message.pose.position) + [float(q.x), float(q.y), float(q.z), float(q.w)]
@@ -79,7 +80,8 @@ def _is_complete(message: Any) -> bool:
 
 
 def read_bag_arrays(bag: str | Path) -> BagArrays:
-    """Decode the analysis topics of a bag directory (or its .mcap file).
+    """
+    Decode the analysis topics of a bag directory (or its .mcap file).
 
     Raises :class:`mcap_bag.bag_format.BagFormatError` (one line) when the path is not a bag.
     A damaged or truncated file gives what was readable; :attr:`BagArrays.problems` says what

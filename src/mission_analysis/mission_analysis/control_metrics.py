@@ -1,5 +1,7 @@
-"""Sliding-mode and command metrics of a flight: the +-delta_d band (Section 4.2, Fig. 7),
-condition (22), tilt and thrust, time at the configured limits, chattering of u (Fig. 8).
+"""
+Sliding-mode and command metrics of a flight: the +-delta_d band (Section 4.2, Fig. 7), condition.
+
+(22), tilt and thrust, time at the configured limits, chattering of u (Fig. 8).
 
 Pure numpy functions. Units: s and delta_d in m, u in m/s^2, thrust in N, angles in rad
 inside and degrees in the reported numbers, times in s.
@@ -54,8 +56,11 @@ def sliding_band(record: FlightRecord) -> dict:
 
 def condition_22(s_0: np.ndarray, convergence_steps: np.ndarray,
                  delta_d: np.ndarray) -> list[str]:
-    """Condition (22), tau^i < |s_0^i| / (2 delta_d^i), per axis: 'satisfied', 'violated', or
-    'not applicable' when s_0^i = 0 (nothing to reach); delta_d^i = 0 counts as satisfied."""
+    """
+    Condition (22), tau^i < |s_0^i| / (2 delta_d^i), per axis: 'satisfied', 'violated'.
+
+    Or 'not applicable' when s_0^i = 0 (nothing to reach); delta_d^i = 0 counts as satisfied.
+    """
     verdicts = []
     for s0, tau, delta in zip(np.abs(np.asarray(s_0, dtype=float)), convergence_steps, delta_d):
         if s0 == 0.0:
@@ -85,14 +90,18 @@ def condition_22_per_segment(record: FlightRecord) -> list[dict]:
 
 
 def tilt_rad(quaternion: np.ndarray) -> np.ndarray:
-    """Angle (rad) between the body z axis and the world z axis for [x, y, z, w] quaternions:
-    2 atan2(sqrt(x^2 + y^2), sqrt(z^2 + w^2)), so cos(tilt) = R(q)_33."""
+    """
+    Angle (rad) between the body z axis and the world z axis for [x, y, z, w] quaternions.
+
+    2 atan2(sqrt(x^2 + y^2), sqrt(z^2 + w^2)), so cos(tilt) = R(q)_33.
+    """
     q = np.asarray(quaternion, dtype=float).reshape(-1, 4)
     return 2.0 * np.arctan2(np.hypot(q[:, 0], q[:, 1]), np.hypot(q[:, 2], q[:, 3]))
 
 
 def limit_usage(u: np.ndarray, u_applied: np.ndarray, record: FlightRecord) -> dict:
-    """Ticks at which a configured limit changed the command, from u (eq. 23) vs applied u.
+    """
+    Ticks at which a configured limit changed the command, from u (eq. 23) vs applied u.
 
     any: max_i |u_i - u_applied_i| > 1e-9 m/s^2. Attributed to: the u bound of axis i when
     |u_i| > limit_i (u_bound: on any axis); the tilt bound when the command changed and the
@@ -144,8 +153,12 @@ def _configured_limits(record: FlightRecord) -> dict:
 
 
 def total_variation(u: np.ndarray, phase: np.ndarray | None = None) -> np.ndarray:
-    """sum_k |u_{k+1} - u_k| per axis (m/s^2); with ``phase``, only over consecutive ticks of
-    the same reaching phase (the jumps at waypoint switches left out)."""
+    """
+    sum_k |u_{k+1} - u_k| per axis (m/s^2); with ``phase``.
+
+    Only over consecutive ticks of the same reaching phase (the jumps at waypoint switches left
+    out).
+    """
     u = np.asarray(u, dtype=float).reshape(-1, 3)
     steps = np.abs(np.diff(u, axis=0))
     if phase is not None:
@@ -155,8 +168,11 @@ def total_variation(u: np.ndarray, phase: np.ndarray | None = None) -> np.ndarra
 
 
 def chattering(record: FlightRecord) -> dict:
-    """Total variation of u (eq. 23) and of the applied u per axis, in all and per second of
-    ticks, with and without the steps across waypoint switches."""
+    """
+    Total variation of u (eq. 23) and of the applied u per axis, in all and per second of ticks.
+
+    With and without the steps across waypoint switches.
+    """
     t = record.tick_t_ns
     span = (t[-1] - t[0]) / 1e9 if len(t) > 1 else 0.0
     phase = phase_of_ticks(record.active_index)

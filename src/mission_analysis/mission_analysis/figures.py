@@ -1,4 +1,5 @@
-"""The paper's figures (Figs. 3-8) and two more, for one flight, as PNG files (matplotlib).
+"""
+The paper's figures (Figs. 3-8) and two more, for one flight, as PNG files (matplotlib).
 
 Made with :class:`matplotlib.figure.Figure` directly (no pyplot, no GUI backend: the Agg
 renderer writes the PNG), at 120 dpi. Units: m, m/s, m/s^2, N, s of sim time. Each function
@@ -53,15 +54,19 @@ def _phase_colour(j: int, n: int) -> str | tuple:
 
 
 def _phase_colourbar(fig: Figure, axes: list[Axes], n: int) -> None:
-    """The colour bar naming the phase colours of :func:`_phase_colour` (n > LEGEND_MAX)."""
+    """Return the colour bar naming the phase colours of :func:`_phase_colour` (n > LEGEND_MAX)."""
     bar = fig.colorbar(ScalarMappable(Normalize(1, n), PHASE_MAP), ax=axes, aspect=40,
                        pad=0.01, ticks=MaxNLocator(nbins=10, integer=True))
     bar.set_label('reaching phase towards $w_j$: j', fontsize=9)
 
 
 def _detection_lines(ax: Axes, metrics: dict, label: bool) -> None:
-    """Dotted vertical lines at the waypoint detections; on the top axes (``label``) some are
-    named w_j, no two closer than 1/LABEL_MAX of the flight so that the names never touch."""
+    """
+    Dotted vertical lines at the waypoint detections; on the top axes.
+
+    (``label``) some are named w_j, no two closer than 1/LABEL_MAX of the flight so that the names
+    never touch.
+    """
     detected = [w for w in metrics['waypoints'] if w['detected_time_s'] is not None]
     gap = metrics['duration_s'] / LABEL_MAX
     named = None
@@ -97,12 +102,14 @@ def _projected_size(ax: Axes) -> np.ndarray:
 
 
 def _box_3d(ax: Axes, points: np.ndarray) -> str:
-    """Limits, box and ticks of Fig. 3's axes (view set) for ``points`` (n, 3), m: true
-    proportions, except that each axis spans at least MIN_SPAN and is drawn at least MIN_BOX
-    of the longest (stretched); a box that would project taller than matplotlib's default
-    (4, 4, 3), which fits the axes, is shrunk to that height. Tick count by drawn length, so
-    labels never crowd; the axis labels (m). Returns the note naming the stretched axes ('' if
-    none)."""
+    """
+    Limits, box and ticks of Fig. 3's axes (view set) for ``points`` (n, 3), m: true proportions.
+
+    Except that each axis spans at least MIN_SPAN and is drawn at least MIN_BOX of the longest
+    (stretched); a box that would project taller than matplotlib's default (4, 4, 3), which fits
+    the axes, is shrunk to that height. Tick count by drawn length, so labels never crowd; the axis
+    labels (m). Returns the note naming the stretched axes ('' if none).
+    """
     low, high = points.min(axis=0), points.max(axis=0)
     span = np.maximum(high - low, MIN_SPAN)
     centre = (low + high) / 2.0
@@ -135,8 +142,12 @@ def _box_3d(ax: Axes, points: np.ndarray) -> str:
 
 
 def _clear_of_each_other(ax: Axes, points: np.ndarray) -> list[int]:
-    """Indices of ``points`` (n, 3), m, whose names keep NAME_CLEARANCE from each other as
-    the 3D axes project them: the last point, then the others in order."""
+    """
+    Indices of ``points`` (n, 3), m.
+
+    Whose names keep NAME_CLEARANCE from each other as the 3D axes project them: the last point,
+    then the others in order.
+    """
     x, y = _projected(ax, points)
     dx, dy = np.multiply(NAME_CLEARANCE, _projected_size(ax).max())
     named: list[int] = []
@@ -147,8 +158,11 @@ def _clear_of_each_other(ax: Axes, points: np.ndarray) -> list[int]:
 
 
 def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
-    """Fig. 3: the 3D path flown (blue) against the reference polyline (dashed red), the
-    waypoints as stars, the last one red, named where the names keep clear of each other."""
+    """
+    Fig. 3: the 3D path flown (blue) against the reference polyline (dashed red).
+
+    The waypoints as stars, the last one red, named where the names keep clear of each other.
+    """
     m = record.mission
     n = len(m.waypoints)
     star = 180.0 * min(1.0, np.sqrt(LEGEND_MAX / n))   # pt^2: smaller when many
@@ -181,7 +195,7 @@ def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
 
 
 def _sliding_line(ax: Axes, delta: float, band: bool) -> None:
-    """The line s = e + v = 0 across the axes' current limits, and the band |s| <= delta."""
+    """Return the line s = e + v = 0 across the axes' current limits, and the band |s| <= delta."""
     (low, high), y_limits = ax.get_xlim(), ax.get_ylim()
     e = np.array([low, high])
     ax.plot(e, -e, color='black', linestyle='--', linewidth=1.0,
@@ -194,11 +208,15 @@ def _sliding_line(ax: Axes, delta: float, band: bool) -> None:
 
 
 def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
-    """Figs. 4-6: phase plane of one axis, position error e = r^i - w_j^i (m) against the
-    velocity v^i (m/s), one colour per reaching phase (segment to w_j; a legend up to
-    LEGEND_MAX phases, else a colour bar), with the sliding line s^i = e + v = 0 (v = -e: in
-    error coordinates the same line for every phase). Right: the states within 1.2 lambda of
-    w_j, where they slide, with the band |s^i| <= delta_d^i."""
+    """
+    Figs.
+
+    4-6: phase plane of one axis, position error e = r^i - w_j^i (m) against the velocity v^i
+    (m/s), one colour per reaching phase (segment to w_j; a legend up to LEGEND_MAX phases, else a
+    colour bar), with the sliding line s^i = e + v = 0 (v = -e: in error coordinates the same line
+    for every phase). Right: the states within 1.2 lambda of w_j, where they slide, with the band
+    |s^i| <= delta_d^i.
+    """
     fig = Figure(figsize=(12.0, 5.2), layout='constrained')
     whole, near = fig.subplots(1, 2, width_ratios=[1.5, 1.0])
     segment = segment_of_states(record)
@@ -244,9 +262,12 @@ def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
 
 
 def fig7_landing_band(record: FlightRecord, metrics: dict) -> Figure:
-    """Fig. 7: the landing (the reaching phase towards the last waypoint w_q, then the hover
-    there), s^3 and s_bar^3 against time; right, the ticks after s_bar^3 reached 0 with the
-    band s^3 = +-delta_d^3 (Section 4.2)."""
+    """
+    Fig. 7: the landing (the reaching phase towards the last waypoint w_q, then the hover there).
+
+    S^3 and s_bar^3 against time; right, the ticks after s_bar^3 reached 0 with the band s^3 =
+    +-delta_d^3 (Section 4.2).
+    """
     delta = record.mission.delta_d[2]
     target = len(record.mission.waypoints)
     mask = record.active_index == target - 1
@@ -322,8 +343,11 @@ def _figure_legend(fig: Figure, axes: np.ndarray) -> None:
 
 
 def fig8_control_inputs(record: FlightRecord, metrics: dict) -> Figure:
-    """Fig. 8: u_k (eq. 23) per axis against time, the applied u where a limit changed it,
-    and the configured bounds +-limit_i (black)."""
+    """
+    Fig. 8: u_k (eq. 23) per axis against time, the applied u where a limit changed it.
+
+    And the configured bounds +-limit_i (black).
+    """
     m = record.mission
     limited = metrics['limits']['any']['ticks']
     state = (f'ticks at a limit: {limited} of {len(record.tick_t_ns)}' if m.has_limits
@@ -362,8 +386,11 @@ def sliding_vs_reference(record: FlightRecord, metrics: dict) -> Figure:
 
 
 def wind(record: FlightRecord, metrics: dict) -> Figure:
-    """The wind force F_G^d per axis (N) against time, with the plant's truncation bounds and,
-    when they differ, the bounds the guidance assumes (eq. 3)."""
+    """
+    Return the wind force F_G^d per axis (N) against time, with the plant's truncation bounds and.
+
+    When they differ, the bounds the guidance assumes (eq. 3).
+    """
     m = record.mission
     fig, axes = _three_axes('Wind force $F_G^d$ and its bounds (eq. 3)', '$F^d$ {axis} (N)')
     t = _seconds(record.wind_t_ns)

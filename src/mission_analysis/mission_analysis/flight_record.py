@@ -1,4 +1,5 @@
-"""One flight as numpy arrays, loaded from a node-graph bag or an offline runner's history.
+"""
+One flight as numpy arrays, loaded from a node-graph bag or an offline runner's history.
 
 Units: SI (m, m/s, m/s^2, N, rad), times as integer ns of sim time. Frames: world S_G (ENU,
 z up); quaternions ``[x, y, z, w]`` rotate body vectors into S_G (R(q) = D^T of eq. 2).
@@ -137,8 +138,11 @@ class FlightRecord:
 
 def applied_from_setpoints(thrust: np.ndarray, attitude: np.ndarray, mass: float,
                            gravity: float) -> np.ndarray:
-    """u applied = F/m + g_G (eq. 5, g_G = [0, 0, -g]) with F = |F_bar| R(q) e_z (Section
-    3.5): the command the limits let through, m/s^2, (m, 3)."""
+    """
+    u applied = F/m + g_G (eq. 5, g_G = [0, 0, -g]) with F = |F_bar| R(q) e_z (Section 3.5).
+
+    The command the limits let through, m/s^2, (m, 3).
+    """
     x, y, z, w = np.asarray(attitude, dtype=float).reshape(-1, 4).T
     body_z = np.column_stack([2.0 * (x * z + y * w), 2.0 * (y * z - x * w),
                               1.0 - 2.0 * (x * x + y * y)])
@@ -147,7 +151,8 @@ def applied_from_setpoints(thrust: np.ndarray, attitude: np.ndarray, mass: float
 
 
 def _active_indices(points: np.ndarray, t_ns: np.ndarray, waypoints: np.ndarray) -> np.ndarray:
-    """0-based index of each recorded active waypoint, following the mission's order (eq. 19).
+    """
+    0-based index of each recorded active waypoint, following the mission's order (eq. 19).
 
     ``points`` (n, 3) are the recorded /waypoints/active points, NaN rows where a tick has
     none (they keep the previous index, to be inferred by :func:`_infer_missing_active`).
@@ -172,9 +177,12 @@ def _active_indices(points: np.ndarray, t_ns: np.ndarray, waypoints: np.ndarray)
 
 def _infer_missing_active(index: np.ndarray, missing: np.ndarray, positions: np.ndarray,
                           mission: Mission) -> np.ndarray:
-    """Fill the ticks without a recorded active waypoint with the waypoint manager's rule
-    (eq. 19) applied to their states: w_j stays active unless the state is inside its
-    sphere, then w_{j+1} (w_q stays active for good)."""
+    """
+    Fill the ticks without a recorded active waypoint with the waypoint manager's rule.
+
+    (eq. 19) applied to their states: w_j stays active unless the state is inside its sphere, then
+    w_{j+1} (w_q stays active for good).
+    """
     index = index.copy()
     last = len(mission.waypoints) - 1
     for n in np.flatnonzero(missing):
@@ -187,8 +195,11 @@ def _infer_missing_active(index: np.ndarray, missing: np.ndarray, positions: np.
 
 def _tick_values(bag: BagArrays, topic: str, grid: np.ndarray, width: int
                  ) -> tuple[np.ndarray, np.ndarray]:
-    """Values of ``topic`` at the tick stamps ``grid``, NaN where it has none; the mask of
-    those missing ticks."""
+    """
+    Values of ``topic`` at the tick stamps ``grid``, NaN where it has none.
+
+    The mask of those missing ticks.
+    """
     arrays = bag.by_topic[topic]
     values = np.full((len(grid), width), np.nan)
     if arrays.t_ns.size == 0:
@@ -207,7 +218,8 @@ def _missing_line(topic: str, missing: np.ndarray, grid: np.ndarray, consequence
 
 def _states(bag: BagArrays, bag_dir: str | Path, problems: list[str]
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stamps (ns), [r_G, q] rows and world velocities of every recorded state.
+    """
+    Stamps (ns), [r_G, q] rows and world velocities of every recorded state.
 
     From ``/quad/odometry`` (every attitude step; its twist is in ``base_link`` and is
     rotated into ``world``), or, in a bag without it, from the pairs of ``/quad/pose`` and
@@ -231,7 +243,8 @@ def _states(bag: BagArrays, bag_dir: str | Path, problems: list[str]
 
 
 def from_bag(bag_dir: str | Path, config_path: str | Path) -> FlightRecord:
-    """The record of a node-graph bag (rosbag2 MCAP directory) flown with ``config_path``.
+    """
+    Return the record of a node-graph bag (rosbag2 MCAP directory) flown with ``config_path``.
 
     The ticks are the states whose stamps are multiples of T. s_bar is not on the bag: it is
     recomputed with eq. 21 from s at each phase start (the first tick and each tick where the
@@ -299,7 +312,7 @@ HISTORY_ARRAYS = ('step_time_ns', 'step_position', 'step_velocity', 'step_quater
 
 
 def _history_status(npz_path: Path) -> tuple[bool, int | None]:
-    """The offline runner's own completion, from the summary.json beside the history."""
+    """Return the offline runner's own completion, from the summary.json beside the history."""
     summary_path = npz_path.with_name('summary.json')
     try:
         summary = json.loads(summary_path.read_text())
@@ -314,7 +327,8 @@ def _history_status(npz_path: Path) -> tuple[bool, int | None]:
 
 
 def from_history(npz_path: str | Path, config_path: str | Path) -> FlightRecord:
-    """The record of an offline runner's ``history.npz`` flown with ``config_path``.
+    """
+    Return the record of an offline runner's ``history.npz`` flown with ``config_path``.
 
     The wind samples are the attitude steps at multiples of the wind period (the draws). The
     mission status is the ``summary.json`` beside the history when there is one.

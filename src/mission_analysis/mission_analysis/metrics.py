@@ -1,4 +1,5 @@
-"""All metrics of one flight as a JSON-able dict (:func:`compute_metrics`).
+"""
+All metrics of one flight as a JSON-able dict (:func:`compute_metrics`).
 
 Pure functions over a :class:`~mission_analysis.flight_record.FlightRecord`; the path metrics
 are in :mod:`mission_analysis.path_metrics`, the sliding-mode and command metrics in
@@ -19,7 +20,7 @@ from mission_analysis.flight_record import FlightRecord
 
 
 def mission_summary(record: FlightRecord) -> dict:
-    """The configuration the metrics refer to (Table 2 names)."""
+    """Return the configuration the metrics refer to (Table 2 names)."""
     m = record.mission
     return {'waypoints_m': m.waypoints.tolist(), 'start_position_m': m.start_position.tolist(),
             'detection_radius_m': m.detection_radius, 'sampling_time_s': m.sampling_time,
@@ -29,7 +30,8 @@ def mission_summary(record: FlightRecord) -> dict:
 
 
 def timing(record: FlightRecord, detections: list[int | None]) -> dict:
-    """Detection time of each waypoint and the mission time (completion, s).
+    """
+    Detection time of each waypoint and the mission time (completion, s).
 
     Completion is the flight's own mission status when the record carries it (the bag's
     /mission/status, the offline runner's summary.json), else the waypoint manager's settle

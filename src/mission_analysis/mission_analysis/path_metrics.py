@@ -1,4 +1,5 @@
-"""Path metrics of a flight: waypoint detections, completion, cross-track error, overshoot.
+"""
+Path metrics of a flight: waypoint detections, completion, cross-track error, overshoot.
 
 Pure numpy functions over a :class:`~mission_analysis.flight_record.FlightRecord`. Lengths
 in m, times in integer ns of sim time (tick indices index the record's tick arrays).
@@ -14,14 +15,18 @@ from mission_analysis.flight_record import FlightRecord
 
 
 def active_before_judging(active_index: np.ndarray) -> np.ndarray:
-    """The waypoint index that was active when each tick's state was judged (eq. 19): the
-    previous tick's (after judging), and w_1 (index 0) on the first tick."""
+    """
+    Return the waypoint index that was active when each tick's state was judged (eq. 19).
+
+    The previous tick's (after judging), and w_1 (index 0) on the first tick.
+    """
     active = np.asarray(active_index, dtype=int)
     return np.concatenate([[0], active[:-1]]) if active.size else active
 
 
 def detection_ticks(record: FlightRecord) -> list[int | None]:
-    """Tick index at which each waypoint w_j was detected, None when it never was.
+    """
+    Tick index at which each waypoint w_j was detected, None when it never was.
 
     Detection of w_j = the first tick whose state lies in the closed ball of radius lambda
     around w_j while w_j was the active waypoint (eq. 19). For j < q that is the tick where
@@ -44,7 +49,8 @@ def detection_ticks(record: FlightRecord) -> list[int | None]:
 
 
 def settle_completion_tick(record: FlightRecord, last_detection: int | None) -> int | None:
-    """The tick at which the waypoint manager's rule completes the mission, or None.
+    """
+    Return the tick at which the waypoint manager's rule completes the mission, or None.
 
     From the detection of w_q on, count consecutive ticks inside its sphere with speed below
     ``settle_speed``; leaving the sphere or a fast tick resets the count; complete on the tick
@@ -67,10 +73,14 @@ def settle_completion_tick(record: FlightRecord, last_detection: int | None) -> 
 
 
 def segment_of_states(record: FlightRecord) -> np.ndarray:
-    """0-based index j of the segment w_{j-1} -> w_j each state is flying: the waypoint active
-    after the latest tick at or before the state; states before the first tick take the first
-    tick's (a flight starts at tick 0, so that is segment 0; a record that starts later, e.g.
-    a bag whose first ticks were lost, is on the first tick's segment, not on w_0 -> w_1)."""
+    """
+    0-based index j of the segment w_{j-1} -> w_j each state is flying.
+
+    The waypoint active after the latest tick at or before the state; states before the first tick
+    take the first tick's (a flight starts at tick 0, so that is segment 0; a record that starts
+    later, e.g. a bag whose first ticks were lost, is on the first tick's segment, not on w_0 ->
+    w_1).
+    """
     latest = np.searchsorted(record.tick_t_ns, record.state_t_ns, side='right') - 1
     return np.asarray(record.active_index)[np.clip(latest, 0, None)]
 
@@ -83,7 +93,8 @@ def segment_ends(record: FlightRecord, j: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def distance_to_segment(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Euclidean distance (m) of each point (n, 3) to the closed segment a-b.
+    """
+    Euclidean distance (m) of each point (n, 3) to the closed segment a-b.
 
     The perpendicular distance to the line where the projection falls inside the segment,
     the distance to the nearer end otherwise; a degenerate segment (a = b) is a point.
@@ -106,8 +117,12 @@ def _max(values: np.ndarray) -> float | None:
 
 
 def cross_track(record: FlightRecord) -> dict:
-    """Cross-track error of every state to the segment it is flying (m): RMS and max over the
-    flight and per segment (states sampled uniformly in time, so the RMS is a time RMS)."""
+    """
+    Cross-track error of every state to the segment it is flying (m).
+
+    RMS and max over the flight and per segment (states sampled uniformly in time, so the RMS is a
+    time RMS).
+    """
     segment = segment_of_states(record)
     error = np.zeros(len(segment))
     per_segment = []
@@ -122,10 +137,13 @@ def cross_track(record: FlightRecord) -> dict:
 
 
 def path_deviation(record: FlightRecord) -> dict:
-    """Distance (m) of every state to the nearest point of the whole reference polyline,
-    whichever segment that is: RMS and max. Unlike :func:`cross_track` it does not count the
-    corner the detection sphere makes the vehicle cut (up to lambda from the new segment just
-    after a switch) as an error."""
+    """
+    Distance (m) of every state to the nearest point of the whole reference polyline.
+
+    Whichever segment that is: RMS and max. Unlike :func:`cross_track` it does not count the corner
+    the detection sphere makes the vehicle cut (up to lambda from the new segment just after a
+    switch) as an error.
+    """
     distance = np.full(len(record.position), np.inf)
     for j in range(len(record.mission.waypoints)):
         a, b = segment_ends(record, j)
@@ -143,7 +161,8 @@ def along_track_beyond(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.n
 
 
 def overshoot(record: FlightRecord, detections: list[int | None]) -> list[dict]:
-    """Overshoot past each waypoint w_j (m), None when w_j was not detected.
+    """
+    Overshoot past each waypoint w_j (m), None when w_j was not detected.
 
     The maximum, clipped at 0, of the along-track coordinate beyond w_j measured along the
     unit vector of segment w_{j-1} -> w_j, over the states from the detection of w_j

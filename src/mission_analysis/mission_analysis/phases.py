@@ -1,4 +1,5 @@
-"""Reaching phases of a flight, rebuilt from its ticks (Section 3.3, eq. 21). numpy only.
+"""
+Reaching phases of a flight, rebuilt from its ticks (Section 3.3, eq. 21). numpy only.
 
 A reaching phase starts on the first tick and on every tick at which the active waypoint
 changes (the waypoint manager switches on the tick where it detects w_j, eq. 19, and the
@@ -12,8 +13,11 @@ import numpy as np
 
 
 def phase_starts(active_index: np.ndarray) -> np.ndarray:
-    """Tick indices (into the tick arrays) at which a reaching phase starts: 0 and each change
-    of the active waypoint index."""
+    """
+    Tick indices (into the tick arrays) at which a reaching phase starts.
+
+    0 and each change of the active waypoint index.
+    """
     active = np.asarray(active_index)
     if active.size == 0:
         return np.zeros(0, dtype=int)
@@ -31,7 +35,8 @@ def phase_of_ticks(active_index: np.ndarray) -> np.ndarray:
 
 def reaching_reference(k: np.ndarray, active_index: np.ndarray, sliding_surface: np.ndarray,
                        convergence_steps: np.ndarray) -> np.ndarray:
-    """s_bar_k of eq. 21 at every tick (m), with s_0 = s at each phase's first tick.
+    """
+    s_bar_k of eq. 21 at every tick (m), with s_0 = s at each phase's first tick.
 
     ``k`` (n,) ticks, ``active_index`` (n,), ``sliding_surface`` (n, 3) s_k (m),
     ``convergence_steps`` tau (3,) in samples of T. Evaluated with the guidance's own float

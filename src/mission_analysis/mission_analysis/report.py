@@ -46,7 +46,7 @@ def _limit_text(limits: dict) -> str:
 
 
 def metrics_table(m: dict) -> list[str]:
-    """The headline metrics as markdown table rows."""
+    """Return the headline metrics as markdown table rows."""
     band, limits, tv = m['sliding_band'], m['limits'], m['chattering']['u']
     mission_time = ('not completed' if m['mission_time_s'] is None
                     else f"{m['mission_time_s']:.2f} s ({m['completion_source']})")
@@ -89,9 +89,12 @@ def _segment_name(segment: dict) -> str:
 
 
 def summary(m: dict) -> list[str]:
-    """The short summary the report leads with, as markdown bullet lines: completion and
-    mission time, the worst cross-track error and its segment, the band per axis, and the
-    worst segment (the largest cross-track RMS)."""
+    """
+    Return the short summary the report leads with, as markdown bullet lines.
+
+    Completion and mission time, the worst cross-track error and its segment, the band per axis,
+    and the worst segment (the largest cross-track RMS).
+    """
     detected = sum(w['detected_time_s'] is not None for w in m['waypoints'])
     count = f"{detected} of {len(m['waypoints'])} waypoints detected"
     if m['completed']:
@@ -120,7 +123,7 @@ def summary(m: dict) -> list[str]:
 
 
 def report_markdown(m: dict, figures: Iterable[tuple[str, str]]) -> str:
-    """The report; ``figures`` are (file name relative to the report, caption) pairs."""
+    """Return the report; ``figures`` are (file name relative to the report, caption) pairs."""
     mission = m['mission']
     lines = [f"# Mission analysis: `{m['source']}`", '',
              f"{m['states']} states and {m['ticks']} guidance ticks over {m['duration_s']:.2f} s "

@@ -1,4 +1,5 @@
-"""Synthetic missions and flights with known answers, for the metric tests (imported by them).
+"""
+Synthetic missions and flights with known answers, for the metric tests (imported by them).
 
 States every 10 ms, guidance ticks every T = 0.1 s (every tenth state), as on the paper
 config. The active waypoint follows the waypoint manager's rule (eq. 19) on the tick states.
@@ -18,7 +19,7 @@ TICK_NS = 100_000_000
 
 
 def make_mission(waypoints, start=(0.0, 0.0, 0.0), **overrides) -> Mission:
-    """A mission with the paper's Table 2 values unless overridden."""
+    """Return a mission with the paper's Table 2 values unless overridden."""
     values = dict(
         waypoints=np.array(waypoints, dtype=float), start_position=np.array(start, dtype=float),
         detection_radius=0.5, sampling_time=0.1, sampling_period_ns=TICK_NS,
@@ -47,9 +48,12 @@ def sequence_active(tick_positions: np.ndarray, mission: Mission) -> np.ndarray:
 
 def make_record(mission: Mission, positions: np.ndarray, velocity: np.ndarray | None = None,
                 start_ns: int = 0, **overrides) -> FlightRecord:
-    """A record of the given state positions (n, 3), n a multiple of 10 plus 1, the first
-    state at ``start_ns`` (a multiple of T); everything else at rest values (identity
-    attitude, hover thrust, u = 0, s = 0) unless overridden."""
+    """
+    Return a record of the given state positions (n, 3), n a multiple of 10 plus 1.
+
+    The first state at ``start_ns`` (a multiple of T); everything else at rest values (identity
+    attitude, hover thrust, u = 0, s = 0) unless overridden.
+    """
     positions = np.asarray(positions, dtype=float)
     n = len(positions)
     t = start_ns + np.arange(n, dtype=np.int64) * STATE_NS
@@ -73,8 +77,11 @@ def make_record(mission: Mission, positions: np.ndarray, velocity: np.ndarray | 
 
 
 def polyline_path(points, seconds_per_leg: float) -> np.ndarray:
-    """Positions at 100 Hz moving at constant speed along ``points``, one leg per
-    ``seconds_per_leg``, ending on the last point."""
+    """
+    Positions at 100 Hz moving at constant speed along ``points``, one leg per ``seconds_per_leg``.
+
+    Ending on the last point.
+    """
     points = np.asarray(points, dtype=float)
     steps = int(round(seconds_per_leg * 100))
     legs = [points[i] + np.linspace(0.0, 1.0, steps, endpoint=False)[:, None]
@@ -83,8 +90,11 @@ def polyline_path(points, seconds_per_leg: float) -> np.ndarray:
 
 
 def tick_held_record(mission: Mission, tick_positions, tick_speeds, **overrides) -> FlightRecord:
-    """States every 10 ms, each tick's position and speed (along x) held until the next tick,
-    the last tick's state the last state."""
+    """
+    States every 10 ms, each tick's position and speed (along x) held until the next tick.
+
+    The last tick's state the last state.
+    """
     positions = np.repeat(np.asarray(tick_positions, dtype=float), 10, axis=0)[:-9]
     speeds = np.repeat(np.asarray(tick_speeds, dtype=float), 10)[:-9]
     velocity = np.column_stack([speeds, np.zeros(len(speeds)), np.zeros(len(speeds))])

@@ -17,7 +17,7 @@ PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 @pytest.fixture(scope='module')
 def run_folder(tmp_path_factory):
-    """A run folder as run_mission.sh leaves it: bag/ and config.yaml."""
+    """Return a run folder as run_mission.sh leaves it: bag/ and config.yaml."""
     folder = tmp_path_factory.mktemp('run')
     write_bag(paper_flight(), folder / 'bag')
     shutil.copy(PAPER_MISSION, folder / 'config.yaml')

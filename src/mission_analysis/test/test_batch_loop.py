@@ -1,4 +1,5 @@
-"""The vectorised closed loop against single ClosedLoop runs of the same seeds.
+"""
+The vectorised closed loop against single ClosedLoop runs of the same seeds.
 
 Rows of a batch must equal the single runs bit for bit (the cores share every equation and
 compute it element-wise in the same order), so positions are compared with tolerance 0 at
@@ -30,14 +31,14 @@ MAX_DURATION = 120.0  # s, the offline runner's default
 
 
 def mission_with(seed: int | None = None, **plant) -> MissionConfig:
-    """The paper mission; ``plant`` overrides PlantConfig fields (e.g. wind_model)."""
+    """Return the paper mission; ``plant`` overrides PlantConfig fields (e.g. wind_model)."""
     mission = MissionConfig.from_file(PAPER_MISSION, seed)
     return dataclasses.replace(mission, plant=dataclasses.replace(mission.plant, **plant))
 
 
 def fly_batch(mission: MissionConfig, seeds: list[int], max_duration: float,
               guidance=None) -> tuple[BatchClosedLoop, np.ndarray]:
-    """The batch, and the measured state of every step, (steps, N, 17)."""
+    """Return the batch, and the measured state of every step, (steps, N, 17)."""
     loop = BatchClosedLoop(mission, seeds, guidance)
     end_ns = int(round(max_duration * 1e9))
     states = []
@@ -140,8 +141,12 @@ def test_the_guidance_hook_takes_a_law_that_returns_only_a_force():
 # --- metrics -----------------------------------------------------------------------------
 
 def distance_to_segment(r: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """Oracle, independent of ``segment_distance``: the nearer end when the foot of the
-    perpendicular falls outside a..b, else the perpendicular |(r - a) x (b - a)| / |b - a|."""
+    """
+    Oracle, independent of ``segment_distance``.
+
+    The nearer end when the foot of the perpendicular falls outside a..b, else the perpendicular
+    |(r - a) x (b - a)| / |b - a|.
+    """
     ab, ar = b - a, r - a
     if ar @ ab <= 0.0:
         return math.dist(r, a)
@@ -167,7 +172,7 @@ def test_segment_distance_by_hand(point, expected):
 
 
 def direct_metrics(mission: MissionConfig, single: ClosedLoop) -> dict:
-    """The batch_loop docstring's definitions, evaluated loop by loop on one flight."""
+    """Return the batch_loop docstring's definitions, evaluated loop by loop on one flight."""
     h = single.history.arrays()
     w = mission.waypoints.waypoints
     start = np.asarray(mission.plant.initial_position, dtype=float)
@@ -245,7 +250,7 @@ def test_the_readme_seed_0_band_figures_of_the_100_hz_inner_loop(tmp_path):
 
 
 def test_batch_metrics_agree_with_the_flight_record_metrics(paper_batch, tmp_path):
-    """The same definitions as ``mission_analysis.metrics`` on the offline history."""
+    """Check that the same definitions as ``mission_analysis.metrics`` on the offline history."""
     from mission_analysis.flight_record import FlightRecord
     from mission_analysis.metrics import compute_metrics
 
@@ -293,7 +298,11 @@ def test_missions_out_of_time_are_frozen_at_the_max_duration():
 
 
 def test_the_pid_baseline_flies_in_the_batch_as_it_flies_alone():
-    """The hook for another law: smc_guidance.cascaded_pid's batch in place of the SMC."""
+    """
+    Check that the hook for another law.
+
+    Smc_guidance.cascaded_pid's batch in place of the SMC.
+    """
     pid = pytest.importorskip('smc_guidance.cascaded_pid')
     from quad_common.params import load_params_file, node_values
 

@@ -105,8 +105,11 @@ def test_limit_fraction_on_a_known_clipping():
 
 
 def test_limit_attribution_agrees_with_the_guidance_limiter():
-    """Random commands through the guidance's own limiter: every limit's tick count equals
-    the limiter's flags."""
+    """
+    Random commands through the guidance's own limiter.
+
+    Every limit's tick count equals the limiter's flags.
+    """
     limit = np.array([1.0, 0.8, 1.5])
     mission = make_mission([[0.0, 0.0, 1.0]], control_input_limit=limit, max_tilt=0.08,
                            thrust_min=9.0, thrust_max=11.0)

@@ -1,4 +1,5 @@
-"""The band claim of Section 4.2 under every wind model inside the bounds (issue: item 4).
+"""
+The band claim of Section 4.2 under every wind model inside the bounds (issue: item 4).
 
 On the design model (eq. 6, Assumption 1: thrust = command) the reaching law (eq. 20) gives
 s_{k+1} = s_bar_{k+1} + d_k - d_0 exactly, so once s_bar^i = 0, |s^i| <= delta_d^i for ANY

@@ -1,7 +1,10 @@
-"""Every figure of ``analyze`` and of ``monte_carlo`` renders readably for synthetic flights of
-1, 5 and 100 waypoints: no matplotlib warning (turned into errors, so a collapsed
-constrained layout fails), the PNG of the size its figsize and dpi give, not blank, and no
-overlap among the tick and axis labels of an axes or among the names written in a plot."""
+"""
+Every figure of ``analyze`` and of ``monte_carlo`` renders readably for synthetic flights of 1.
+
+5 and 100 waypoints: no matplotlib warning (turned into errors, so a collapsed constrained layout
+fails), the PNG of the size its figsize and dpi give, not blank, and no overlap among the tick and
+axis labels of an axes or among the names written in a plot.
+"""
 
 from __future__ import annotations
 
@@ -51,8 +54,11 @@ MISSIONS = {1: [[0.0, 0.0, 3.0]], 5: PAPER_WAYPOINTS, 100: lawnmower(100)}
 
 
 def flight(waypoints: list[list[float]]):
-    """A flight along the waypoints at 1.5 m/s (2 s per 3 m leg), then 3 s of hover, with a
-    seeded wind, u and s = e + v (eq. 12 with sigma = [I I]^T) so every panel has data."""
+    """
+    Return a flight along the waypoints at 1.5 m/s (2 s per 3 m leg), then 3 s of hover.
+
+    With a seeded wind, u and s = e + v (eq. 12 with sigma = [I I]^T) so every panel has data.
+    """
     mission = make_mission(waypoints)
     positions = polyline_path([[0.0, 0.0, 0.0], *waypoints], 2.0)
     positions = np.vstack([positions, np.repeat(positions[-1:], 300, axis=0)])
@@ -85,8 +91,12 @@ def assert_readable_png(path: Path, size: tuple[int, int]) -> None:
 
 
 def overlapping_texts(fig: Figure, drawn: list[tuple[Text, Bbox]]) -> list[str]:
-    """Pairs of drawn texts that overlap within one group: the tick labels and axis labels of
-    one axes, or the names an axes writes into its plot (ax.text, ax.annotate), as text."""
+    """
+    Pairs of drawn texts that overlap within one group.
+
+    The tick labels and axis labels of one axes, or the names an axes writes into its plot
+    (ax.text, ax.annotate), as text.
+    """
     group = {}
     for ax in fig.axes:
         for text in ax.texts:
@@ -105,9 +115,12 @@ def overlapping_texts(fig: Figure, drawn: list[tuple[Text, Bbox]]) -> list[str]:
 
 
 def save(fig: Figure, path: Path, monkeypatch) -> list[str]:
-    """Save ``fig`` at analyze's 120 dpi with warnings as errors; the overlapping texts of
-    that drawing (each text's box recorded as it is drawn: a 3D axis moves its tick labels
-    while it draws)."""
+    """
+    Save ``fig`` at analyze's 120 dpi with warnings as errors.
+
+    The overlapping texts of that drawing (each text's box recorded as it is drawn: a 3D axis moves
+    its tick labels while it draws).
+    """
     drawn: list[tuple[Text, Bbox]] = []
     draw_text = Text.draw
 
@@ -154,9 +167,12 @@ def test_the_100_waypoint_phase_plane_has_a_colour_bar_not_100_legend_entries(an
 
 @pytest.mark.parametrize('waypoints', [1, 100], ids=lambda n: f'{n}_waypoints')
 def test_monte_carlo_histograms_render_without_warnings_at_their_size(waypoints, tmp_path):
-    """The histograms of 20 synthetic missions of the given waypoint count; one metric equal
-    in every mission (a degenerate histogram) and some missions without a mission time. (The
-    paper's 5 waypoints: test_monte_carlo.py, on real flights.)"""
+    """
+    Check that the histograms of 20 synthetic missions of the given waypoint count.
+
+    One metric equal in every mission (a degenerate histogram) and some missions without a mission
+    time. (The paper's 5 waypoints: test_monte_carlo.py, on real flights.)
+    """
     text = PAPER_MISSION.read_text()
     paper = ('waypoints: [0.0, 0.0, 3.0,  3.0, 0.0, 3.0,  3.0, 3.0, 3.0,  '
              '6.0, 3.0, 3.0,  6.0, 3.0, 0.0]')

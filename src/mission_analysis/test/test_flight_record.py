@@ -1,5 +1,9 @@
-"""Loading flight records: the applied u from the setpoints, a synthetic bag written as the
-recorder writes it (whole and cut short), and refusals of input that does not fit."""
+"""
+Loading flight records: the applied u from the setpoints.
+
+A synthetic bag written as the recorder writes it (whole and cut short), and refusals of input that
+does not fit.
+"""
 
 from __future__ import annotations
 
@@ -28,7 +32,7 @@ def test_applied_u_from_thrust_and_attitude():
 
 
 def paper_flight():
-    """A synthetic flight of the paper mission with every tick quantity filled in."""
+    """Return a synthetic flight of the paper mission with every tick quantity filled in."""
     mission = Mission.from_file(PAPER_MISSION)
     points = np.vstack([mission.start_position, mission.waypoints])
     record = make_record(mission, polyline_path(points, 4.0) + [0.01, -0.02, 0.0])
@@ -65,8 +69,11 @@ def _vector(t_ns, values):
 
 
 def record_messages(record, skip=frozenset()):
-    """(topic, message) pairs of a record, in stamp order, as the node graph publishes them,
-    without the (topic, tick index) pairs of ``skip``."""
+    """
+    (topic, message) pairs of a record, in stamp order, as the node graph publishes them.
+
+    Without the (topic, tick index) pairs of ``skip``.
+    """
     ticks = {int(t): i for i, t in enumerate(record.tick_t_ns)}
     for n, t in enumerate(record.state_t_ns):
         pose = _stamped('geometry_msgs/msg/PoseStamped', t)
@@ -86,7 +93,7 @@ def record_messages(record, skip=frozenset()):
 
 
 def tick_messages(record, i, t):
-    """The messages the graph publishes at tick i (stamp t)."""
+    """Return the messages the graph publishes at tick i (stamp t)."""
     yield topics.WIND, _vector(t, record.wind_force[i])
     active = _stamped('geometry_msgs/msg/PointStamped', t)
     active.point.x, active.point.y, active.point.z = (float(c) for c in
@@ -147,9 +154,13 @@ def test_bag_round_trip_gives_the_record_back(flight_and_bag):
 
 
 def test_ticks_without_some_messages_are_rebuilt_or_left_out(flight_and_bag, tmp_path):
-    """The recorder lost /waypoints/active of the first two ticks (a latched topic matched
-    late), s_k of the tick where a phase starts and u_k of another: the active waypoint comes
-    from eq. 19 on the states, s_0 from eq. 12, and only the tick without u_k is left out."""
+    """
+    Check that the recorder lost /waypoints/active of the first two ticks.
+
+    (a latched topic matched late), s_k of the tick where a phase starts and u_k of another: the
+    active waypoint comes from eq. 19 on the states, s_0 from eq. 12, and only the tick without u_k
+    is left out.
+    """
     record, _ = flight_and_bag
     switch = int(np.flatnonzero(np.diff(record.active_index))[1]) + 1
     skip = {(topics.ACTIVE_WAYPOINT, 0), (topics.ACTIVE_WAYPOINT, 1),

@@ -12,9 +12,11 @@ START_NS = 10_000_000_000   # the first state at 10 s: tick k = 100 + tick index
 
 
 def out_and_back(**overrides):
-    """From [0, 0, 0] to w1 = [0, 0, 1], w2 = [0.6, 0, 1] and back to w3 = w1, one position
-    per tick held for its 10 states (lambda 0.5 m, settle below 0.1 m/s for more than
-    ceil(1.0 / 0.1) = 10 ticks):
+    """
+    From [0, 0, 0] to w1 = [0, 0, 1], w2 = [0.6, 0, 1] and back to w3 = w1.
+
+    One position per tick held for its 10 states (lambda 0.5 m, settle below 0.1 m/s for more than
+    ceil(1.0 / 0.1) = 10 ticks):.
 
     tick 0 at the start; 1 at w1 (detects w1); 2..13 hovering at w1 = w3 (0.6 m from w2, inside
     w3's sphere while w3 is not active); 14 at [0.3, 0, 1], 0.3 m from both w2 (detects w2) and

@@ -1,5 +1,8 @@
-"""Path metrics on synthetic flights with known answers: cross-track error, path deviation,
-overshoot, waypoint detection and the settle rule."""
+"""
+Path metrics on synthetic flights with known answers: cross-track error, path deviation, overshoot.
+
+Waypoint detection and the settle rule.
+"""
 
 from __future__ import annotations
 
@@ -28,8 +31,12 @@ def test_path_offset_by_0_3_m_has_rms_and_max_0_3_m():
 
 
 def test_corner_cut_counts_against_the_new_segment_not_against_the_polyline():
-    """Flown exactly along both segments: once w1 is detected (0.5 m short of it) the states
-    belong to the segment w1 -> w2, lambda = 0.5 m away at most; the polyline distance is 0."""
+    """
+    Flown exactly along both segments: once w1 is detected.
+
+    (0.5 m short of it) the states belong to the segment w1 -> w2, lambda = 0.5 m away at most; the
+    polyline distance is 0.
+    """
     mission = make_mission([[0.0, 0.0, 3.0], [3.0, 0.0, 3.0]])
     record = make_record(mission, polyline_path([[0, 0, 0], [0, 0, 3], [3, 0, 3]], 6.0))
     result = pm.cross_track(record)

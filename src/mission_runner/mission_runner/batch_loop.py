@@ -1,4 +1,5 @@
-"""N missions at once: the loop of :mod:`mission_runner.closed_loop`, vectorised over wind seeds.
+"""
+N missions at once: the loop of :mod:`mission_runner.closed_loop`, vectorised over wind seeds.
 
 :class:`BatchClosedLoop` flies N copies of one mission, mission i with its own wind drawn
 from ``np.random.default_rng(seeds[i])``, in numpy arrays of shape (N, ...). It composes the
@@ -122,7 +123,8 @@ WAYPOINT_METRICS: dict[str, str] = {
 
 def segment_distance(position: np.ndarray, start: np.ndarray, segment: np.ndarray,
                      length2: np.ndarray | float) -> np.ndarray:
-    """Distance (m) from ``position`` to the segment ``start`` .. ``start + segment``.
+    """
+    Distance (m) from ``position`` to the segment ``start`` .. ``start + segment``.
 
     The closest point is the projection, clamped to the segment; (..., 3) arrays, ``length2``
     = |segment|^2 (> 0).
@@ -278,7 +280,7 @@ class MissionMetrics:
 
 
 def default_guidance(mission: MissionConfig, n: int) -> Any:
-    """The batched form of the controller ``mission`` selects (SMC when it selects none)."""
+    """Return the batched form of the controller ``mission`` selects (SMC when it selects none)."""
     setup = getattr(mission, 'guidance_setup', None)
     if setup is None:
         return SmcGuidanceBatch(mission.guidance, n)
@@ -291,9 +293,12 @@ class BatchClosedLoop:
 
     def __init__(self, mission: MissionConfig, seeds: Sequence[int],
                  guidance: Any | None = None) -> None:
-        """``guidance``: a batched law for ``len(seeds)`` missions (module docstring);
-        default the controller the mission's config chooses, as :class:`ClosedLoop` flies
-        it (``smc_guidance_node.controller``: :class:`SmcGuidanceBatch` or the PID's batch)."""
+        """
+        ``guidance``: a batched law for ``len(seeds)`` missions (module docstring).
+
+        Default the controller the mission's config chooses, as :class:`ClosedLoop` flies it
+        (``smc_guidance_node.controller``: :class:`SmcGuidanceBatch` or the PID's batch).
+        """
         seeds = [int(s) for s in seeds]
         if not seeds or any(s < 0 for s in seeds):
             raise ValueError(f'seeds: expected a non-empty list of integers >= 0, got {seeds}')
@@ -398,7 +403,8 @@ class BatchClosedLoop:
         return out
 
     def run(self, max_duration: float) -> np.ndarray:
-        """Fly until every mission completed or ``max_duration`` (s) ran out; (N,) completed.
+        """
+        Fly until every mission completed or ``max_duration`` (s) ran out; (N,) completed.
 
         Each mission's flight ends as ``ClosedLoop.run``'s: on the tick that completes it,
         after that tick's step, or after the last step at or before ``max_duration``.
@@ -410,9 +416,12 @@ class BatchClosedLoop:
         return self.results()['completed']
 
     def results(self) -> dict[str, np.ndarray]:
-        """Per-mission metrics (module docstring) in the order of ``seeds``, with ``seed``,
+        """
+        Per-mission metrics (module docstring) in the order of ``seeds``, with ``seed``.
+
         ``complete_tick`` (-1: not complete), ``detection_tick`` (N, q; -1: not detected),
-        ``end_ns`` and ``sim_time_s`` (the last step's time); a mission still flying reports
-        its metrics so far."""
+        ``end_ns`` and ``sim_time_s`` (the last step's time); a mission still flying reports its
+        metrics so far.
+        """
         self._store(np.arange(len(self.missions)))
         return {name: values.copy() for name, values in self._final.items()}

@@ -1,4 +1,5 @@
-"""The mission as one process: plant, waypoint manager, SMC guidance and attitude PD in lockstep.
+"""
+The mission as one process: plant, waypoint manager, SMC guidance and attitude PD in lockstep.
 
 This fixes the order of operations the ROS node graph reproduces across processes. At
 attitude step n, sim time t_n = n * attitude_step (integer ns):
@@ -114,7 +115,8 @@ class ClosedLoop:
                          limited=[c.limits.control_input, c.limits.tilt, c.limits.thrust])
 
     def run(self, max_duration: float) -> bool:
-        """Fly until the mission completes or ``max_duration`` (s) of sim time; True if complete.
+        """
+        Fly until the mission completes or ``max_duration`` (s) of sim time; True if complete.
 
         The loop ends on the tick that completes the mission, after that tick's step.
         """

@@ -1,5 +1,7 @@
-"""``flight_stack``: the waypoint manager, the guidance, the attitude PD and the simulator in
-one process.
+"""
+``flight_stack``: the waypoint manager, the guidance.
+
+The attitude PD and the simulator in one process.
 
 Every node of the loop but the recorder, composed the way ``inner_loop`` composes the
 attitude rate's two (``quad_common.ros_main.run_nodes``): each stays a node of its own name,

@@ -1,4 +1,5 @@
-"""``inner_loop``: ``attitude_pd_node`` and ``quad_sim_node`` composed in one process.
+"""
+``inner_loop``: ``attitude_pd_node`` and ``quad_sim_node`` composed in one process.
 
 The attitude rate's two nodes (the plant and the saturated attitude PD of Section 4.1), run
 as one process the way a component container runs composable nodes: each stays a node of its

@@ -1,4 +1,5 @@
-"""The whole mission's configuration: every node's section of one ROS 2 parameter file.
+"""
+The whole mission's configuration: every node's section of one ROS 2 parameter file.
 
 Each section is validated by its own package's schema; the rules that span nodes (one
 sampling time, one attitude rate, ticks on attitude steps) are checked here, once.
@@ -27,8 +28,11 @@ ATTITUDE_NODE = 'attitude_pd_node'
 
 
 def config_max_duration_s(path: str | Path) -> float:
-    """``quad_sim_node.max_duration`` of the parameter file ``path`` (s of sim time): where
-    the graph stops an unfinished mission, and so the default of the offline tools."""
+    """
+    ``quad_sim_node.max_duration`` of the parameter file ``path`` (s of sim time).
+
+    Where the graph stops an unfinished mission, and so the default of the offline tools.
+    """
     values = node_values(load_params_file(path), PLANT_NODE)
     return SimRunConfig.from_params(values, PLANT_NODE).max_duration_ns / 1e9
 

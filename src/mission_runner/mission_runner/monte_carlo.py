@@ -1,4 +1,5 @@
-"""Monte Carlo over wind seeds: ``monte_carlo --runs N --seed S [--workers W] [options]``.
+"""
+Monte Carlo over wind seeds: ``monte_carlo --runs N --seed S [--workers W] [options]``.
 
 Flies N copies of a mission with the wind seeds S .. S+N-1 on the vectorised closed loop
 (:mod:`mission_runner.batch_loop`; mission i equals the offline runner's flight with
@@ -94,7 +95,11 @@ class Study:
         return config_max_duration_s(self.config)
 
     def mission(self) -> MissionConfig:
-        """The mission with the plant's wind model and scale applied (raises ConfigError)."""
+        """
+        Return the mission with the plant's wind model and scale applied.
+
+        (raises ConfigError).
+        """
         mission = MissionConfig.from_file(self.config)
         plant = mission.plant
         x = self.wind_scale
@@ -111,12 +116,12 @@ class Study:
         return mission
 
     def controller_name(self, mission: MissionConfig) -> str:
-        """The controller flown: the option, else the config's choice."""
+        """Return the controller flown: the option, else the config's choice."""
         setup = getattr(mission, 'guidance_setup', None)
         return setup.controller if setup is not None else (self.controller or 'smc')
 
     def guidance(self, mission: MissionConfig, n: int) -> Any | None:
-        """The batched law for ``n`` missions; None: the mission's own choice."""
+        """Return the batched law for ``n`` missions; None: the mission's own choice."""
         if getattr(mission, 'guidance_setup', None) is not None or self.controller in (
                 None, 'smc'):
             return None
@@ -144,7 +149,8 @@ def simulate(study: Study, seeds: list[int], workers: int) -> dict[str, np.ndarr
 
 
 def metric_columns(results: dict[str, np.ndarray]) -> dict[str, tuple[np.ndarray, str]]:
-    """Every per-mission metric as one column (name -> (values (N,), unit)).
+    """
+    Every per-mission metric as one column (name -> (values (N,), unit)).
 
     Per-axis metrics become ``<name>_x`` .. ``_z``, per-waypoint ones ``<name>_w1`` ...
     """
@@ -176,7 +182,7 @@ def distribution(values: np.ndarray, name: str) -> dict[str, float | int | None]
 
 def report(study: Study, seeds: list[int], workers: int, results: dict[str, np.ndarray],
            wall_s: float) -> dict[str, Any]:
-    """The JSON document: set-up, success rate, distributions and per-mission values."""
+    """Return the JSON document: set-up, success rate, distributions and per-mission values."""
     columns = metric_columns(results)
     completed = results['completed']
     mission = study.mission()
@@ -211,7 +217,7 @@ def report(study: Study, seeds: list[int], workers: int, results: dict[str, np.n
 
 
 def markdown(doc: dict[str, Any]) -> str:
-    """The distribution table of ``doc`` as markdown."""
+    """Return the distribution table of ``doc`` as markdown."""
     lines = [
         f"# Monte Carlo: {doc['runs']} missions, seeds {doc['seeds'][0]}..{doc['seeds'][1]}",
         '',
@@ -243,7 +249,8 @@ def markdown(doc: dict[str, Any]) -> str:
 
 def histogram_bins(values: np.ndarray, name: str, period: float
                    ) -> tuple[np.ndarray, int]:
-    """Bin edges for ``values`` and how many values lie beyond the last edge (not drawn).
+    """
+    Bin edges for ``values`` and how many values lie beyond the last edge (not drawn).
 
     Times of ticks get one bin per tick. A long tail (the worst mission more than 20 spreads
     of the middle 90 % above the 95th percentile) is cut at 2 spreads above it, so the bulk

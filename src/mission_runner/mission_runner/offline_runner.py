@@ -1,4 +1,5 @@
-"""Fly a mission in one process (the fast path): ``offline_runner [--config F] [--seed N] ...``.
+"""
+Fly a mission in one process (the fast path): ``offline_runner [--config F] [--seed N] ...``.
 
 Writes ``history.npz`` (the time history, names in
 :class:`mission_runner.closed_loop.FlightHistory`) and ``summary.json`` (waypoint detection
@@ -44,7 +45,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def summarize(loop: ClosedLoop, completed: bool, config_path: Path) -> dict:
-    """The flight's summary: what a user checks first, all from sim time."""
+    """Return the flight's summary: what a user checks first, all from sim time."""
     mission, seq = loop.mission, loop.sequencer
     period = mission.guidance.sampling_time
     waypoints = []

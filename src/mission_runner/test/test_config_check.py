@@ -1,6 +1,9 @@
-"""``offline_runner --check``, run_mission.sh's gate before any node starts: each rule of the
-parameter validation refuses a bad config file with one line naming the parameter; and
-quad_sim_node's run parameters (:class:`SimRunConfig`), which the nodes judge at start."""
+"""
+``offline_runner --check``, run_mission.sh's gate before any node starts.
+
+Each rule of the parameter validation refuses a bad config file with one line naming the parameter;
+and quad_sim_node's run parameters (:class:`SimRunConfig`), which the nodes judge at start.
+"""
 
 import copy
 import math

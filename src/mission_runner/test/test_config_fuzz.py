@@ -1,4 +1,5 @@
-"""Fuzz tests of the parameter validation: nonsense is refused with one line, valid input never.
+"""
+Fuzz tests of the parameter validation: nonsense is refused with one line, valid input never.
 
 Random config files (text, bytes, edited copies of the paper config, random structures) go
 through ``load_params_file``, every node's builders and ``MissionConfig.from_file`` (what
@@ -64,8 +65,11 @@ and extremes, ints past the float range, bools, strings, None, mixed and nested 
 
 
 def edge_floats(low: float | None, high: float | None, strict: bool) -> list[float]:
-    """The ends of the range, the largest floats (where conversions overflow) and their
-    neighbours, as far as they lie inside the range."""
+    """
+    Return the ends of the range, the largest floats.
+
+    (where conversions overflow) and their neighbours, as far as they lie inside the range.
+    """
     ends = [x for x in (low, high, sys.float_info.max, 1e300) if x is not None]
     ends += [-x for x in ends]
     near = ends + [math.nextafter(x, side) for x in ends for side in (-math.inf, math.inf)]
@@ -99,8 +103,11 @@ def valid_elements(spec: ParamSpec) -> st.SearchStrategy:
 
 
 def valid_values(spec: ParamSpec) -> st.SearchStrategy:
-    """Values ``spec`` accepts, from its own fields: kind, length, length_multiple, minimum,
-    maximum, exclusive_minimum, choices."""
+    """
+    Values ``spec`` accepts, from its own fields: kind, length, length_multiple, minimum, maximum.
+
+    Exclusive_minimum, choices.
+    """
     element = valid_elements(spec)
     if spec.length is None:
         return element
@@ -122,16 +129,19 @@ def narrowed(spec: ParamSpec, **fields: Any) -> ParamSpec:
 
 
 def spec_of(node: str, name: str) -> ParamSpec:
-    """The spec of parameter ``name`` of ``node``."""
+    """Return the spec of parameter ``name`` of ``node``."""
     return next(spec for spec in NODES[node][0] if spec.name == name)
 
 
 @st.composite
 def timing(draw) -> dict[str, int]:
-    """Integer-ns steps meeting the plant's timing rules: the attitude step a whole number of
-    physics steps; the observation, clock and wind periods whole numbers of attitude steps;
-    T a whole number of observation periods (the loops run on one integer clock), each inside
-    its parameter's range."""
+    """
+    Integer-ns steps meeting the plant's timing rules.
+
+    The attitude step a whole number of physics steps; the observation, clock and wind periods
+    whole numbers of attitude steps; T a whole number of observation periods (the loops run on one
+    integer clock), each inside its parameter's range.
+    """
     physics_ns = 1000 * draw(st.integers(round(1e6 / MAX_PHYSICS_RATE),
                                          round(1e6 / MIN_PHYSICS_RATE)))
     attitude_ns = physics_ns * draw(st.integers(
@@ -156,9 +166,12 @@ VALID = {(node, spec.name): valid_values(spec) for node, spec in PARAMETERS}
 
 @st.composite
 def valid_configs(draw) -> dict[str, dict[str, Any]]:
-    """A whole config, ``{node: parameters}`` with ``/**`` holding the shared ones, valid by
-    construction: each value from its own spec, and every cross-parameter rule met by how the
-    values are drawn (each rule is physical or a timing one, named where it is met)."""
+    """
+    Return a whole config, ``{node: parameters}`` with ``/**`` holding the shared ones.
+
+    Valid by construction: each value from its own spec, and every cross-parameter rule met by how
+    the values are drawn (each rule is physical or a timing one, named where it is met).
+    """
     steps = draw(timing())
     shared = {'sampling_time': steps['sampling'] / 1e9, 'attitude_rate': 1e9 / steps['attitude'],
               'gravity': draw(VALID[PLANT_NODE, GRAVITY.name]), 'lockstep': draw(st.booleans()),
@@ -234,8 +247,11 @@ YAML_TOKENS = ('2001-13-45', '0000-01-01', '!!int x', '!!float x', '!!timestamp 
 
 @st.composite
 def edited_text(draw, text: str) -> str:
-    """``text`` with the last word of one line, or a random slice of up to 40 characters,
-    replaced by random text or one of YAML_TOKENS."""
+    """
+    ``text`` with the last word of one line, or a random slice of up to 40 characters.
+
+    Replaced by random text or one of YAML_TOKENS.
+    """
     new = draw(st.text(max_size=20) | st.sampled_from(YAML_TOKENS))
     if draw(st.booleans()):
         lines = text.splitlines(keepends=True)
@@ -250,8 +266,11 @@ def edited_text(draw, text: str) -> str:
 # --- Judging ----------------------------------------------------------------------------------
 
 def judged(call: Callable[..., Any], *args: Any) -> str | None:
-    """None when ``call(*args)`` accepts, else its :class:`ConfigError`'s message, checked to
-    be one line; any other exception propagates and fails the test."""
+    """
+    None when ``call(*args)`` accepts, else its :class:`ConfigError`'s message.
+
+    Checked to be one line; any other exception propagates and fails the test.
+    """
     try:
         call(*args)
     except ConfigError as err:
@@ -262,13 +281,17 @@ def judged(call: Callable[..., Any], *args: Any) -> str | None:
 
 
 def node_verdicts(node: str, values: dict[str, Any]) -> list[str | None]:
-    """What each builder of ``node`` says of ``values`` (None: accepted)."""
+    """Return what each builder of ``node`` says of ``values`` (None: accepted)."""
     return [judged(build, values, node) for build in NODES[node][1]]
 
 
 def judge_file(path) -> None:
-    """Put ``path`` through the loader and, if it loads, every node's builders and the
-    whole-mission check (:func:`judged` fails the test on anything but a one-line refusal)."""
+    """
+    Put ``path`` through the loader and, if it loads.
+
+    Every node's builders and the whole-mission check (:func:`judged` fails the test on anything
+    but a one-line refusal).
+    """
     if judged(load_params_file, path) is None:
         nodes = load_params_file(path)
         for node in NODES:

@@ -31,7 +31,7 @@ def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope='module')
 def short_mission(tmp_path_factory) -> Path:
-    """The paper config with a short mission: climb to 1 m, 0.5 m sideways (about 5 s)."""
+    """Return the paper config with a short mission: climb to 1 m, 0.5 m sideways (about 5 s)."""
     text = PAPER_MISSION.read_text()
     paper_waypoints = ('waypoints: [0.0, 0.0, 3.0,  3.0, 0.0, 3.0,  3.0, 3.0, 3.0,  '
                        '6.0, 3.0, 3.0,  6.0, 3.0, 0.0]')

@@ -1,4 +1,5 @@
-"""Read the stamp of a serialized (CDR) message without deserializing it.
+"""
+Read the stamp of a serialized (CDR) message without deserializing it.
 
 Every stamped message of the topic contract starts with a ``builtin_interfaces/Time``
 (``rosgraph_msgs/Clock``, and every type with a ``std_msgs/Header`` first), so its stamp sits
@@ -21,7 +22,8 @@ _FIRST_MEMBER_OFFSET = {0x0000: 4, 0x0001: 4, 0x0006: 4, 0x0007: 4, 0x0008: 8, 0
 
 
 def stamp_ns_from_cdr(data: bytes | bytearray | memoryview) -> int | None:
-    """The leading ``builtin_interfaces/Time`` of a serialized message, in nanoseconds.
+    """
+    Return the leading ``builtin_interfaces/Time`` of a serialized message, in nanoseconds.
 
     For messages whose first field is a Time (``rosgraph_msgs/Clock``, every type with a
     ``std_msgs/Header`` first): ``sec`` (int32) and ``nanosec`` (uint32) follow the 4-byte
@@ -43,7 +45,8 @@ _NS_PER_S = 1_000_000_000
 
 
 def encode_flat(stamp_ns: int, frame_ids: tuple[str, ...], values: tuple[float, ...]) -> bytes:
-    """Serialize (CDR, little endian) a message laid out as a Header, more strings, float64s.
+    """
+    Serialize (CDR, little endian) a message laid out as a Header, more strings, float64s.
 
     That is the layout of the inner loop's types, whose fields after the header are strings
     and then only float64s (Vector3, Point, Quaternion and the covariance arrays, all of fixed
@@ -66,8 +69,8 @@ def encode_flat(stamp_ns: int, frame_ids: tuple[str, ...], values: tuple[float, 
 
 def decode_flat(data: bytes | bytearray | memoryview, strings: int, count: int
                 ) -> tuple[int, tuple[str, ...], tuple[float, ...]] | None:
-    """(stamp ns, the ``strings`` frame ids, the ``count`` float64s) in :func:`encode_flat`'s
-    layout.
+    """
+    (stamp ns, the ``strings`` frame ids, the ``count`` float64s) in :func:`encode_flat`'s layout.
 
     Plain CDR of either byte order; None for another encapsulation (XCDR2 aligns float64s
     to 4) or data too short for the layout: the caller then deserializes the usual way.

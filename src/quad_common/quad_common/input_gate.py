@@ -1,5 +1,7 @@
-"""Refuse bad input messages before they reach a core: non-finite values, a wrong frame,
-a stamp going backwards. No rclpy import: the nodes feed it what they read from a message.
+"""
+Refuse bad input messages before they reach a core: non-finite values, a wrong frame.
+
+A stamp going backwards. No rclpy import: the nodes feed it what they read from a message.
 
 A consumer keeps its last valid input: a message with a good stamp but bad content (NaN,
 inf, wrong ``frame_id``, a quaternion that is no rotation) is served with the last valid
@@ -59,7 +61,8 @@ class InputGate:
         return None
 
     def admit(self, stamp_ns: int, frame_id: str, values: Any, now_s: float) -> Admission:
-        """Check one message stamped ``stamp_ns``; ``now_s`` (wall s) paces the warnings.
+        """
+        Check one message stamped ``stamp_ns``; ``now_s`` (wall s) paces the warnings.
 
         A repeat of the last admitted stamp is dropped without a warning (a restarted
         publisher resending its history); an older stamp is dropped with one.

@@ -1,4 +1,5 @@
-"""Parameter schemas, ROS 2 parameter-file loading and validation, with no rclpy import.
+"""
+Parameter schemas, ROS 2 parameter-file loading and validation, with no rclpy import.
 
 Every node's parameters are declared once, as a tuple of :class:`ParamSpec`, in its
 package's core. The same schema serves three users: the offline runner (which reads the
@@ -25,7 +26,8 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """One ROS parameter: name, type, default, unit, where its value comes from, and its range.
+    """
+    One ROS parameter: name, type, default, unit, where its value comes from, and its range.
 
     ``kind`` is ``float``, ``int``, ``bool`` or ``str``. ``length`` is ``None`` for a scalar,
     a positive int for a list of exactly that many elements, ``-1`` for a list of any
@@ -123,7 +125,8 @@ class ParamSpec:
 
 
 def resolve(specs: Sequence[ParamSpec], values: Mapping[str, Any], owner: str) -> dict[str, Any]:
-    """Validate ``values`` against ``specs``, filling defaults; return name -> checked value.
+    """
+    Validate ``values`` against ``specs``, filling defaults; return name -> checked value.
 
     Names in ``values`` that no spec declares are ignored, as a ROS node ignores overrides of
     parameters it does not declare (``use_sim_time`` and the shared ``/**`` entries of the
@@ -139,7 +142,8 @@ def resolve(specs: Sequence[ParamSpec], values: Mapping[str, Any], owner: str) -
 
 
 def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Read a ROS 2 parameter file into ``{node_name: {parameter: value}}``.
+    """
+    Read a ROS 2 parameter file into ``{node_name: {parameter: value}}``.
 
     Accepts the layout ``ros2 run ... --ros-args --params-file`` takes: top-level keys are
     node names (``name``, ``/name`` or the wildcard ``/**``), each holding a

@@ -17,7 +17,7 @@ NS_PER_S = 1_000_000_000
 
 
 def stamp_ns(stamp: Time) -> int:
-    """A ``builtin_interfaces/Time`` as integer nanoseconds."""
+    """Return a ``builtin_interfaces/Time`` as integer nanoseconds."""
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
@@ -28,13 +28,14 @@ def ros_time(ns: int) -> Time:
 
 
 def type_name(msg_type: type) -> str:
-    """The graph's name ``pkg/msg/Type`` of a generated message class."""
+    """Return the graph's name ``pkg/msg/Type`` of a generated message class."""
     return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
 
 
 def at_ticks(msg_type: type, period_ns: Callable[[], int],
              callback: Callable[[int, Any], None]) -> Callable[[bytes], None]:
-    """A ``raw=True`` subscription callback that deserializes only messages stamped on a tick.
+    """
+    Return a ``raw=True`` subscription callback that deserializes only messages stamped on a tick.
 
     The stamp is read from the serialized bytes, so the nine states in ten that are not
     guidance ticks cost no deserialization; ``callback(stamp_ns, message)`` gets the others.
@@ -65,17 +66,22 @@ def odometry_bytes(t_ns: int, position: Any, orientation: Any, linear: Any,
 
 
 def wrench_bytes(t_ns: int, thrust: float, torque: Any) -> bytes:
-    """``/attitude/wrench_command`` serialized: force (0, 0, thrust) N, torque N m, frame
-    ``base_link``."""
+    """
+    ``/attitude/wrench_command`` serialized: force (0, 0, thrust) N, torque N m.
+
+    Frame ``base_link``.
+    """
     x, y, z = (float(v) for v in torque)
     return encode_flat(t_ns, (topics.BODY_FRAME,), (0.0, 0.0, float(thrust), x, y, z))
 
 
 def read_flat(data: bytes, msg_type: type) -> tuple[int, tuple[str, ...], tuple[float, ...]]:
-    """(stamp ns, frame ids, float64s) of a serialized message of :data:`FLAT_LAYOUTS`.
+    """
+    (stamp ns, frame ids, float64s) of a serialized message of :data:`FLAT_LAYOUTS`.
 
     Plain CDR is read in place; any other encoding is deserialized and flattened in the same
-    field order, so a publisher of either kind is understood."""
+    field order, so a publisher of either kind is understood.
+    """
     flat = decode_flat(data, *FLAT_LAYOUTS[msg_type])
     if flat is not None:
         return flat
@@ -119,10 +125,10 @@ def quaternion(values: np.ndarray) -> Quaternion:
 
 
 def xyz(msg: Vector3 | Point) -> np.ndarray:
-    """A ``Vector3`` or ``Point`` as a numpy array."""
+    """Return a ``Vector3`` or ``Point`` as a numpy array."""
     return np.array([msg.x, msg.y, msg.z])
 
 
 def xyzw(msg: Quaternion) -> np.ndarray:
-    """A ``Quaternion`` as ``[x, y, z, w]``."""
+    """Return a ``Quaternion`` as ``[x, y, z, w]``."""
     return np.array([msg.x, msg.y, msg.z, msg.w])

@@ -1,4 +1,5 @@
-"""The Jazzy-safe ``main()`` shared by every node executable.
+"""
+The Jazzy-safe ``main()`` shared by every node executable.
 
 ``rclpy.init`` then spin; SIGINT (Ctrl-C) and SIGTERM end the spin quietly (exit 0),
 ``ExternalShutdownException`` exits 1, and ``finally`` flushes the publishers, destroys the
@@ -63,7 +64,8 @@ class StopRequest:
 
 
 class CatchUp:
-    """What a loop input's catch-up subscription holds (GraphNode.subscription).
+    """
+    What a loop input's catch-up subscription holds (GraphNode.subscription).
 
     It keeps the latest message from a TRANSIENT_LOCAL publisher's history and hands it to
     the consumer only if the input's own subscription has delivered nothing CATCH_UP_DELAY_S
@@ -97,7 +99,8 @@ class CatchUp:
 
 
 class GraphNode(Node):
-    """A node that can end its own spin (``finish``) and flush its publishers on the way out.
+    """
+    A node that can end its own spin (``finish``) and flush its publishers on the way out.
 
     Subclasses may override :meth:`wind_down` (work after the spin ends, while the context is
     alive, e.g. draining a queue) and :meth:`close` (always called before destruction).
@@ -116,8 +119,11 @@ class GraphNode(Node):
         self.create_timer(0.1, self._end_catch_up, clock=STEADY_CLOCK)
 
     def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
-        """``values`` if the message is valid input, the last valid input in place of bad
-        content, or None to drop it; a throttled warning says what was rejected."""
+        """
+        ``values`` if the message is valid input, the last valid input in place of bad content.
+
+        Or None to drop it; a throttled warning says what was rejected.
+        """
         admission = gate.admit(stamp_ns, frame_id, values, time.monotonic())
         if admission.warning is not None:
             self.get_logger().warn(admission.warning)
@@ -129,14 +135,15 @@ class GraphNode(Node):
             self.exit_code = code
 
     def publish_acked(self, publisher: Any, message: Any) -> None:
-        """Publish ``message`` on ``publisher``; each time that makes its KEEP_LAST history
-        full (every ``depth`` messages on it), wait until its reliable subscribers acknowledged
-        all it published (at most ``ACK_TIMEOUT_S``), so the next message overwrites nothing
-        unacknowledged. Lockstep flow control for the inner loop's streams: a reader starved
-        of CPU (the recorder on a busy machine) then slows the loop instead of losing messages
-        (measured at a history of 100: 50 of 16 401 odometry messages and wrenches of a 500 Hz
-        flight lost at a load average of 26 without it). Wall-clock pacing only: the results
-        do not change.
+        """
+        Publish ``message`` on ``publisher``; each time that makes its KEEP_LAST history full.
+
+        (every ``depth`` messages on it), wait until its reliable subscribers acknowledged all it
+        published (at most ``ACK_TIMEOUT_S``), so the next message overwrites nothing
+        unacknowledged. Lockstep flow control for the inner loop's streams: a reader starved of CPU
+        (the recorder on a busy machine) then slows the loop instead of losing messages (measured
+        at a history of 100: 50 of 16 401 odometry messages and wrenches of a 500 Hz flight lost at
+        a load average of 26 without it). Wall-clock pacing only: the results do not change.
 
         At a full history and not before: a Fast DDS reliable writer asks its readers for
         acknowledgements with every sample only once its history is full; before that, only
@@ -145,7 +152,8 @@ class GraphNode(Node):
         after 500 or 1000 messages 0.04-5.7 ms. Waiting at 90 % of the history, as this did
         before, timed out (2 s) on both lockstep streams in each of 3 runs checked, and cost 2 s
         of a 13 s flight.
-        A KEEP_ALL writer blocks by itself when its resources are full: no wait here."""
+        A KEEP_ALL writer blocks by itself when its resources are full: no wait here.
+        """
         publisher.publish(message)
         qos = publisher.qos_profile
         if qos.history != HistoryPolicy.KEEP_LAST or qos.depth < 1:
@@ -177,10 +185,12 @@ class GraphNode(Node):
             for publisher in self._outputs)
 
     def audience_heard(self, nodes: Iterable[str], publishers: Iterable[Any], what: str) -> bool:
-        """Whether the node's first reply may go out: every node of ``nodes`` subscribes to
-        the topic of each of ``publishers`` and every publisher of this node has matched each
-        subscription the graph shows. Once true it stays true; while false, one line says
-        what is awaited (``what``: the topics, in words).
+        """
+        Whether the node's first reply may go out.
+
+        Every node of ``nodes`` subscribes to the topic of each of ``publishers`` and every
+        publisher of this node has matched each subscription the graph shows. Once true it stays
+        true; while false, one line says what is awaited (``what``: the topics, in words).
 
         The first reply of a lockstep node waits for it: a plant that publishes its first
         state once it has matched our publishers may still be unknown to them, and what we
@@ -201,8 +211,11 @@ class GraphNode(Node):
         return self._audience_heard
 
     def serve_until_heard(self, serve: Callable[[], None], period_s: float) -> None:
-        """Call ``serve`` every ``period_s`` of wall time until :meth:`audience_heard` holds
-        (a first tick that waited for its audience is served then)."""
+        """
+        Call ``serve`` every ``period_s`` of wall time until :meth:`audience_heard` holds.
+
+        (a first tick that waited for its audience is served then).
+        """
         def retry() -> None:
             serve()
             if self._audience_heard:
@@ -211,7 +224,8 @@ class GraphNode(Node):
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
                      qos: QoSProfile = INPUT_QOS, catch_up: bool = True, **kwargs: Any) -> Any:
-        """A subscription whose QoS ``qos_overrides.<topic>.subscription.*`` may change.
+        """
+        Return a subscription whose QoS ``qos_overrides.<topic>.subscription.*`` may change.
 
         ``catch_up`` (loop inputs): until this subscription delivers its first message, a
         second one (CATCH_UP_QOS) takes the latest message a TRANSIENT_LOCAL publisher holds,
@@ -247,7 +261,7 @@ class GraphNode(Node):
         self._catch_of[index] = catch
 
     def catch_up_again(self) -> None:
-        """A catch-up subscription for every input that has none running."""
+        """Return a catch-up subscription for every input that has none running."""
         for index in range(len(self._inputs)):
             if index not in self._catch_of:
                 self._start_catch_up(index)
@@ -265,8 +279,11 @@ class GraphNode(Node):
 
     def _overridable(self, role: str, topic: str, create: Callable[[QoSProfile], Any],
                      qos: QoSProfile) -> Any:
-        """``create(a copy of qos)`` (rclpy overrides the profile in place); a bad override
-        is a user mistake: one line naming the parameter."""
+        """
+        ``create(a copy of qos)`` (rclpy overrides the profile in place).
+
+        A bad override is a user mistake: one line naming the parameter.
+        """
         try:
             return create(copy.copy(qos))
         except (RuntimeError, ValueError, InvalidParameterTypeException,
@@ -278,7 +295,8 @@ class GraphNode(Node):
 
     def report_silent_peers(self, timeout_s: Callable[[], float],
                             awaited: Callable[[], tuple[float, str] | None]) -> None:
-        """Name what the node waits for, once every ``timeout_s()`` of wall time it stays missing.
+        """
+        Name what the node waits for, once every ``timeout_s()`` of wall time it stays missing.
 
         ``awaited()`` returns None when nothing is awaited, else (since when, on
         ``time.monotonic``; what is missing and from whom). Wall time, not sim time: in
@@ -301,7 +319,8 @@ class GraphNode(Node):
 
     def subscribe_at_ticks(self, msg_type: type, topic: str,
                            callback: Callable[[int, Any], None]) -> None:
-        """Subscribe ``callback(stamp_ns, message)`` to the messages stamped on a guidance tick.
+        """
+        Subscribe ``callback(stamp_ns, message)`` to the messages stamped on a guidance tick.
 
         Raw subscription: the stamp is read from the bytes and only tick messages are
         deserialized (``ros_conversions.at_ticks``); ticks follow ``self.period_ns`` (ns).

@@ -1,4 +1,5 @@
-"""Declare a node's parameters from its :class:`ParamSpec` schema and keep them valid.
+"""
+Declare a node's parameters from its :class:`ParamSpec` schema and keep them valid.
 
 Every parameter gets a descriptor with its description, unit, source and range, so
 ``ros2 param describe`` documents it. The node's config is built once from the declared
@@ -31,7 +32,7 @@ _TYPES = {(float, False): ParameterType.PARAMETER_DOUBLE,
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The ROS descriptor of ``spec``: description with unit and source, type, range."""
+    """Return the ROS descriptor of ``spec``: description with unit and source, type, range."""
     text = spec.description
     if spec.unit:
         text += f' [{spec.unit}]'
@@ -54,13 +55,18 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 def _value(spec: ParamSpec, value: Any) -> Any:
-    """A parameter's value for ``spec.check``: an empty YAML list (``[]``) reaches rclpy as a
-    parameter without a value, which is the empty list of a list that may be empty."""
+    """
+    Return a parameter's value for ``spec.check``: an empty YAML list.
+
+    (``[]``) reaches rclpy as a parameter without a value, which is the empty list of a list that
+    may be empty.
+    """
     return [] if value is None and spec.length == 0 else value
 
 
 class ParameterBinding(Generic[Config]):
-    """A node's declared parameters and the validated config built from them.
+    """
+    A node's declared parameters and the validated config built from them.
 
     ``build(values) -> Config`` validates (raising :class:`ConfigError`); ``on_change`` is
     called with a new config after an accepted ``ros2 param set``; ``fixed`` names the

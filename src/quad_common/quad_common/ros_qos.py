@@ -1,4 +1,5 @@
-"""Named QoS profiles of the node graph, chosen by role (REP-2003), each overridable.
+"""
+Named QoS profiles of the node graph, chosen by role (REP-2003), each overridable.
 
 Subscriptions ask for as little as works, so that any publisher matches: the inputs of the
 control loop (state, setpoints, active waypoint, status, wrench) are RELIABLE + VOLATILE, the
@@ -65,8 +66,11 @@ OVERRIDES = QoSOverridingOptions(policy_kinds=(
 
 
 def offered_profile(offered: list[QoSProfile]) -> QoSProfile:
-    """A recorder's profile for a topic whose publishers offer ``offered``, as rosbag2 adapts:
-    TRANSIENT_LOCAL when every publisher offers it, BEST_EFFORT when any publisher does."""
+    """
+    Return a recorder's profile for a topic whose publishers offer ``offered``, as rosbag2 adapts.
+
+    TRANSIENT_LOCAL when every publisher offers it, BEST_EFFORT when any publisher does.
+    """
     latched = bool(offered) and all(
         p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in offered)
     best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in offered)

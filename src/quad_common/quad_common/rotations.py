@@ -1,4 +1,5 @@
-"""Unit-quaternion and rotation-matrix helpers shared by the plant and the controllers.
+"""
+Unit-quaternion and rotation-matrix helpers shared by the plant and the controllers.
 
 Convention, everywhere in this project: a quaternion is a numpy array ``[x, y, z, w]``
 (the field order of ``geometry_msgs/Quaternion``), Hamilton product, and ``q`` rotates
@@ -24,7 +25,8 @@ IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 def quat_product_parts(p: tuple, q: tuple) -> tuple:
-    """Components of the Hamilton product ``p * q`` from the components of ``p`` and ``q``.
+    """
+    Components of the Hamilton product ``p * q`` from the components of ``p`` and ``q``.
 
     Each component is a float or an array (same shapes): the formula of :func:`quat_multiply`.
     When ``q``'s scalar part is the float 0.0 (a pure quaternion, as in the kinematics
@@ -54,7 +56,8 @@ def quat_conjugate(q: np.ndarray) -> np.ndarray:
 
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:
-    """Scale ``q`` to unit norm; raises ``ValueError`` on a zero or non-finite quaternion.
+    """
+    Scale ``q`` to unit norm; raises ``ValueError`` on a zero or non-finite quaternion.
 
     The norm is ``sqrt(((x^2 + y^2) + z^2) + w^2)``, per quaternion of a batch (..., 4).
     """
@@ -71,7 +74,8 @@ def body_z_axis_parts(x, y, z, w) -> tuple:
 
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix ``R`` (body to world) of the unit quaternion ``q`` (``R = D^T``).
+    """
+    Rotation matrix ``R`` (body to world) of the unit quaternion ``q`` (``R = D^T``).
 
     A batch (..., 4) gives (..., 3, 3).
     """
@@ -84,7 +88,8 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quat(rot: np.ndarray) -> np.ndarray:
-    """Unit quaternion ``[x, y, z, w]``, ``w >= 0``, of a rotation matrix (Shepperd's method).
+    """
+    Return unit quaternion ``[x, y, z, w]``, ``w >= 0``, of a rotation matrix (Shepperd's method).
 
     A batch (..., 3, 3) gives (..., 4); each matrix takes the branch a single call takes.
     """

@@ -25,8 +25,11 @@ def writable_output_dir(path: Path, option: str = '--out') -> Path:
 
 
 def run_output_dir(out: Path | None, kind: str, suffix: str) -> Path:
-    """``out``, or ``runs/<kind>_<local date-time>_<suffix>``, created and proven writable
-    (:func:`writable_output_dir`: ConfigError, one line, if not)."""
+    """
+    ``out``, or ``runs/<kind>_<local date-time>_<suffix>``, created and proven writable.
+
+    (:func:`writable_output_dir`: ConfigError, one line, if not).
+    """
     stamp = datetime.now().strftime('%Y%m%d-%H%M%S')
     return writable_output_dir(out or Path('runs') / f'{kind}_{stamp}_{suffix}')
 

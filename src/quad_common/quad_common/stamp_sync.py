@@ -1,4 +1,5 @@
-"""Match inputs by stamp: a consumer acts on the inputs that carry the stamp it needs.
+"""
+Match inputs by stamp: a consumer acts on the inputs that carry the stamp it needs.
 
 Nothing here depends on arrival order or on "whatever arrived last": each input is stored
 under its stamp (integer ns of sim time), and :meth:`StampedInputs.complete` says when every
@@ -31,7 +32,7 @@ class StampedInputs:
         return all(stamp_ns in self._by_name[name] for name in wanted)
 
     def stamps(self, name: str) -> list[int]:
-        """The stamps held for ``name``, oldest first."""
+        """Return the stamps held for ``name``, oldest first."""
         return sorted(self._by_name[name])
 
     def drop_through(self, stamp_ns: int, names: Iterable[str] | None = None) -> None:

@@ -1,4 +1,5 @@
-"""The topic contract of the node graph: names, message types and frames, in one place.
+"""
+The topic contract of the node graph: names, message types and frames, in one place.
 
 Types are given as ROS 2 type names (``package/msg/Type``), so this module imports no ROS.
 """

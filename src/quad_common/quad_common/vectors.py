@@ -1,4 +1,5 @@
-"""Last-axis helpers that serve one vector and a batch of them with the same float operations.
+"""
+Last-axis helpers that serve one vector and a batch of them with the same float operations.
 
 The cores take a vector as an array of shape ``(n,)`` or a batch of N of them as ``(N, n)``
 (any leading axes): components run along the last axis. Written with these helpers, one
@@ -17,7 +18,8 @@ import numpy as np
 
 
 def split_last(a: np.ndarray | Sequence[float]) -> tuple:
-    """Components of ``a`` along its last axis: floats for one vector, (...)-arrays for a batch.
+    """
+    Components of ``a`` along its last axis: floats for one vector, (...)-arrays for a batch.
 
     A tuple or list of numbers comes back as a tuple unchanged. For a batch stored
     column-major (``np.asfortranarray``) the components are contiguous views.
@@ -30,7 +32,8 @@ def split_last(a: np.ndarray | Sequence[float]) -> tuple:
 
 
 def stack_last(parts: Sequence) -> np.ndarray:
-    """Inverse of :func:`split_last`: components (floats or arrays) -> ``(..., n)``.
+    """
+    Inverse of :func:`split_last`: components (floats or arrays) -> ``(..., n)``.
 
     Scalars among arrays are broadcast. A batch result has the component axis slowest in
     memory (each component contiguous, column-major for ``(N, n)``).
@@ -64,7 +67,8 @@ def norm_last(v: np.ndarray) -> np.ndarray:
 
 
 def matvec_last(matrix: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``matrix @ v`` for ``v`` of shape ``(..., n)``: ``(..., m)``, each row added in index order.
+    """
+    ``matrix @ v`` for ``v`` of shape ``(..., n)``: ``(..., m)``, each row added in index order.
 
     The same sum for one vector and for every row of a batch (``np.matmul`` would hand a
     vector and a stack to different BLAS kernels).

@@ -13,7 +13,7 @@ from quad_common.ros_conversions import _flatten, read_flat
 
 
 def odometry() -> tuple[Odometry, tuple[float, ...]]:
-    """An Odometry with a value in each part, and its 85 float64s in field order."""
+    """Return an Odometry with a value in each part, and its 85 float64s in field order."""
     msg = Odometry(child_frame_id='base_link')
     msg.header.stamp = Time(sec=12, nanosec=345)
     msg.header.frame_id = 'world'

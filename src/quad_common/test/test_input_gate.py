@@ -57,7 +57,7 @@ def test_a_negative_stamp_is_dropped(gate):
 
 
 def test_a_repeated_stamp_is_dropped_quietly(gate):
-    """A restarted publisher resends its history: not an error."""
+    """Check that a restarted publisher resends its history: not an error."""
     gate.admit(0, 'world', [0.0, 0.0, 0.0, 1.0], now_s=0.0)
     assert gate.admit(0, 'world', [0.0, 0.0, 0.0, 1.0], now_s=0.0) == gate.admit(
         0, 'world', [math.nan] * 4, now_s=0.0)

@@ -1,4 +1,5 @@
-"""The single-vehicle plant of the node graph and the offline runner, compiled: one call a step.
+"""
+The single-vehicle plant of the node graph and the offline runner, compiled: one call a step.
 
 The same physics as :mod:`quad_sim.quadrotor` (rigid body, eqs. 1-2, Euler, quaternion
 kinematics, first-order motors, ground contact at z = 0, classic RK4 at the physics step),
@@ -54,9 +55,11 @@ def _row_sum(c, row, s1, s2, s3, s4):
 
 @njit(cache=True)
 def _derivative(s, cmd, wind, c, ideal, ideal_thrust, out):
-    """:func:`quad_sim.quadrotor.state_derivative` of ``s`` (17) into ``out`` (17);
-    ``ideal``: ``ideal_thrust`` (N) and no torque replace the rotors' wrench (the ideal
-    attitude response)."""
+    """
+    :func:`quad_sim.quadrotor.state_derivative` of ``s`` (17) into ``out`` (17); ``ideal``.
+
+    ``ideal_thrust`` (N) and no torque replace the rotors' wrench (the ideal attitude response).
+    """
     vx, vy, vz = s[3], s[4], s[5]
     qx, qy, qz, qw = s[6], s[7], s[8], s[9]
     wx, wy, wz = s[10], s[11], s[12]
@@ -107,8 +110,11 @@ def _rotor_command(thrust, torque, c, cmd):
 
 @njit(cache=True)
 def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
-    """``steps`` physics steps of ``step`` s under the wrench (held), ``state`` in place;
-    ``ideal_q`` (4, [x, y, z, w]) is the ideal attitude response's setpoint, or empty."""
+    """
+    ``steps`` physics steps of ``step`` s under the wrench (held), ``state`` in place; ``ideal_q``.
+
+    (4, [x, y, z, w]) is the ideal attitude response's setpoint, or empty.
+    """
     cmd = np.empty(4)
     _rotor_command(thrust, torque, c, cmd)
     ideal = ideal_q.size == 4
@@ -167,7 +173,11 @@ def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
 
 
 def plant_constants(config: PlantConfig) -> np.ndarray:
-    """The constants vector of the compiled step: m, g, J, J^-1, 1/tau, w_max, w_max^2, M, M^-1."""
+    """
+    Return the constants vector of the compiled step: m, g, J, J^-1, 1/tau, w_max, w_max^2, M.
+
+    M^-1.
+    """
     allocation = RotorAllocation(config)
     c = np.empty(_CONSTANTS)
     c[_MASS], c[_GRAVITY] = config.mass, config.gravity
@@ -200,7 +210,8 @@ class FastQuadrotor(VehicleState):
 
     def advance(self, thrust: float, torque: np.ndarray, wind_force: np.ndarray,
                 duration_ns: int, attitude_setpoint: np.ndarray | None = None) -> None:
-        """Integrate ``duration_ns`` (a whole number of physics steps) under a held wrench.
+        """
+        Integrate ``duration_ns`` (a whole number of physics steps) under a held wrench.
 
         ``thrust`` (N, body z) and ``torque`` (N m, 3, body) become rotor speed commands as
         :meth:`RotorAllocation.rotor_speeds` gives them (then clipped to ``[0, w_max]``);
@@ -227,13 +238,16 @@ class FastQuadrotor(VehicleState):
 
     @property
     def state(self) -> np.ndarray:
-        """The state (17; slices of :mod:`quad_sim.quadrotor`), a copy."""
+        """Return the state (17; slices of :mod:`quad_sim.quadrotor`), a copy."""
         return self._state.copy()
 
     @property
     def body_velocity(self) -> tuple[float, float, float]:
-        """Velocity in the body frame (m/s), R(q)^T r_G dot: the twist REP-105 puts in
-        ``base_link``."""
+        """
+        Velocity in the body frame (m/s), R(q)^T r_G dot.
+
+        The twist REP-105 puts in ``base_link``.
+        """
         x, y, z, w = self._state[QUATERNION].tolist()
         vx, vy, vz = self._state[VELOCITY].tolist()
         return ((1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y + z * w) * vy

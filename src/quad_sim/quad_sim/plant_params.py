@@ -1,4 +1,5 @@
-"""Parameters of ``quad_sim_node``: the vehicle of Table 1, the wind of Section 4.1, our rates.
+"""
+Parameters of ``quad_sim_node``: the vehicle of Table 1, the wind of Section 4.1, our rates.
 
 ``PLANT_PARAMS`` is the schema (one :class:`ParamSpec` per parameter, defaults = the paper's
 values as in ``config/paper_mission.yaml``); :meth:`PlantConfig.from_params` validates a set of
@@ -108,7 +109,8 @@ class PlantConfig:
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], owner: str = 'quad_sim_node') -> PlantConfig:
-        """Validate ``values`` (name -> value; defaults fill the gaps) into a config.
+        """
+        Validate ``values`` (name -> value; defaults fill the gaps) into a config.
 
         Raises :class:`ConfigError` with a one-line message naming the parameter.
         """

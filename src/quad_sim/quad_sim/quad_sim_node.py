@@ -1,4 +1,5 @@
-"""``quad_sim_node``: the plant, the wind and sim time (``/clock``).
+"""
+``quad_sim_node``: the plant, the wind and sim time (``/clock``).
 
 Lockstep (default): it publishes the state of step t (``/quad/odometry`` at every attitude
 step, the inner loop's input; ``/quad/pose`` and ``/quad/twist`` every ``observation_rate``
@@ -196,7 +197,7 @@ class QuadSimNode(GraphNode):
 
     # -- stepping -----------------------------------------------------------------------
     def awaiting(self) -> list[str]:
-        """What lockstep still waits for before it integrates step ``time_ns``."""
+        """Return what lockstep still waits for before it integrates step ``time_ns``."""
         t = self.time_ns
         missing = [] if t in self.wrenches else [topics.WRENCH_COMMAND]
         if (self.run.stop_on_mission_complete and t % self.run.sampling_period_ns == 0
@@ -231,7 +232,8 @@ class QuadSimNode(GraphNode):
         self.publish_state()
 
     def publish_state(self) -> None:
-        """Publish the state of step ``time_ns``: what a tick's chain waits for first.
+        """
+        Publish the state of step ``time_ns``: what a tick's chain waits for first.
 
         Order by who waits: at an observation step the pose and twist go out first (the
         waypoint manager and the guidance answer them, and the PD waits for the guidance at
@@ -312,7 +314,7 @@ class QuadSimNode(GraphNode):
             self.finish(EXIT_PEER_MISSING)
 
     def awaited(self) -> tuple[float, str] | None:
-        """What the run waits for, since when (see GraphNode.report_silent_peers)."""
+        """Return what the run waits for, since when (see GraphNode.report_silent_peers)."""
         if not self.started:
             blocker = self.start_blocker()   # None: ready, step 0 goes out at the next try
             return None if blocker is None else (self.created_at, f'cannot start: {blocker}')

@@ -1,4 +1,5 @@
-"""6-DOF quadrotor rigid body with first-order motors and ground contact, fixed-step RK4.
+"""
+6-DOF quadrotor rigid body with first-order motors and ground contact, fixed-step RK4.
 
 State vector (17 floats), indexed by the slices below:
 
@@ -88,7 +89,8 @@ class DynamicsConstants:
 def state_derivative(state: np.ndarray, rotor_speed_command: np.ndarray,
                      wind_force: np.ndarray, constants: DynamicsConstants,
                      thrust_command: np.ndarray | float | None = None) -> np.ndarray:
-    """Time derivative of ``state`` (17) in free flight: eqs. 1-2, Euler, kinematics, motors.
+    """
+    Time derivative of ``state`` (17) in free flight: eqs. 1-2, Euler, kinematics, motors.
 
     ``rotor_speed_command`` in rad/s (4), ``wind_force`` ``F_G^d`` in N (3, world). A batch:
     ``state`` (N, 17), commands (N, 4), wind (N, 3) give (N, 17). ``thrust_command`` (N, or
@@ -128,7 +130,8 @@ def state_derivative(state: np.ndarray, rotor_speed_command: np.ndarray,
 def rk4_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force: np.ndarray,
              constants: DynamicsConstants, step: float,
              thrust_command: np.ndarray | float | None = None) -> np.ndarray:
-    """One classic 4th-order Runge-Kutta step of ``step`` seconds; ``q`` renormalised after.
+    """
+    One classic 4th-order Runge-Kutta step of ``step`` seconds; ``q`` renormalised after.
 
     One state (17) or a batch (N, 17), as :func:`state_derivative`.
     """
@@ -149,7 +152,8 @@ def rk4_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force: np.
 
 def lifts_off(state: np.ndarray, wind_force: np.ndarray, constants: DynamicsConstants,
               thrust_command: np.ndarray | float | None = None) -> np.ndarray:
-    """Whether the net vertical force ``T R_zz + F_z^d - m g`` (N) is upward (per state).
+    """
+    Whether the net vertical force ``T R_zz + F_z^d - m g`` (N) is upward (per state).
 
     ``T`` is the rotors' thrust, or ``thrust_command`` (N) with the ideal attitude response.
     """
@@ -165,7 +169,8 @@ def physics_step(state: np.ndarray, rotor_speed_command: np.ndarray, wind_force:
                  constants: DynamicsConstants, step: float,
                  ideal_setpoint: tuple[np.ndarray | float, np.ndarray] | None = None
                  ) -> np.ndarray:
-    """One physics step with the ground at z = 0 (module docstring); one state or a batch.
+    """
+    One physics step with the ground at z = 0 (module docstring); one state or a batch.
 
     A state resting on the ground (z == 0) that the net vertical force does not lift keeps
     its pose with no velocity and no body rates, only its motors evolve; a state that the
@@ -251,7 +256,8 @@ class Quadrotor(VehicleState):
     def advance(self, rotor_speed_command: np.ndarray, wind_force: np.ndarray,
                 duration_ns: int, thrust_command: float | None = None,
                 attitude_setpoint: np.ndarray | None = None) -> None:
-        """Integrate ``duration_ns`` (a whole number of physics steps) with the inputs held.
+        """
+        Integrate ``duration_ns`` (a whole number of physics steps) with the inputs held.
 
         ``rotor_speed_command`` (rad/s, 4) is clipped to the motors' ``[0, w_max]``;
         ``wind_force`` is ``F_G^d`` (N, 3, world). ``thrust_command`` (N) and
@@ -276,7 +282,8 @@ class Quadrotor(VehicleState):
 
 
 class QuadrotorBatch:
-    """N plants of one :class:`PlantConfig`, integrated together: state (N, 17), column-major.
+    """
+    N plants of one :class:`PlantConfig`, integrated together: state (N, 17), column-major.
 
     The same steps as :class:`Quadrotor` (:func:`physics_step`); each row is one mission.
     """
@@ -306,7 +313,8 @@ class QuadrotorBatch:
     def advance(self, rotor_speed_commands: np.ndarray, wind_forces: np.ndarray,
                 duration_ns: int, thrust_commands: np.ndarray | None = None,
                 attitude_setpoints: np.ndarray | None = None) -> None:
-        """Integrate each plant ``duration_ns`` with its inputs held, as :meth:`Quadrotor.advance`.
+        """
+        Integrate each plant ``duration_ns`` with its inputs held, as :meth:`Quadrotor.advance`.
 
         ``rotor_speed_commands`` (rad/s, (N, 4)) are clipped to ``[0, w_max]``;
         ``wind_forces`` are ``F_G^d`` (N, (N, 3), world); ``thrust_commands`` (N, (N,)) and
@@ -328,7 +336,7 @@ class QuadrotorBatch:
 
     @property
     def state(self) -> np.ndarray:
-        """The states (N, 17), a copy (column slices as in the module docstring)."""
+        """Return the states (N, 17), a copy (column slices as in the module docstring)."""
         return np.array(self._state)
 
     @property
@@ -366,7 +374,7 @@ def _check_duration(duration_ns: int, step_ns: int) -> None:
 
 def checked_ideal_setpoint(thrust: np.ndarray | float | None, attitude: np.ndarray | None,
                            batch: int | None) -> tuple[np.ndarray | float, np.ndarray]:
-    """The (thrust N, attitude [x, y, z, w]) an ideal_attitude plant follows, checked."""
+    """Return the (thrust N, attitude [x, y, z, w]) an ideal_attitude plant follows, checked."""
     if thrust is None or attitude is None:
         raise ValueError('thrust_command, attitude_setpoint: required by an ideal_attitude '
                          'plant (the body follows the setpoint), got None')

@@ -1,4 +1,5 @@
-"""Rotor allocation of the "plus" quadrotor of Table 1: rotor speeds <-> (thrust, body torque).
+"""
+Rotor allocation of the "plus" quadrotor of Table 1: rotor speeds <-> (thrust, body torque).
 
 Body frame x forward, y left, z up; every rotor sits at distance ``l`` (``arm_length``) from
 the centre of mass and pushes along body +z with ``f_i = k_f w_i^2`` (N, ``w_i`` in rad/s):
@@ -26,7 +27,8 @@ from quad_sim.plant_params import PlantConfig
 
 
 def wrench_parts(rows: Sequence[Sequence[float]], squares: Sequence) -> tuple:
-    """``M w^2`` by rows: ``((m_r1 a + m_r2 b) + m_r3 c) + m_r4 d``, ``squares = (a, b, c, d)``.
+    """
+    ``M w^2`` by rows: ``((m_r1 a + m_r2 b) + m_r3 c) + m_r4 d``, ``squares = (a, b, c, d)``.
 
     ``rows`` are rows of ``M`` (floats); each square a float or an array (a batch). Terms of
     zero coefficients are left out: adding the exact zero they give changes no sum.
@@ -64,7 +66,8 @@ class RotorAllocation:
         self._max_squared_speed = config.max_rotor_speed ** 2
 
     def rotor_speeds(self, thrust: float, torque: np.ndarray) -> np.ndarray:
-        """Rotor speeds (rad/s, 4) that produce ``thrust`` (N) and body ``torque`` (N m, 3).
+        """
+        Rotor speeds (rad/s, 4) that produce ``thrust`` (N) and body ``torque`` (N m, 3).
 
         Squared speeds outside ``[0, w_max^2]`` are clipped there, so an unreachable request
         gets the nearest corner of the rotor envelope rather than its exact wrench. A batch:
@@ -83,7 +86,8 @@ class RotorAllocation:
         return np.sqrt(squared)
 
     def wrench(self, rotor_speeds: np.ndarray) -> tuple[float, np.ndarray]:
-        """Thrust (N, along body z) and body torque (N m, 3) of ``rotor_speeds`` (rad/s, 4).
+        """
+        Thrust (N, along body z) and body torque (N m, 3) of ``rotor_speeds`` (rad/s, 4).
 
         A batch (N, 4) gives thrusts (N,) and torques (N, 3).
         """

@@ -1,4 +1,5 @@
-"""How ``quad_sim_node`` runs the flight: lockstep or real time, when it stops, whom it waits for.
+"""
+How ``quad_sim_node`` runs the flight: lockstep or real time, when it stops, whom it waits for.
 
 These are the node's parameters beyond the vehicle and wind of :mod:`quad_sim.plant_params`.
 """

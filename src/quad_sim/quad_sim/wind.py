@@ -1,4 +1,5 @@
-"""Wind disturbance force F_G^d (N, world ENU): Section 4.1's model and two stress models.
+"""
+Wind disturbance force F_G^d (N, world ENU): Section 4.1's model and two stress models.
 
 All three stay inside eq. 3's bounds [F^d_min, F^d_max] exactly, are drawn from the seeded
 ``numpy.random.Generator`` passed in (never the global one), and are sampled by the plant
@@ -53,7 +54,7 @@ class WindModel(Protocol):
     """What the plant needs of a wind model: one force per wind period."""
 
     def sample(self) -> np.ndarray:
-        """The next wind force F_G^d (N, 3, world ENU), inside the bounds."""
+        """Return the next wind force F_G^d (N, 3, world ENU), inside the bounds."""
         ...
 
 
@@ -113,7 +114,7 @@ class GustWind:
         self._level = np.zeros(3)
 
     def sample(self) -> np.ndarray:
-        """The force of the next wind period (N, 3): a new level every ``hold`` samples."""
+        """Return the force of the next wind period (N, 3): a new level every ``hold`` samples."""
         if self._count % self._hold_samples == 0:
             self._level = np.array([self._rng.uniform(a, b) if a < b else a
                                     for a, b in zip(self._low, self._high)])
@@ -145,7 +146,7 @@ class SlowWind:
         return np.clip(self._centre + self._radius * waves, self._low, self._high)
 
     def sample(self) -> np.ndarray:
-        """The force at the next sample time n * period (N, 3)."""
+        """Return the force at the next sample time n * period (N, 3)."""
         force = self.force_at(self._count * self._period_s)
         self._count += 1
         return force
@@ -154,7 +155,7 @@ class SlowWind:
 def make_wind(model: str, force_min: np.ndarray, force_max: np.ndarray,
               covariance_diag: np.ndarray, period_s: float,
               rng: np.random.Generator) -> WindModel:
-    """The wind model named ``model`` (:data:`WIND_MODELS`), drawing from ``rng``."""
+    """Return the wind model named ``model`` (:data:`WIND_MODELS`), drawing from ``rng``."""
     if model == 'gaussian':
         return TruncatedGaussianWind(force_min, force_max, covariance_diag, rng)
     if model == 'gust':
@@ -165,7 +166,8 @@ def make_wind(model: str, force_min: np.ndarray, force_max: np.ndarray,
 
 
 def plant_wind(config: 'PlantConfig', rng: np.random.Generator | None = None) -> WindModel:
-    """The plant's wind: ``config.wind_model`` with its bounds, Q and period.
+    """
+    Return the plant's wind: ``config.wind_model`` with its bounds, Q and period.
 
     ``rng`` defaults to ``np.random.default_rng(config.seed)``, as every run seeds it.
     """
@@ -176,7 +178,8 @@ def plant_wind(config: 'PlantConfig', rng: np.random.Generator | None = None) ->
 
 
 def truncated_gaussian_variance(sigma: float, low: float, high: float) -> float:
-    """Variance (units of ``sigma``^2) of ``N(0, sigma^2)`` truncated to ``[low, high]``.
+    """
+    Variance (units of ``sigma``^2) of ``N(0, sigma^2)`` truncated to ``[low, high]``.
 
     Closed form, with ``a = low/sigma``, ``b = high/sigma``, ``Z = Phi(b) - Phi(a)``:
     ``sigma^2 [1 + (a phi(a) - b phi(b)) / Z - ((phi(a) - phi(b)) / Z)^2]``. ``0`` when

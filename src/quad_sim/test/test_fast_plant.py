@@ -207,8 +207,12 @@ def test_fast_plant_flies_as_a_batch_row_through_ground_contact(rate):
                                       {'motor_time_constant': 0.0, 'ideal_attitude': True,
                                        'ground_contact': False}])
 def test_each_plant_switch_flies_as_in_the_batch_row(switches):
-    """The ablation's switches (issue 9) in the compiled plant: the same flight as a batch row
-    with the same switches, resting, lifting off, flying and (ground off) sinking below z = 0."""
+    """
+    Check that the ablation's switches (issue 9) in the compiled plant.
+
+    The same flight as a batch row with the same switches, resting, lifting off, flying and (ground
+    off) sinking below z = 0.
+    """
     config = PlantConfig.from_params({'attitude_rate': 500.0, **switches})
     rng = np.random.default_rng(5)
     n = 3

@@ -160,11 +160,14 @@ def test_accessors_return_copies(paper_values):
 
 
 def test_a_step_that_ends_exactly_on_the_ground_leaves_no_downward_speed(paper_values):
-    """Dropped (motors off, level, h = 1 ms) from the z0 that one RK4 step brings exactly to
-    0.0: the z stages' slopes are the velocities 0, -g h/2, -g h/2, -g h, so the step adds
-    (((-g h/2 - g h/2) 2 + 0) - g h) h/6 = -g h^2 / 2, in this float order; z0 is that sum
-    negated. The step that touches down must stop the fall (it kept v_z = -g h = -0.00981 m/s
-    before: the mutation pass found it)."""
+    """
+    Dropped (motors off, level, h = 1 ms) from the z0 that one RK4 step brings exactly to 0.0.
+
+    The z stages' slopes are the velocities 0, -g h/2, -g h/2, -g h, so the step adds (((-g h/2 - g
+    h/2) 2 + 0) - g h) h/6 = -g h^2 / 2, in this float order; z0 is that sum negated. The step that
+    touches down must stop the fall (it kept v_z = -g h = -0.00981 m/s before: the mutation pass
+    found it).
+    """
     g, h = 9.81, 1e-3
     half = 0.0 + 0.5 * h * -g
     z0 = -(((half + half) * 2.0 + 0.0) + (0.0 + h * -g)) * (h / 6.0)

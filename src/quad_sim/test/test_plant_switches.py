@@ -1,4 +1,5 @@
-"""The plant's ablation switches: no motor lag, ideal attitude response, no ground contact.
+"""
+The plant's ablation switches: no motor lag, ideal attitude response, no ground contact.
 
 Each is checked against numbers derived by hand from eqs. 1-2 with Table 1's vehicle
 (m = 1 kg, k_f = 3.13e-5 N s^2, g = 9.81 m/s^2), and the batched plant against the single one

@@ -1,4 +1,5 @@
-"""Saturated attitude PD inner loop (Section 4.1): torques from the quaternion error and rates.
+"""
+Saturated attitude PD inner loop (Section 4.1): torques from the quaternion error and rates.
 
 torque = sat(K_p e - K_d omega), with e the rotation (rad, body frame) that takes the
 measured attitude to the setpoint and omega the body rates (rad/s); each body axis is
@@ -47,7 +48,8 @@ class AttitudeConfig:
 
 
 def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
-    """Rotation vector (rad, body frame) from ``attitude`` to ``setpoint`` ([x, y, z, w]).
+    """
+    Rotation vector (rad, body frame) from ``attitude`` to ``setpoint`` ([x, y, z, w]).
 
     e = 2 sign(w_e) vec(q_e) with q_e = q^-1 * q_d: exact for small errors, and always
     the short way round.
@@ -116,7 +118,8 @@ class AttitudePD:
 
     def torque(self, attitude: np.ndarray, body_rates: np.ndarray,
                setpoint: np.ndarray) -> np.ndarray:
-        """Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint.
+        """
+        Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint.
 
         One attitude (4,) or a batch (N, 4) with rates (N, 3) and setpoints (N, 4). One
         attitude is computed on Python floats with the float operations of a batch row (the

@@ -1,4 +1,5 @@
-"""``attitude_pd_node``: the saturated attitude PD (Section 4.1) at every attitude step.
+"""
+``attitude_pd_node``: the saturated attitude PD (Section 4.1) at every attitude step.
 
 For each state stamped t (``/quad/odometry``: its orientation and its body rates, the twist's
 angular part in ``base_link``) it publishes
@@ -94,7 +95,7 @@ class AttitudePdNode(GraphNode):
             self.get_logger().info(summary)
 
     def on_odometry(self, data: bytes) -> None:
-        """The orientation (frame_id) and the body rates (child_frame_id) of a state."""
+        """Return the orientation (frame_id) and the body rates (child_frame_id) of a state."""
         t, (frame_id, child_frame_id), values = read_flat(data, Odometry)
         self.store(self.states, 'orientation', t, frame_id, np.array(values[ORIENTATION]))
         self.store(self.states, 'rates', t, child_frame_id, np.array(values[ANGULAR]))
@@ -141,7 +142,7 @@ class AttitudePdNode(GraphNode):
                 self.wrench_pub.publish(wrench)
 
     def setpoints_in_force(self, t: int, attitude: np.ndarray) -> tuple[float, np.ndarray]:
-        """The held setpoints, or the failsafe hold once they are older than the timeout."""
+        """Return the held setpoints, or the failsafe hold once they are older than the timeout."""
         config = self.params.config
         stale = t - self.held.stamp_ns > config.setpoint_timeout_ns
         log = self.get_logger()
@@ -159,7 +160,7 @@ class AttitudePdNode(GraphNode):
         return self.held.thrust, self.held.attitude
 
     def awaited(self) -> tuple[float, str] | None:
-        """The setpoints the PD waits for, since when (GraphNode.report_silent_peers)."""
+        """Return the setpoints the PD waits for, since when (GraphNode.report_silent_peers)."""
         if self.waiting is None:
             return None
         since, t = self.waiting
@@ -167,7 +168,8 @@ class AttitudePdNode(GraphNode):
                        f'{t / 1e9:.2f} s (is smc_guidance_node running?)')
 
     def take_setpoints(self, t: int) -> None:
-        """Hold the newest complete pair of setpoints stamped t or earlier.
+        """
+        Hold the newest complete pair of setpoints stamped t or earlier.
 
         In real-time mode, note how late the newly held setpoints are (first used at t).
         """

@@ -1,4 +1,5 @@
-"""Cascaded PID position controller of the kind PX4 flies: the baseline for the SMC.
+"""
+Cascaded PID position controller of the kind PX4 flies: the baseline for the SMC.
 
 PX4's multicopter position controller (``mc_pos_control``, ``PositionControl.cpp``) is a
 cascade: a P law on the position error gives a velocity setpoint, saturated at the speed
@@ -249,7 +250,8 @@ def integrator_step(integrator: np.ndarray, velocity_error: np.ndarray,
                     clipped_excess: np.ndarray, integral_gain: np.ndarray,
                     velocity_gain: np.ndarray, sampling_time: float,
                     limit: np.ndarray) -> np.ndarray:
-    """I_{k+1} = clip(I_k + K_i (e_v - (2 / K_v) (a_sp - u_app)) T, -I_max, I_max).
+    """
+    I_{k+1} = clip(I_k + K_i (e_v - (2 / K_v) (a_sp - u_app)) T, -I_max, I_max).
 
     ``clipped_excess`` is a_sp - u_app, what the command limits removed (0 when none acted).
     """

@@ -1,4 +1,5 @@
-"""Which position controller the guidance runs: the paper's SMC or the cascaded PID baseline.
+"""
+Which position controller the guidance runs: the paper's SMC or the cascaded PID baseline.
 
 ``smc_guidance_node``'s parameter ``controller`` (``smc``, the default, or ``pid``) chooses it;
 the node and the offline runner both build it here, from the node's parameter values::
@@ -81,7 +82,7 @@ def _setup(config_values: Mapping[str, Any] | GuidanceSetup, owner: str) -> Guid
 
 def make_guidance(config_values: Mapping[str, Any] | GuidanceSetup,
                   owner: str = 'smc_guidance_node') -> SmcGuidance | CascadedPid:
-    """The controller ``controller`` names, from the node's values or a validated setup."""
+    """Return the controller ``controller`` names, from the node's values or a validated setup."""
     setup = _setup(config_values, owner)
     if setup.controller == 'pid':
         return CascadedPid(setup.pid)
@@ -91,7 +92,7 @@ def make_guidance(config_values: Mapping[str, Any] | GuidanceSetup,
 def make_batched_guidance(config_values: Mapping[str, Any] | GuidanceSetup, n: int,
                           owner: str = 'smc_guidance_node'
                           ) -> SmcGuidanceBatch | BatchedCascadedPid:
-    """The same choice for N missions at once (row i equals :func:`make_guidance`'s law)."""
+    """Return the same choice for N missions at once (row i equals :func:`make_guidance`'s law)."""
     setup = _setup(config_values, owner)
     if setup.controller == 'pid':
         return BatchedCascadedPid(setup.pid, n)

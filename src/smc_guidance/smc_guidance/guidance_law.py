@@ -1,4 +1,5 @@
-"""The SMC waypoint guidance as one stateful object: state and waypoint in, setpoints out.
+"""
+The SMC waypoint guidance as one stateful object: state and waypoint in, setpoints out.
 
 At each guidance tick k (time k T) it takes the measured position and velocity and the
 active waypoint w_j. When w_j differs from the previous tick's (or on the first tick, or
@@ -56,8 +57,11 @@ class GuidanceCommand:
 
 def smc_design(config: GuidanceConfig
                ) -> tuple[DiscreteModel, DisturbanceBounds, CommandLimits]:
-    """What the law derives from its parameters once: the ZOH model (eqs. 6-10), the
-    disturbance bounds d_0, delta_d (eqs. 14-18) and the optional command limits."""
+    """
+    Return what the law derives from its parameters once: the ZOH model (eqs.
+
+    6-10), the disturbance bounds d_0, delta_d (eqs. 14-18) and the optional command limits.
+    """
     model = DiscreteModel.zoh(config.sampling_time)
     bounds = DisturbanceBounds.from_forces(
         config.disturbance_force_min, config.disturbance_force_max, config.mass, model)
@@ -116,7 +120,8 @@ class GuidanceStep:
 def guidance_step(law: 'SmcGuidance | SmcGuidanceBatch', k: int, x: np.ndarray,
                   x_ref: np.ndarray, k_start: int | np.ndarray, s_0: np.ndarray
                   ) -> GuidanceStep:
-    """The law at tick ``k`` in the reaching phase (``k_start``, ``s_0``) towards ``x_ref``.
+    """
+    Return the law at tick ``k`` in the reaching phase (``k_start``, ``s_0``) towards ``x_ref``.
 
     x = [r_G, r_G dot] (m, m/s) and x_bar (eq. 12) are (6,) or (N, 6), ``k_start`` and
     ``s_0`` a tick and (3,) or (N,) and (N, 3); the reference is constant within a phase, so
@@ -134,7 +139,9 @@ def guidance_step(law: 'SmcGuidance | SmcGuidanceBatch', k: int, x: np.ndarray,
 
 def guidance_step_floats(law: SmcGuidance, k: int, x: np.ndarray, x_ref: np.ndarray,
                          k_start: int, s_0: np.ndarray) -> GuidanceStep | None:
-    """:func:`guidance_step` of one mission on Python floats; None where it does not apply
+    """
+    :func:`guidance_step` of one mission on Python floats; None where it does not apply.
+
     (a tilt or thrust limit configured, or F_bar along the heading), the numpy path then.
 
     Eq. 21 per axis, eq. 23 with sigma^T A = [I (T+1) I] and sigma^T B = (T^2/2 + T) I
@@ -224,7 +231,8 @@ class GuidanceBatchCommand:
 
 
 class SmcGuidanceBatch:
-    """:class:`SmcGuidance` for N missions at once: one reaching phase per mission.
+    """
+    :class:`SmcGuidance` for N missions at once: one reaching phase per mission.
 
     ``update(k, positions, velocities, waypoints)`` takes (N, 3) arrays (m, m/s, m) and
     returns a :class:`GuidanceBatchCommand`. A mission starts a new reaching phase on its

@@ -1,4 +1,5 @@
-"""How late the guidance's setpoints reach the attitude loop in real-time mode (sim time).
+"""
+How late the guidance's setpoints reach the attitude loop in real-time mode (sim time).
 
 The law of eq. 23 is deadbeat: u_k is computed from x_k to bring s to s_bar_{k+1} in one
 step, as if applied at t_k. In lockstep it is (the PD waits for the setpoints stamped t_k).
@@ -23,7 +24,8 @@ class SetpointLatency:
         self.late = 0   # how many exceeded warning_ns
 
     def add(self, setpoint_stamp_ns: int, first_state_ns: int) -> int | None:
-        """Record setpoint ``setpoint_stamp_ns`` first applied at state ``first_state_ns``.
+        """
+        Record setpoint ``setpoint_stamp_ns`` first applied at state ``first_state_ns``.
 
         Returns the latency (ns) when it exceeds the warning level, else None.
         """

@@ -1,4 +1,5 @@
-"""Discrete-time quasi-sliding-mode guidance law (Section 3, eqs. 5-23).
+"""
+Discrete-time quasi-sliding-mode guidance law (Section 3, eqs. 5-23).
 
 Units: positions m, velocities m/s, control input u m/s^2, forces N, time steps in samples
 of the sampling time T (s). All vectors are in the ground frame S_G (ENU, z up).
@@ -35,7 +36,7 @@ class DiscreteModel:
 
     @classmethod
     def zoh(cls, sampling_time: float) -> 'DiscreteModel':
-        """The matrices A (eq. 8), B (eq. 9) and C (eq. 10)."""
+        """Return the matrices A (eq. 8), B (eq. 9) and C (eq. 10)."""
         t = float(sampling_time)
         a = np.block([[I3, t * I3], [Z3, I3]])
         b = np.vstack([0.5 * t * t * I3, t * I3])
@@ -79,7 +80,8 @@ def sliding_variable(x: np.ndarray, x_ref: np.ndarray) -> np.ndarray:
 
 def reaching_reference(k: int | np.ndarray, k_start: int | np.ndarray, s_0: np.ndarray,
                        convergence_steps: np.ndarray) -> np.ndarray:
-    """s_bar_k of eq. 21: linear from s_0 at k = k_start to 0 at k = k_start + tau, then 0.
+    """
+    s_bar_k of eq. 21: linear from s_0 at k = k_start to 0 at k = k_start + tau, then 0.
 
     ``k`` and ``k_start`` are ticks, or arrays of the batch shape of ``s_0`` (..., 3).
     """

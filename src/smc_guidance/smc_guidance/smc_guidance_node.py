@@ -1,4 +1,5 @@
-"""``smc_guidance_node``: the SMC guidance law (eqs. 12-23, Section 3.5) at every tick.
+"""
+``smc_guidance_node``: the SMC guidance law (eqs. 12-23, Section 3.5) at every tick.
 
 At a guidance tick t it waits for ``/quad/pose``, ``/quad/twist`` and ``/waypoints/active``
 all stamped t, then publishes the attitude and thrust setpoints, s_k and u_k, stamped t.
@@ -98,7 +99,8 @@ class SmcGuidanceNode(GraphNode):
         self.store('waypoint', t, msg.header.frame_id, xyz(msg.point))
 
     def store(self, name: str, t: int, frame_id: str, value: np.ndarray) -> None:
-        """Keep a tick's valid input; compute the tick once pose, twist and waypoint are in.
+        """
+        Keep a tick's valid input; compute the tick once pose, twist and waypoint are in.
 
         A tick already served is older than, or a repeat of, what each gate admitted last:
         the gate drops it (a repeat silently, an older stamp with a warning).
@@ -110,7 +112,8 @@ class SmcGuidanceNode(GraphNode):
         self.serve()
 
     def serve(self) -> None:
-        """Compute the newest complete tick, once the setpoints' consumers hear us.
+        """
+        Compute the newest complete tick, once the setpoints' consumers hear us.
 
         Until every node of ``setpoint_consumers`` has a matched subscription on both
         setpoint topics, complete ticks wait (a timer retries); then only the newest is

@@ -1,4 +1,5 @@
-"""From the force command F_bar to the inner loop's setpoints (Section 3.5), with optional limits.
+"""
+From the force command F_bar to the inner loop's setpoints (Section 3.5), with optional limits.
 
 The inner attitude loop needs a thrust magnitude |F_bar| (N) and an attitude whose body z
 axis points along F_bar / |F_bar|, with the heading set by a yaw reference (rad). The
@@ -45,7 +46,8 @@ class CommandLimits:
 
     def apply(self, u: np.ndarray, mass: float, gravity: float
               ) -> tuple[np.ndarray, np.ndarray, LimitFlags]:
-        """Limit u, then the tilt and magnitude of F_bar = m (u - g_G) (eq. 5).
+        """
+        Limit u, then the tilt and magnitude of F_bar = m (u - g_G) (eq. 5).
 
         Returns the applied control input (m/s^2, consistent with the applied force), the
         applied force F_bar (N), and the flags of the limits that acted.
@@ -56,7 +58,8 @@ class CommandLimits:
 
 def limit_command(limits: CommandLimits, u: np.ndarray, mass: float, gravity: float
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:meth:`CommandLimits.apply` on u (3,) or a batch (..., 3).
+    """
+    :meth:`CommandLimits.apply` on u (3,) or a batch (..., 3).
 
     Returns (u_applied, F_bar, flags) with flags (..., 3) bool: [u bound, tilt, thrust range].
     """
@@ -91,7 +94,8 @@ def limit_command(limits: CommandLimits, u: np.ndarray, mass: float, gravity: fl
 
 
 def thrust_and_attitude(force: np.ndarray, yaw: float) -> tuple[float, np.ndarray]:
-    """Thrust magnitude |F_bar| (N) and attitude quaternion [x, y, z, w] (body to world).
+    """
+    Thrust magnitude |F_bar| (N) and attitude quaternion [x, y, z, w] (body to world).
 
     The body z axis is F_bar / |F_bar|; the body x axis is the heading ``yaw`` (rad)
     projected onto the plane normal to it. A zero force keeps the body z axis vertical.

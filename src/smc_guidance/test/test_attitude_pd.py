@@ -75,8 +75,11 @@ def test_torque_is_pd_then_saturated():
 
 
 def test_one_attitude_on_floats_equals_its_row_of_a_batch():
-    """The single path (floats) and the batch path (numpy) do the same IEEE operations: equal
-    to the last bit, saturated or not, either quaternion sign."""
+    """
+    Check that the single path (floats) and the batch path (numpy) do the same IEEE operations.
+
+    Equal to the last bit, saturated or not, either quaternion sign.
+    """
     rng = np.random.default_rng(5)
     attitudes = rng.normal(size=(50, 4))
     attitudes /= np.linalg.norm(attitudes, axis=1)[:, None]
@@ -180,14 +183,21 @@ def sampled_step_torques(rate: float, step: float = 0.02, duration: float = 1.0)
 
 
 def significant_sign_changes(torques: np.ndarray) -> int:
-    """Sign changes of the torque among the commands above 1 % of the first (smaller ones
-    are the settled tail, where rounding flips signs)."""
+    """
+    Sign changes of the torque among the commands above 1 % of the first.
+
+    (smaller ones are the settled tail, where rounding flips signs).
+    """
     large = torques[np.abs(torques) > 0.01 * abs(torques[0])]
     return int(np.sum(large[1:] * large[:-1] < 0.0))
 
 
 def rate_loop_pole(rate: float) -> float:
-    """The sampled body-rate loop J (omega+ - omega) / h = -K_d omega: pole 1 - K_d h / J."""
+    """
+    Return the sampled body-rate loop J (omega+ - omega) / h = -K_d omega.
+
+    Pole 1 - K_d h / J.
+    """
     return 1.0 - PAPER.kd / rate / J_XX
 
 

@@ -16,8 +16,12 @@ LIMITED = {'control_input_limit': [0.8, 0.8, 0.0], 'max_tilt': 0.3, 'thrust_min'
     {}, {'yaw_reference': 0.7}, {'control_input_limit': [0.8, 0.8, 0.0]}, LIMITED],
     ids=['paper', 'yawed', 'u bound', 'limits on'])
 def test_batched_smc_rows_equal_single_guidance_across_waypoint_switches(values):
-    """The single guidance runs on floats (guidance_step_floats) unless a tilt or thrust limit
-    is set, the batch on numpy: the issue allows 1e-9 between them; they agree exactly here."""
+    """
+    Check that the single guidance runs on floats.
+
+    (guidance_step_floats) unless a tilt or thrust limit is set, the batch on numpy: the issue
+    allows 1e-9 between them; they agree exactly here.
+    """
     config = GuidanceConfig.from_params(values)
     rng = np.random.default_rng(8)
     n = 6

@@ -135,7 +135,11 @@ def test_config_is_frozen_and_the_largest_radius_is_valid():
 
 
 def fly(points, path, velocity=STILL, **values):
-    """A single sequencer and a one-row batch fed the same ``path`` (a position per tick)."""
+    """
+    Return a single sequencer and a one-row batch fed the same ``path``.
+
+    (a position per tick).
+    """
     config = WaypointConfig.from_params({'waypoints': [c for p in points for c in p], **values})
     single, batch = WaypointSequencer(config), WaypointSequencerBatch(config, 1)
     for k, position in enumerate(path):

@@ -1,4 +1,5 @@
-"""Mission progress that outlives the waypoint manager: which waypoints were detected, when.
+"""
+Mission progress that outlives the waypoint manager: which waypoints were detected, when.
 
 A DDS history (TRANSIENT_LOCAL) dies with the process that published it, so a restarted
 waypoint manager could not learn from the graph how far the mission got. With the parameter
@@ -55,7 +56,7 @@ class MissionProgress:
 
     @property
     def judged_through(self) -> int:
-        """The last tick whose judgement this progress holds (-1: none yet)."""
+        """Return the last tick whose judgement this progress holds (-1: none yet)."""
         done = [] if self.complete_tick is None else [self.complete_tick]
         ticks = self.detection_ticks + done
         return max(ticks, default=-1)
@@ -86,7 +87,8 @@ class MissionProgress:
 
 
 def load_progress(path: Path, config: WaypointConfig) -> MissionProgress | None:
-    """The progress kept in ``path`` for this mission, None if there is no file yet.
+    """
+    Return the progress kept in ``path`` for this mission, None if there is no file yet.
 
     Raises :class:`ConfigError` (one line naming the file) for an unreadable or malformed
     file, or one that belongs to another mission.

@@ -1,4 +1,5 @@
-"""``waypoint_manager_node``: judges the state of every guidance tick against eq. 19.
+"""
+``waypoint_manager_node``: judges the state of every guidance tick against eq. 19.
 
 Subscribes ``/quad/pose`` and ``/quad/twist``; at each tick (stamp a whole multiple of T) it
 judges that state, then publishes the active waypoint ``/waypoints/active`` and the mission
@@ -55,7 +56,7 @@ class WaypointNodeSetup(NamedTuple):
 
 
 def build_config(values) -> WaypointNodeSetup:
-    """The node's parameters, validated (one-line ConfigError)."""
+    """Return the node's parameters, validated (one-line ConfigError)."""
     node = resolve((PROGRESS_FILE, STATUS_CONSUMERS), values, NODE_NAME)
     progress_file = node['progress_file']
     if progress_file and not pathlib.Path(progress_file).parent.is_dir():
@@ -142,7 +143,11 @@ class WaypointManagerNode(GraphNode):
         self.publish_markers(0)
 
     def publish_markers(self, t: int) -> None:
-        """The detection spheres as they stand after judging the state stamped ``t`` (ns)."""
+        """
+        Return the detection spheres as they stand after judging the state stamped ``t``.
+
+        (ns).
+        """
         seq = self.sequencer
         self.markers_pub.publish(waypoint_markers(
             seq.config.waypoints, seq.config.detection_radius, seq.active_index,
@@ -165,7 +170,8 @@ class WaypointManagerNode(GraphNode):
         self.serve()
 
     def serve(self) -> None:
-        """Judge every complete tick in order, once the first tick's audience hears us.
+        """
+        Judge every complete tick in order, once the first tick's audience hears us.
 
         Before the first tick, the nodes of ``status_consumers`` must subscribe to the active
         waypoint and the status, and every output must have matched the subscriptions the

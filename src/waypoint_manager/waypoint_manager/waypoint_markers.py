@@ -1,4 +1,5 @@
-"""The mission drawn for RViz and Foxglove: each waypoint's detection sphere and its name.
+"""
+The mission drawn for RViz and Foxglove: each waypoint's detection sphere and its name.
 
 One ``visualization_msgs/MarkerArray`` (frame ``world``): a sphere of radius lambda around
 every w_j (the ball of eq. 19, drawn with diameter 2 lambda), the active one highlighted, the
@@ -25,8 +26,11 @@ LABEL_HEIGHT = 0.3   # m, text height; the label sits this far above the sphere'
 
 def waypoint_markers(waypoints: np.ndarray, radius: float, active_index: int,
                      detected: int, header: Header) -> MarkerArray:
-    """Markers of ``waypoints`` (q, 3) m, detection radius ``radius`` m; w_{active_index+1}
-    is highlighted, the first ``detected`` waypoints are dimmed (unless active)."""
+    """
+    Markers of ``waypoints`` (q, 3) m, detection radius ``radius`` m.
+
+    W_{active_index+1} is highlighted, the first ``detected`` waypoints are dimmed (unless active).
+    """
     markers = [Marker(header=header, action=Marker.DELETEALL)]
     for j, w in enumerate(np.asarray(waypoints, dtype=float)):
         colour = ACTIVE if j == active_index else DETECTED if j < detected else PENDING

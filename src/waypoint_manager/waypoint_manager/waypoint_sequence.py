@@ -1,4 +1,5 @@
-"""Waypoint commutation (Section 3.3): the detection-sphere rule of eq. 19 and hover at w_q.
+"""
+Waypoint commutation (Section 3.3): the detection-sphere rule of eq. 19 and hover at w_q.
 
 At each guidance tick k the sequencer judges the measured position y_k = r_G (m): when it
 lies in the closed ball of radius lambda (m) around the active waypoint w_j, w_j is
@@ -97,7 +98,7 @@ class WaypointSequencer:
 
     @property
     def is_final(self) -> bool:
-        """True once w_q is the active waypoint."""
+        """Return true once w_q is the active waypoint."""
         return self.active_index == len(self.config.waypoints) - 1
 
     @property
@@ -124,7 +125,8 @@ class WaypointSequencer:
 
 
 class WaypointSequencerBatch:
-    """:class:`WaypointSequencer` for N missions at once; every counter is an (N,) array.
+    """
+    :class:`WaypointSequencer` for N missions at once; every counter is an (N,) array.
 
     ``detection_ticks`` is (N, q) with -1 where w_j is not detected yet, ``complete_tick``
     (N,) with -1 while incomplete. :meth:`judge` applies the single sequencer's rules to
