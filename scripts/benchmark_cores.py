@@ -49,7 +49,7 @@ def per_call_us(call: Callable[[], object], loops: int, repeats: int) -> float:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--repeats', type=int, default=7, help='timed loops (default 7)')
     args = parser.parse_args()
     if args.repeats < 1:

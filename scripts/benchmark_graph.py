@@ -146,7 +146,7 @@ def offline_factor(config: Path, out: Path, seed: int) -> float:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--runs', type=int, default=3, help='lockstep graph runs (default 3)')
     parser.add_argument('--seed', type=int, default=0, help='wind seed (default 0)')
     parser.add_argument('--attitude-rates', type=float, nargs='+', default=[500.0, 100.0],

@@ -280,7 +280,7 @@ def ablation_table(summary: dict) -> str:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('mode', choices=('rates', 'ablation', 'merge'))
     parser.add_argument('runs_to_merge', type=Path, nargs='*', help='merge: the run folders')
     parser.add_argument('--runs', type=int, default=1000, help='missions per row (seeds 0..N-1)')

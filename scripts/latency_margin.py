@@ -36,7 +36,7 @@ def fly(seed: int, delay_steps: int, max_duration: float) -> float | None:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seeds', type=int, default=10)
     parser.add_argument('--max-steps', type=int, default=8)
     parser.add_argument('--max-duration', type=float, default=60.0,

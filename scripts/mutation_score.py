@@ -230,7 +230,7 @@ def _run_module(name: str, work: Path, env: dict[str, str]) -> tuple[int, int]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('modules', nargs='*', metavar='MODULE',
                         help='modules to mutate (default: all, see --list)')
     parser.add_argument('--list', action='store_true', help='print the module names and exit')

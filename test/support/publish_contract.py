@@ -26,7 +26,7 @@ from support.contract_messages import make_message, PERIOD_NS, START_NS  # noqa:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--count', type=int, required=True, help='messages per topic')
     parser.add_argument('--rate', type=float, default=0.0,
                         help='rounds (one message on every topic) per wall second; 0 = no pause')

@@ -56,7 +56,7 @@ class _OneLineParser(argparse.ArgumentParser):
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = _OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _OneLineParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', metavar='BAG', help='bag directory or .mcap file')
     parser.add_argument('--rate', type=float, default=1.0, metavar='R',
                         help='playback speed factor (> 0; 2 = twice as fast); default 1')

@@ -141,7 +141,7 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog='bag_summary', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='bag_summary', description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', type=Path, help='bag directory (or .mcap file)')
     parser.add_argument('--wall-seconds', type=float, default=None,
                         help='wall time the run took, for the real-time factor')

@@ -35,7 +35,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _Parser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', nargs='?', type=Path,
                         help='bag directory written by run_mission.sh (or its .mcap file)')
     parser.add_argument('--history', type=Path, default=None,

@@ -337,7 +337,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _Parser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('--runs', type=int, required=True, help='number of missions N')
     parser.add_argument('--seed', type=int, default=0, help='first wind seed S (default 0)')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1,

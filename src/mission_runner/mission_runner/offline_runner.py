@@ -27,7 +27,7 @@ PROG = 'offline_runner'
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('--config', type=Path, required=True,
                         help='ROS 2 parameter file of the mission, e.g. config/paper_mission.yaml')
     parser.add_argument('--seed', type=int, default=None,
