@@ -14,19 +14,18 @@ codec (``/quad/odometry`` written, read). Prints a README-ready table with the m
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import statistics
 import sys
 import time
-from pathlib import Path
 from typing import Callable
 
+from mission_runner.mission_config import MissionConfig
 from nav_msgs.msg import Odometry
 import numpy as np
-
 from quad_common.ros_conversions import odometry_bytes, read_flat
 from quad_common.run_output import describe_machine
 from quad_sim.fast_plant import FastQuadrotor
-from mission_runner.mission_config import MissionConfig
 from quad_sim.quadrotor import DynamicsConstants, initial_state, physics_step
 from smc_guidance.attitude_pd import AttitudePD
 from smc_guidance.guidance_law import SmcGuidance

@@ -30,16 +30,15 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import re
 import statistics
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
-
-import yaml
 
 from quad_common.run_output import describe_machine
+import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 PACE = re.compile(r'([\d.]+) s of sim time in ([\d.]+) s of wall time: ([\d.]+)x real time'

@@ -16,10 +16,10 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import resource
 import sys
 import time
-from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'config' / 'paper_mission.yaml'

@@ -15,10 +15,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 MONTE_CARLO = ROOT / 'install/mission_runner/lib/mission_runner/monte_carlo'

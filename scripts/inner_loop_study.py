@@ -45,13 +45,13 @@ and the success rate (completed within ``--max-duration``).
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 import json
+from multiprocessing import get_context
 import os
+from pathlib import Path
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
-from pathlib import Path
 
 import numpy as np
 import yaml

@@ -15,10 +15,10 @@ the same on any machine.
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 from concurrent.futures import ProcessPoolExecutor
+import os
 from pathlib import Path
+import sys
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'config' / 'paper_mission.yaml'

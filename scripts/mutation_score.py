@@ -51,12 +51,12 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 REQUIREMENTS = ROOT / 'requirements-mutation.txt'

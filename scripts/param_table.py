@@ -10,12 +10,12 @@ The schemas in the packages are the single source of every name, unit, default a
 
 from __future__ import annotations
 
+from pathlib import Path
 import re
 import sys
-from pathlib import Path
 
-from quad_common.params import ParamSpec
 from mission_runner.mission_config import ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE
+from quad_common.params import ParamSpec
 from quad_sim.sim_run_params import SIM_NODE_PARAMS
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS

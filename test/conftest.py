@@ -21,7 +21,6 @@ import socket
 from typing import Callable, Dict, Iterator, List
 
 import pytest
-
 from support.processes import environment_values
 
 REPO_ROOT = Path(__file__).resolve().parent.parent

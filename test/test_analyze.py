@@ -16,12 +16,11 @@ import os
 import shutil
 import subprocess
 
-import numpy as np
-import pytest
-
 from mission_analysis.figures import FIGURES
 from mission_analysis.flight_record import from_bag, from_history
 from mission_analysis.metrics import compute_metrics
+import numpy as np
+import pytest
 
 SEED = '5'
 LENGTH_TOLERANCE = 1e-9   # m: metrics in m (keys ending in _m) agree to this

@@ -25,10 +25,9 @@ from geometry_msgs.msg import (
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
-from std_msgs.msg import Header
-
 from quad_common import topics
 from quad_common.ros_conversions import point, quaternion, ros_time, vector3, xyz
+from std_msgs.msg import Header
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
 

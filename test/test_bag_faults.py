@@ -17,24 +17,23 @@ executables.
 
 from __future__ import annotations
 
+from collections import Counter, defaultdict
 import json
+from pathlib import Path
 import signal
 import subprocess
-from collections import Counter, defaultdict
-from pathlib import Path
 
-import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import given, HealthCheck, settings, strategies as st
 from mcap.reader import make_reader
-from rosbags.rosbag2 import Reader
-
-from quad_common import topics
 from mcap_bag import bag_format
 from mcap_bag.bag_reader import MCAP_MAGIC, open_bag
 from mcap_bag.bag_writer import DEFAULT_CHUNK_SIZE, MESSAGE_RECORD_OVERHEAD
 from mcap_bag.mcap_recorder import DRAIN_QUIET_S
 from mission_analysis.bag_messages import WANTED
 from mission_analysis.figures import FIGURES
+import pytest
+from quad_common import topics
+from rosbags.rosbag2 import Reader
 from support.mission_graph import MissionGraph, replay
 from support.processes import logs
 

@@ -12,11 +12,10 @@ incompatible-QoS handler, 0 in 4979 without.
 
 from __future__ import annotations
 
+from quad_common.ros_main import GraphNode
 import rclpy
 from rclpy.context import Context
 from std_msgs.msg import Int32
-
-from quad_common.ros_main import GraphNode
 
 
 def test_catch_up_subscription_has_no_event_handler(ros_env):

@@ -30,15 +30,14 @@ from geometry_msgs.msg import (PointStamped, PoseStamped, QuaternionStamped, Twi
 import numpy as np
 import pytest
 import rclpy
-import yaml
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
-
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
+import yaml
 
 PLANT_NAME = 'external_plant'
 T = 0.1                    # s, sampling time (Table 2)

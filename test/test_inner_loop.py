@@ -14,7 +14,6 @@ from __future__ import annotations
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 import pytest
-
 from quad_common import topics
 from quad_common.ros_conversions import ros_time
 from quad_common.shared_params import ATTITUDE_RATE, SAMPLING_TIME

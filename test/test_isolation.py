@@ -5,10 +5,9 @@ from __future__ import annotations
 import os
 import subprocess
 
-import numpy as np
-
-from quad_common import topics
 from mcap_bag.bag_reading import read_topics
+import numpy as np
+from quad_common import topics
 
 
 def test_parallel_missions_stay_apart(repo_root, ros_executable, tmp_path):

@@ -11,8 +11,8 @@ lower layer; a package imports only what its package.xml declares.
 from __future__ import annotations
 
 import ast
-import xml.etree.ElementTree as ET
 from pathlib import Path
+import xml.etree.ElementTree as ET
 
 import pytest
 

@@ -11,21 +11,20 @@ nodes).
 from __future__ import annotations
 
 import os
-import subprocess
 from pathlib import Path
+import subprocess
 
+from mcap_bag.bag_reading import read_topics
 import numpy as np
 import pytest
-import yaml
-from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
-
 from quad_common import topics
 from quad_common.params import load_params_file, node_values
 from quad_common.rotations import rotate
-from mcap_bag.bag_reading import read_topics
 from quad_sim.plant_params import PlantConfig
 from quad_sim.sim_run_params import SimRunConfig
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
+import yaml
 
 SEED = '3'
 PAPER_WAYPOINTS = np.array([[0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]], float)

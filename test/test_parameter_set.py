@@ -13,11 +13,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from quad_sim.quad_sim_node import QuadSimNode
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
-
-from quad_sim.quad_sim_node import QuadSimNode
 from smc_guidance.attitude_pd_node import AttitudePdNode
 from smc_guidance.smc_guidance_node import SmcGuidanceNode
 from waypoint_manager.waypoint_manager_node import WaypointManagerNode

@@ -6,8 +6,8 @@ import re
 import subprocess
 import sys
 
-from quad_common.params import load_params_file, node_values
 from mission_runner.mission_config import MissionConfig
+from quad_common.params import load_params_file, node_values
 from quad_sim.sim_run_params import SIM_NODE_PARAMS
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS

@@ -9,34 +9,33 @@ plays it to a subscriber in this process, which must receive the same bytes in o
 
 from __future__ import annotations
 
+from collections import defaultdict
 import os
+from pathlib import Path
 import shutil
 import sys
 import time
-from collections import defaultdict
-from pathlib import Path
 
-import pytest
-import rclpy
-import yaml
 from mcap.reader import make_reader
+from mcap_bag import bag_format
+from mcap_bag.bag_reader import open_bag
 from mcap_ros2.decoder import DecoderFactory
+import pytest
+from quad_common import topics
+from quad_common.cdr import stamp_ns_from_cdr
+from quad_common.ros_qos import STREAM_QOS
+import rclpy
 from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
-
-from quad_common import topics
-from quad_common.ros_qos import STREAM_QOS
-from quad_common.cdr import stamp_ns_from_cdr
-from mcap_bag import bag_format
-from mcap_bag.bag_reader import open_bag
+from rosbags.typesys import get_typestore, Stores
 from support.contract_messages import make_message, stamp_ns
 from support.mission_graph import replay, start_recorder
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
+import yaml
 
 COUNT = 40               # messages per topic
 CHUNK_SIZE = 4096        # small chunks, so the bag has several (and can be cut between them)

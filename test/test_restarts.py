@@ -18,11 +18,10 @@ import re
 import signal
 import time
 
+from mcap_bag.bag_reading import read_topics
 import pytest
-
 from quad_common import topics
 from quad_common.shared_params import ATTITUDE_RATE
-from mcap_bag.bag_reading import read_topics
 from support.processes import LoggedProcess, logs
 
 RUN_TIMEOUT_S = 400.0  # a lockstep mission takes ~10-20 s on 2 cores; generous for CI load

@@ -32,7 +32,6 @@ import sys
 import time
 
 import pytest
-
 from support.processes import LoggedProcess, logs
 
 SYSTEM_PINS = ('numpy==1.26.4', 'PyYAML==6.0.1')   # Ubuntu 24.04's python3-numpy, python3-yaml

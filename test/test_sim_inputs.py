@@ -13,11 +13,10 @@ import time
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import pytest
-from std_msgs.msg import Header
-
 from quad_common import topics
 from quad_common.ros_conversions import ros_time
 from quad_common.shared_params import ATTITUDE_RATE
+from std_msgs.msg import Header
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
 

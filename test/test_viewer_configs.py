@@ -16,10 +16,9 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import pytest
-import yaml
-
 from quad_common import topics
 from quad_common.params import load_params_file
+import yaml
 
 VIEWERS = ['foxglove_mission.json', 'rviz_mission.rviz']
 

@@ -16,11 +16,10 @@ from geometry_msgs.msg import (Point, PointStamped, Pose, PoseStamped, Quaternio
                                QuaternionStamped, TwistStamped, Vector3, Vector3Stamped,
                                WrenchStamped)
 from nav_msgs.msg import Odometry, Path
+from quad_common import topics
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Header
 from visualization_msgs.msg import Marker, MarkerArray
-
-from quad_common import topics
 
 START_NS = 1234 * 1_000_000_000 + 500_000_001   # first stamp: 1234.500000001 s (sim time)
 PERIOD_NS = 10_000_000                          # stamp step: 10 ms, the 100 Hz state stream

@@ -13,14 +13,13 @@ every recorder holds the flight from step 0.
 from __future__ import annotations
 
 import os
-import signal
 from pathlib import Path
+import signal
 from typing import Callable, Mapping
 
 import pytest
-from std_msgs.msg import Bool
-
 from quad_common import topics
+from std_msgs.msg import Bool
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
 

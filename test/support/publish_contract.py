@@ -16,12 +16,12 @@ from pathlib import Path
 import sys
 import time
 
+from quad_common import topics
 import rclpy
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from quad_common import topics  # noqa: E402
 from support.contract_messages import make_message, PERIOD_NS, START_NS  # noqa: E402
 
 

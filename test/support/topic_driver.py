@@ -18,13 +18,12 @@ import threading
 import time
 from typing import Any, Mapping
 
+from quad_common.ros_conversions import stamp_ns
+from quad_common.ros_qos import STREAM_QOS
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile
-
-from quad_common.ros_conversions import stamp_ns
-from quad_common.ros_qos import STREAM_QOS
 
 DISCOVERY_RANGE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 COLLECT_QOS = QoSProfile(depth=10000)

@@ -28,16 +28,16 @@ Sources of the format facts (no code taken from them):
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from functools import lru_cache
 import importlib
 import json
 import os
-from dataclasses import dataclass, field
-from functools import lru_cache
 from pathlib import Path
 from typing import Any, Iterable, Mapping
 
+from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
 import yaml
-from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
 
 METADATA_FILE = 'metadata.yaml'
 METADATA_VERSION = 9          # rosbag2 metadata version of ROS 2 Jazzy

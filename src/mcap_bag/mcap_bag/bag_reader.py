@@ -16,19 +16,18 @@ to the first incomplete or damaged record.
 
 from __future__ import annotations
 
-import io
-import struct
-import zlib
 from dataclasses import dataclass, field
+import io
 from pathlib import Path
+import struct
 from typing import Iterable, Iterator
+import zlib
 
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, DataEnd, Message, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import breakup_chunk, StreamReader
 from mcap.summary import Summary
-
 from mcap_bag import bag_format as fmt
 
 MCAP_MAGIC = b'\x89MCAP0\r\n'

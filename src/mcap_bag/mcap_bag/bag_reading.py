@@ -16,10 +16,9 @@ from pathlib import Path
 from typing import Any, Callable, Iterable
 
 from mcap.records import Schema
-from mcap_ros2.decoder import DecoderFactory
-
 from mcap_bag import bag_format as fmt
 from mcap_bag.bag_reader import open_bag
+from mcap_ros2.decoder import DecoderFactory
 
 
 @dataclass(frozen=True)

@@ -29,18 +29,17 @@ import sys
 import time
 from typing import NoReturn
 
-import rclpy
 from builtin_interfaces.msg import Time
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_reader import Bag, open_bag
+from quad_common import topics
+from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
+import rclpy
 from rclpy.duration import Duration
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
-
-from quad_common import topics
-from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
-from mcap_bag import bag_format as fmt
-from mcap_bag.bag_reader import Bag, open_bag
 
 PROG = 'bag_replay'
 POLL_S = 0.02             # wall s between subscription-count checks

@@ -18,15 +18,14 @@ itself has gaps.
 from __future__ import annotations
 
 import argparse
-import sys
 from collections import Counter
 from pathlib import Path
+import sys
 
-import numpy as np
-
-from quad_common import topics
 from mcap_bag.bag_reader import open_bag
 from mcap_bag.bag_reading import read_topics, stamp_s
+import numpy as np
+from quad_common import topics
 
 
 PER_STATE = (topics.WRENCH_COMMAND,)

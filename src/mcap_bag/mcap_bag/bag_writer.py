@@ -18,14 +18,13 @@ read like a crashed one.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
+import os
 from pathlib import Path
 import shutil
 from typing import Any, Iterable, Mapping
 
 from mcap.writer import CompressionType, Writer
-
 from mcap_bag import bag_format as fmt
 
 DEFAULT_CHUNK_SIZE = 256 * 1024      # bytes of uncompressed records per chunk

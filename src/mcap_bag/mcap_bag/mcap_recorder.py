@@ -36,11 +36,19 @@ The file layout and the MCAP writing are in :mod:`mcap_bag.bag_format` and
 
 from __future__ import annotations
 
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 from typing import Any, Callable
 
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_writer import (BagWriteError, BagWriter, CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE,
+                                 LIBRARY)
+from quad_common import topics
+from quad_common.cdr import stamp_ns_from_cdr
+from quad_common.params import ConfigError
+from quad_common.ros_main import GraphNode, run_node, STEADY_CLOCK, StopRequest
+from quad_common.ros_qos import LATCHED_QOS, offered_profile
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException, ParameterException
@@ -49,15 +57,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSPolicyKind, QoSProfile
 from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Bool
-
-from quad_common import topics
-from quad_common.cdr import stamp_ns_from_cdr
-from quad_common.params import ConfigError
-from quad_common.ros_main import STEADY_CLOCK, GraphNode, StopRequest, run_node
-from quad_common.ros_qos import LATCHED_QOS, offered_profile
-from mcap_bag import bag_format as fmt
-from mcap_bag.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY, BagWriteError,
-                                 BagWriter)
 
 PROG = 'mcap_recorder'
 DRAIN_QUIET_S = 0.3       # wall s without a message that ends the drain

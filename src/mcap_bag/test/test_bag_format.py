@@ -9,19 +9,18 @@ serialized to the same fields and values.
 from __future__ import annotations
 
 import dataclasses
-import struct
 from pathlib import Path
+import struct
 
+from mcap_bag import bag_format as fmt
+from mcap_ros2._dynamic import generate_dynamic
 import numpy as np
 import pytest
-import yaml
-from mcap_ros2._dynamic import generate_dynamic
-from rclpy.serialization import serialize_message
-from rosbags.typesys import get_typestore, get_types_from_msg, Stores
-
 from quad_common import topics
 from quad_common.cdr import stamp_ns_from_cdr
-from mcap_bag import bag_format as fmt
+from rclpy.serialization import serialize_message
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+import yaml
 
 STAMP_NS = 1_700_000_123 * 10**9 + 456_789_012
 OTHER_TYPES = [

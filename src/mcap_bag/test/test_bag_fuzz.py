@@ -11,20 +11,19 @@ damaged file still holds is read, and nothing that was not written comes out of 
 from __future__ import annotations
 
 import io
+from pathlib import Path
 import shutil
 import struct
-from pathlib import Path
 from typing import NamedTuple
 
-import pytest
-from hypothesis import HealthCheck, event, given, settings, strategies as st
+from hypothesis import event, given, HealthCheck, settings, strategies as st
 from mcap.reader import make_reader
 from mcap.records import Message
-from mcap.stream_reader import StreamReader, breakup_chunk
-
+from mcap.stream_reader import breakup_chunk, StreamReader
 from mcap_bag import bag_format as fmt
 from mcap_bag.bag_reader import MCAP_MAGIC, open_bag
 from mcap_bag.bag_reading import message_counts, read_topics
+import pytest
 from test_bag_io import write_bag
 
 FUZZ = settings(max_examples=300, deadline=None, derandomize=True,

@@ -8,19 +8,18 @@ are still readable.
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
-from rclpy.serialization import serialize_message
-from rosbags.interfaces import QosDurability, QosReliability
-from rosbags.rosbag2 import Reader
-from rosbags.typesys import get_typestore, Stores
-
-from quad_common import topics
-from quad_common.cdr import stamp_ns_from_cdr
 from mcap_bag import bag_format as fmt
 from mcap_bag import bag_summary
 from mcap_bag.bag_reader import open_bag
 from mcap_bag.bag_writer import BagWriteError, BagWriter
+import numpy as np
+import pytest
+from quad_common import topics
+from quad_common.cdr import stamp_ns_from_cdr
+from rclpy.serialization import serialize_message
+from rosbags.interfaces import QosDurability, QosReliability
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import get_typestore, Stores
 
 QOS = fmt.qos_profile_dict(3, 0, 1, 1, 2**63 - 1, 2**63 - 1, 1, 2**63 - 1, False)
 STEP_NS = 10_000_000

@@ -12,15 +12,15 @@ killed) is analysed as far as it is readable, with a warning saying what was los
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
-from quad_common.params import ConfigError
 from mcap_bag.bag_format import BagFormatError
 from mission_analysis.figures import CAPTIONS, write_figures
-from mission_analysis.flight_record import FlightRecord, RecordError, from_bag, from_history
+from mission_analysis.flight_record import FlightRecord, from_bag, from_history, RecordError
 from mission_analysis.metrics import compute_metrics
 from mission_analysis.report import write_report
+from quad_common.params import ConfigError
 
 PROG = 'analyze'
 

@@ -15,11 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from quad_common import topics
 from mcap_bag.bag_reader import open_bag
 from mcap_bag.bag_reading import decoder
+import numpy as np
+from quad_common import topics
 
 WANTED = (topics.ODOMETRY, topics.POSE, topics.TWIST, topics.WIND, topics.ACTIVE_WAYPOINT,
           topics.MISSION_STATUS, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,

@@ -9,10 +9,9 @@ inside and degrees in the reported numbers, times in s.
 
 from __future__ import annotations
 
-import numpy as np
-
 from mission_analysis.flight_record import FlightRecord
 from mission_analysis.phases import phase_of_ticks, phase_starts
+import numpy as np
 
 AXES = ('x', 'y', 'z')
 U_TOLERANCE = 1e-9       # m/s^2: u and the applied u differ by more => a limit acted

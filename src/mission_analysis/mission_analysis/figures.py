@@ -18,17 +18,16 @@ import itertools
 from pathlib import Path
 from typing import Callable
 
-import numpy as np
 from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import ListedColormap, Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
-from mpl_toolkits.mplot3d import proj3d
-
 from mission_analysis.flight_record import FlightRecord
 from mission_analysis.path_metrics import segment_of_states
+from mpl_toolkits.mplot3d import proj3d
+import numpy as np
 
 DPI = 120
 AXES = ('x', 'y', 'z')

@@ -16,18 +16,17 @@ test checks it); what the bag does not carry is recomputed exactly as the guidan
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
+import json
 from pathlib import Path
 
-import numpy as np
-
-from quad_common import topics
-from mission_runner.mission_config import MissionConfig
-from quad_common.rotations import rotate
-from smc_guidance.guidance_law import SmcGuidance
 from mission_analysis.bag_messages import BagArrays, read_bag_arrays
 from mission_analysis.phases import reaching_reference
+from mission_runner.mission_config import MissionConfig
+import numpy as np
+from quad_common import topics
+from quad_common.rotations import rotate
+from smc_guidance.guidance_law import SmcGuidance
 
 
 class RecordError(ValueError):

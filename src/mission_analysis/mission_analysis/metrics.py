@@ -12,11 +12,10 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
-
 from mission_analysis import control_metrics as cm
 from mission_analysis import path_metrics as pm
 from mission_analysis.flight_record import FlightRecord
+import numpy as np
 
 
 def mission_summary(record: FlightRecord) -> dict:

@@ -9,9 +9,8 @@ Figure 2), w_0 being the start position.
 
 from __future__ import annotations
 
-import numpy as np
-
 from mission_analysis.flight_record import FlightRecord
+import numpy as np
 
 
 def active_before_judging(active_index: np.ndarray) -> np.ndarray:

@@ -5,10 +5,9 @@ from __future__ import annotations
 import json
 import shutil
 
-import pytest
-
 from mission_analysis.analyze import main
 from mission_analysis.figures import FIGURES
+import pytest
 from synthetic_flights import PAPER_MISSION
 from test_flight_record import paper_flight, write_bag
 

@@ -16,13 +16,12 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from mission_runner.batch_loop import BatchClosedLoop, segment_distance
 from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
 from mission_runner.offline_runner import summarize
+import numpy as np
+import pytest
 from smc_guidance.guidance_law import SmcGuidanceBatch
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'

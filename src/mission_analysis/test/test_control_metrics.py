@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+from mission_analysis import control_metrics as cm
 import numpy as np
 import pytest
-
-from mission_analysis import control_metrics as cm
 from quad_common.rotations import quat_multiply
 from smc_guidance.thrust_attitude import CommandLimits
 from synthetic_flights import make_mission, make_record, polyline_path

@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from quad_common.vectors import matvec_last
 from quad_sim.wind import make_wind
 from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch
 from smc_guidance.guidance_params import GuidanceConfig
-from smc_guidance.sliding_mode import SIGMA, reaching_reference, reference_state, sliding_variable
+from smc_guidance.sliding_mode import reaching_reference, reference_state, SIGMA, sliding_variable
 
 PAPER = GuidanceConfig.from_params({})
 F_MIN, F_MAX = PAPER.disturbance_force_min, PAPER.disturbance_force_max

@@ -8,21 +8,20 @@ axis labels of an axes or among the names written in a plot.
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
+import warnings
 
-import numpy as np
-import pytest
 from matplotlib.figure import Figure
 from matplotlib.text import Text
 from matplotlib.transforms import Bbox
-from PIL import Image
-
-from mission_runner.batch_loop import AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS
 from mission_analysis.figures import FIGURES
 from mission_analysis.metrics import compute_metrics
-from mission_runner.monte_carlo import Study, histograms, report
-from synthetic_flights import PAPER_MISSION, make_mission, make_record, polyline_path
+from mission_runner.batch_loop import AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS
+from mission_runner.monte_carlo import histograms, report, Study
+import numpy as np
+from PIL import Image
+import pytest
+from synthetic_flights import make_mission, make_record, PAPER_MISSION, polyline_path
 
 # Pixel size (width, height) = figsize (in) x dpi, from the figure functions' figsize and the
 # 120 dpi of analyze (figures.py) and 100 dpi of monte_carlo's histograms.

@@ -7,18 +7,17 @@ does not fit.
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
-from rclpy.serialization import serialize_message
-
-from mission_analysis.flight_record import (
-    Mission, RecordError, applied_from_setpoints, from_bag, from_history)
-from mission_analysis.phases import reaching_reference
-from quad_common import topics
 from mcap_bag import bag_format as fmt
 from mcap_bag.bag_writer import BagWriter
+from mission_analysis.flight_record import (applied_from_setpoints, from_bag, from_history,
+                                            Mission, RecordError)
+from mission_analysis.phases import reaching_reference
+import numpy as np
+import pytest
+from quad_common import topics
+from rclpy.serialization import serialize_message
 from smc_guidance.thrust_attitude import thrust_and_attitude
-from synthetic_flights import PAPER_MISSION, make_record, polyline_path
+from synthetic_flights import make_record, PAPER_MISSION, polyline_path
 
 
 def test_applied_u_from_thrust_and_attitude():

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
+from mission_analysis.metrics import compute_metrics, jsonable
 import numpy as np
 import pytest
-
-from mission_analysis.metrics import compute_metrics, jsonable
 from synthetic_flights import make_mission, tick_held_record
 
 START_NS = 10_000_000_000   # the first state at 10 s: tick k = 100 + tick index

@@ -6,11 +6,10 @@ Waypoint detection and the settle rule.
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
-
 from mission_analysis import path_metrics as pm
 from mission_analysis.metrics import compute_metrics, timing
+import numpy as np
+import pytest
 from synthetic_flights import make_mission, make_record, polyline_path, tick_held_record
 
 

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from mission_analysis.phases import phase_of_ticks, phase_starts, reaching_reference
+import numpy as np
 
 
 def test_phase_starts_at_the_first_tick_and_at_each_waypoint_change():

@@ -82,13 +82,12 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
-import numpy as np
-
 from mission_runner.mission_config import MissionConfig
-from quad_sim.quadrotor import POSITION, QUATERNION, BODY_RATES, VELOCITY, QuadrotorBatch
+import numpy as np
+from quad_common.vectors import dot_last, norm_last, split_last
+from quad_sim.quadrotor import BODY_RATES, POSITION, QuadrotorBatch, QUATERNION, VELOCITY
 from quad_sim.rotor_allocation import RotorAllocation
 from quad_sim.wind import plant_wind
-from quad_common.vectors import dot_last, norm_last, split_last
 from smc_guidance.attitude_pd import AttitudePD
 from smc_guidance.guidance_law import SmcGuidanceBatch
 from smc_guidance.sliding_mode import (

@@ -25,9 +25,8 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from mission_runner.mission_config import MissionConfig
+import numpy as np
 from quad_sim.fast_plant import FastQuadrotor
 from quad_sim.wind import plant_wind
 from smc_guidance.attitude_pd import AttitudePD

@@ -8,8 +8,8 @@ sampling time, one attitude rate, ticks on attitude steps) are checked here, onc
 from __future__ import annotations
 
 import argparse
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 
 from quad_common.params import (

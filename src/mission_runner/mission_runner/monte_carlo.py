@@ -33,27 +33,25 @@ one line on stderr and exit 2.
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 import dataclasses
 import json
 import math
+from multiprocessing import get_context
 import os
+from pathlib import Path
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
-from pathlib import Path
 from typing import Any
 
+from mission_runner.batch_loop import (AXIS_METRICS, BatchClosedLoop, SCALAR_METRICS,
+                                       WAYPOINT_METRICS)
+from mission_runner.mission_config import (add_max_duration_option, check_max_duration_option,
+                                           config_max_duration_s, GUIDANCE_NODE, MissionConfig)
 import numpy as np
-
 from quad_common.params import ConfigError, load_params_file, node_values
 from quad_common.run_output import describe_machine, run_output_dir
-from mission_runner.mission_config import (
-    GUIDANCE_NODE, MissionConfig, add_max_duration_option, check_max_duration_option,
-    config_max_duration_s)
 from quad_sim.wind import WIND_MODELS
-from mission_runner.batch_loop import (
-    AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS, BatchClosedLoop)
 
 PROG = 'monte_carlo'
 CONTROLLERS = ('smc', 'pid')

@@ -11,17 +11,16 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
+from mission_runner.closed_loop import ClosedLoop
+from mission_runner.mission_config import (add_max_duration_option, check_max_duration_option,
+                                           config_max_duration_s, MissionConfig)
 import numpy as np
-
 from quad_common.params import ConfigError
 from quad_common.run_output import run_output_dir
-from mission_runner.closed_loop import ClosedLoop
-from mission_runner.mission_config import (
-    MissionConfig, add_max_duration_option, check_max_duration_option, config_max_duration_s)
 
 PROG = 'offline_runner'
 

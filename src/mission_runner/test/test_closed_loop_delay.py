@@ -4,12 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-import pytest
-
-from quad_common.shared_params import ATTITUDE_RATE
 from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
+import numpy as np
+import pytest
+from quad_common.shared_params import ATTITUDE_RATE
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
 STEPS_PER_TICK = round(0.1 * ATTITUDE_RATE.default)   # T = 0.1 s over the paper config's steps

@@ -9,12 +9,11 @@ import copy
 import math
 import re
 
-import pytest
-import yaml
-
-from quad_common.params import ConfigError
 from mission_runner import offline_runner
+import pytest
+from quad_common.params import ConfigError
 from quad_sim.sim_run_params import SimRunConfig
+import yaml
 
 PAPER_WAYPOINTS = [0.0, 0.0, 3.0, 3.0, 0.0, 3.0, 3.0, 3.0, 3.0, 6.0, 3.0, 3.0, 6.0, 3.0, 0.0]
 

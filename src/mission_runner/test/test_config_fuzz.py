@@ -20,20 +20,19 @@ import math
 import sys
 from typing import Any, Callable
 
-import pytest
-import yaml
 from hypothesis import assume, given, settings, strategies as st
-
-from quad_common.params import ConfigError, ParamSpec, load_params_file, node_values
+from mission_runner.mission_config import (ATTITUDE_NODE, GUIDANCE_NODE, MissionConfig, PLANT_NODE,
+                                           WAYPOINT_NODE)
+import pytest
+from quad_common.params import ConfigError, load_params_file, node_values, ParamSpec
 from quad_common.shared_params import (
     ATTITUDE_RATE, GRAVITY, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME)
-from mission_runner.mission_config import (
-    ATTITUDE_NODE, GUIDANCE_NODE, PLANT_NODE, WAYPOINT_NODE, MissionConfig)
-from quad_sim.plant_params import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, RPM_TO_RAD_PER_S, PlantConfig
+from quad_sim.plant_params import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, PlantConfig, RPM_TO_RAD_PER_S
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS, AttitudeNodeConfig
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS, GuidanceSetup
 from waypoint_manager.waypoint_sequence import WAYPOINT_PARAMS, WaypointConfig
+import yaml
 
 FUZZ = settings(max_examples=200, deadline=None, derandomize=True, database=None)
 WILDCARD = '/**'

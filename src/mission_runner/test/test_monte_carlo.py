@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
 from pathlib import Path
+import subprocess
 
-import numpy as np
-import pytest
 from ament_index_python.packages import get_package_prefix
-
 from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
 from mission_runner.monte_carlo import SMALLER_IS_WORSE
+import numpy as np
+import pytest
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
 SEEDS = list(range(6))

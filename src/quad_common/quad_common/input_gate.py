@@ -13,8 +13,8 @@ counting the rejections it did not report.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any
 
 import numpy as np

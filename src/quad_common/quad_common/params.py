@@ -10,8 +10,8 @@ spec into a ``ParameterDescriptor``), and the tests. A value that breaks a spec 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 

@@ -8,10 +8,9 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rclpy.serialization import deserialize_message
-
 from quad_common import topics
 from quad_common.cdr import decode_flat, encode_flat, stamp_ns_from_cdr
+from rclpy.serialization import deserialize_message
 
 NS_PER_S = 1_000_000_000
 

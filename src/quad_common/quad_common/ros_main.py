@@ -19,6 +19,10 @@ import sys
 import time
 from typing import Any, Callable, Iterable
 
+from quad_common.input_gate import InputGate
+from quad_common.params import ConfigError
+from quad_common.ros_conversions import at_ticks, type_name
+from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, serves
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -29,11 +33,6 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.qos_overriding_options import InvalidQosOverridesError
 from rclpy.signals import SignalHandlerOptions
-
-from quad_common.input_gate import InputGate
-from quad_common.params import ConfigError
-from quad_common.ros_conversions import at_ticks, type_name
-from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, serves
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor

@@ -13,12 +13,11 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Generic, Mapping, Sequence, TypeVar
 
+from quad_common.params import ConfigError, ParamSpec
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
-from quad_common.params import ConfigError, ParamSpec
 
 Config = TypeVar('Config')
 

@@ -18,7 +18,6 @@ the single mission of the same inputs agree bit for bit.
 from __future__ import annotations
 
 import numpy as np
-
 from quad_common.vectors import split_last, stack_last
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])

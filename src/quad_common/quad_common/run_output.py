@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import platform
 from datetime import datetime
+import os
 from pathlib import Path
+import platform
 
 import numpy as np
-
 from quad_common.params import ConfigError
 
 

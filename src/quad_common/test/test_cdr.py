@@ -6,10 +6,9 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 import pytest
-from rclpy.serialization import deserialize_message, serialize_message
-
 from quad_common.cdr import decode_flat, encode_flat, stamp_ns_from_cdr
 from quad_common.ros_conversions import _flatten, read_flat
+from rclpy.serialization import deserialize_message, serialize_message
 
 
 def odometry() -> tuple[Odometry, tuple[float, ...]]:

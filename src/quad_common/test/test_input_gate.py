@@ -3,7 +3,6 @@
 import math
 
 import pytest
-
 from quad_common.input_gate import InputGate
 
 MS = 1_000_000  # ns

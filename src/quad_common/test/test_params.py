@@ -3,9 +3,8 @@
 import math
 
 import pytest
-
-from quad_common.params import (
-    ConfigError, ParamSpec, load_params_file, node_values, require_multiple, resolve)
+from quad_common.params import (ConfigError, load_params_file, node_values, ParamSpec,
+                                require_multiple, resolve)
 
 SPECS = (ParamSpec('gain', 1.0, 'N', 'a gain', minimum=0.0, exclusive_minimum=True),
          ParamSpec('steps', [1, 2], 'samples', 'steps', kind=int, length=2, minimum=1),

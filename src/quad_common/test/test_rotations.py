@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from quad_common.rotations import (
     matrix_to_quat, quat_conjugate, quat_multiply, quat_normalize, quat_to_matrix, rotate,
     yaw_quaternion)

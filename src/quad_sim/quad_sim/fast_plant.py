@@ -21,12 +21,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
-
+import numpy as np
 from quad_sim.plant_params import PlantConfig
-from quad_sim.quadrotor import (
-    QUATERNION, VELOCITY, VehicleState, checked_ideal_setpoint, initial_state)
+from quad_sim.quadrotor import (checked_ideal_setpoint, initial_state, QUATERNION, VehicleState,
+                                VELOCITY)
 from quad_sim.rotor_allocation import RotorAllocation
 
 # indices into the constants vector of _advance

@@ -16,8 +16,8 @@ everywhere, also below z = 0). ``wind_period`` sets how long each wind force is 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any, Mapping
 
 from quad_common.params import ConfigError, ParamSpec, require_multiple, resolve, seconds_to_ns

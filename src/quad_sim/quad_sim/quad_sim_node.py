@@ -28,22 +28,21 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rclpy.context import Context
-from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Bool, Header
-
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import (
     odometry_bytes, point, quaternion, read_flat, ros_time, stamp_ns, vector3)
-from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
+from quad_common.ros_main import GraphNode, run_node, STEADY_CLOCK
 from quad_common.ros_params import ParameterBinding
-from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS, serves
-from quad_sim.plant_params import PlantConfig
+from quad_common.ros_qos import LATCHED_QOS, serves, STREAM_QOS
 from quad_sim.fast_plant import FastQuadrotor
+from quad_sim.plant_params import PlantConfig
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from quad_sim.wind import plant_wind
+from rclpy.context import Context
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Bool, Header
 
 NODE_NAME = 'quad_sim_node'
 EXIT_PEER_MISSING = 3

@@ -40,7 +40,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from quad_common.rotations import (
     body_z_axis_parts, quat_normalize, quat_product_parts, yaw_quaternion)
 from quad_common.vectors import split_last, stack_last

@@ -21,7 +21,6 @@ from __future__ import annotations
 from typing import Sequence
 
 import numpy as np
-
 from quad_common.vectors import matvec_last, split_last, stack_last
 from quad_sim.plant_params import PlantConfig
 

@@ -6,8 +6,8 @@ These are the node's parameters beyond the vehicle and wind of :mod:`quad_sim.pl
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
+import re
 from typing import Any, Mapping
 
 from quad_common.params import ConfigError, ParamSpec, require_multiple, resolve, seconds_to_ns

@@ -36,7 +36,7 @@ either way the acceptance is at least ``Phi(sqrt(2 pi)) - 1/2 ~ 0.49``, for any 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Protocol
+from typing import Protocol, TYPE_CHECKING
 
 import numpy as np
 

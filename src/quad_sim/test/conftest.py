@@ -3,7 +3,6 @@
 from pathlib import Path
 
 import pytest
-
 from quad_common.params import load_params_file, node_values
 from quad_sim.plant_params import PlantConfig
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from quad_sim.plant_params import PlantConfig
 from quad_sim.quadrotor import Quadrotor, QuadrotorBatch
 from quad_sim.rotor_allocation import RotorAllocation

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from quad_common.rotations import rotate
 from quad_sim.fast_plant import FastQuadrotor
 from quad_sim.plant_params import PlantConfig

@@ -4,11 +4,10 @@ import math
 
 import numpy as np
 import pytest
-
 from quad_common.rotations import yaw_quaternion
 from quad_sim.fast_plant import FastQuadrotor
 from quad_sim.plant_params import PlantConfig
-from quad_sim.quadrotor import QUATERNION, DynamicsConstants, Quadrotor, initial_state, lifts_off
+from quad_sim.quadrotor import DynamicsConstants, initial_state, lifts_off, Quadrotor, QUATERNION
 
 MS = 1_000_000  # ns
 ZERO3, ZERO4 = np.zeros(3), np.zeros(4)

@@ -4,9 +4,8 @@ import math
 import re
 
 import pytest
-
 from quad_common.params import ConfigError
-from quad_sim.plant_params import PLANT_PARAMS, RPM_TO_RAD_PER_S, PlantConfig
+from quad_sim.plant_params import PLANT_PARAMS, PlantConfig, RPM_TO_RAD_PER_S
 from quad_sim.sim_run_params import SIM_RUN_PARAMS
 
 SHARED = {'attitude_rate', 'gravity'}

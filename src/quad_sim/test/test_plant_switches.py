@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import pytest
-
 from quad_common.params import ConfigError
 from quad_sim.plant_params import PlantConfig
 from quad_sim.quadrotor import Quadrotor, QuadrotorBatch

@@ -4,12 +4,10 @@ import math
 
 import numpy as np
 import pytest
-
 from quad_common.rotations import quat_normalize, quat_to_matrix
 from quad_sim.plant_params import PlantConfig
-from quad_sim.quadrotor import (
-    BODY_RATES, POSITION, QUATERNION, ROTOR_SPEEDS, VELOCITY, DynamicsConstants, Quadrotor,
-    initial_state, rk4_step, state_derivative)
+from quad_sim.quadrotor import (BODY_RATES, DynamicsConstants, initial_state, POSITION, Quadrotor,
+                                QUATERNION, rk4_step, ROTOR_SPEEDS, state_derivative, VELOCITY)
 
 ALOFT = {'initial_position': [1.0, -2.0, 100.0]}   # far above the ground: free flight only
 ZERO3, ZERO4 = np.zeros(3), np.zeros(4)

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from quad_sim.rotor_allocation import RotorAllocation, wrench_parts
 
 

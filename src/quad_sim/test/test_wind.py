@@ -5,11 +5,9 @@ import math
 
 import numpy as np
 import pytest
-
 from quad_sim.plant_params import PlantConfig
-from quad_sim.wind import (
-    SLOW_PERIODS_S, WIND_MODELS, GustWind, SlowWind, TruncatedGaussianWind,
-    plant_wind, truncated_gaussian_variance)
+from quad_sim.wind import (GustWind, plant_wind, SLOW_PERIODS_S, SlowWind,
+                           truncated_gaussian_variance, TruncatedGaussianWind, WIND_MODELS)
 from quad_sim.wind import make_wind as make_wind_model
 
 DRAWS = 40_000

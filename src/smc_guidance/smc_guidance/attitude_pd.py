@@ -14,11 +14,10 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
-
 from quad_common.params import ConfigError, ParamSpec, resolve, seconds_to_ns
-from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 from quad_common.rotations import (
     quat_conjugate, quat_multiply, quat_product_parts, yaw_quaternion)
+from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 
 ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('kp', 40.0, 'N m/rad', 'proportional gain K_p', 'Section 4.1',

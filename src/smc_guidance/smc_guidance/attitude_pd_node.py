@@ -20,24 +20,23 @@ a throttled warning above ``setpoint_latency_warning``, a summary line when the 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import sys
 import time
-from dataclasses import dataclass
 
 from geometry_msgs.msg import QuaternionStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rclpy.context import Context
-
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.ros_conversions import (
     ANGULAR, ORIENTATION, read_flat, stamp_ns, wrench_bytes, xyzw)
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import STREAM_QOS
+from quad_common.shared_params import RUN_SHAPE
 from quad_common.stamp_sync import StampedInputs
+from rclpy.context import Context
 from smc_guidance.attitude_pd import (
     ATTITUDE_NODE_PARAMS, AttitudeNodeConfig, AttitudePD, level_attitude)
 from smc_guidance.setpoint_latency import SetpointLatency

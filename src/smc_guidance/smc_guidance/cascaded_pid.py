@@ -116,13 +116,12 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
-
 from quad_common.params import ConfigError, ParamSpec, resolve
 from smc_guidance.guidance_law import GuidanceCommand, ReachingPhase
 from smc_guidance.guidance_params import GuidanceConfig
 from smc_guidance.sliding_mode import reference_state, sliding_variable
-from smc_guidance.thrust_attitude import (
-    CommandLimits, LimitFlags, limit_command, thrust_and_attitude)
+from smc_guidance.thrust_attitude import (CommandLimits, limit_command, LimitFlags,
+                                          thrust_and_attitude)
 
 _TINY = 1e-12  # m/s: a horizontal velocity setpoint below this has no direction to keep
 

@@ -23,7 +23,7 @@ from typing import Any, Mapping
 
 from quad_common.params import ParamSpec, resolve
 from quad_common.shared_params import PEER_TIMEOUT
-from smc_guidance.cascaded_pid import PID_PARAMS, BatchedCascadedPid, CascadedPid, PidConfig
+from smc_guidance.cascaded_pid import BatchedCascadedPid, CascadedPid, PID_PARAMS, PidConfig
 from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch
 from smc_guidance.guidance_params import GUIDANCE_PARAMS, GuidanceConfig
 

@@ -16,17 +16,16 @@ the floats' in the last bit).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
-
 from smc_guidance.guidance_params import GuidanceConfig
-from smc_guidance.sliding_mode import (
-    Condition22, DiscreteModel, DisturbanceBounds, check_condition_22, control_input,
-    reaching_reference, reference_state, sliding_variable)
-from smc_guidance.thrust_attitude import (
-    CommandLimits, LimitFlags, limit_command, thrust_and_attitude)
+from smc_guidance.sliding_mode import (check_condition_22, Condition22, control_input,
+                                       DiscreteModel, DisturbanceBounds, reaching_reference,
+                                       reference_state, sliding_variable)
+from smc_guidance.thrust_attitude import (CommandLimits, limit_command, LimitFlags,
+                                          thrust_and_attitude)
 
 
 @dataclass(frozen=True)

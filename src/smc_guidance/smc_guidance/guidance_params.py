@@ -6,7 +6,6 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
-
 from quad_common.params import ConfigError, ParamSpec, resolve
 from quad_common.shared_params import GRAVITY, SAMPLING_TIME
 

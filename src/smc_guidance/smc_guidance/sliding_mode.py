@@ -16,7 +16,6 @@ from dataclasses import dataclass
 from enum import Enum
 
 import numpy as np
-
 from quad_common.vectors import matvec_last
 
 I3 = np.eye(3)

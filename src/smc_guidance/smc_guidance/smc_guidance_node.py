@@ -21,20 +21,19 @@ import time
 from geometry_msgs.msg import (
     PointStamped, PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped)
 import numpy as np
-from rclpy.context import Context
-from std_msgs.msg import Header
-
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import seconds_to_ns
 from quad_common.ros_conversions import quaternion, ros_time, vector3, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import STREAM_QOS
+from quad_common.shared_params import RUN_SHAPE
 from quad_common.stamp_sync import StampedInputs
+from rclpy.context import Context
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS, GuidanceSetup, make_guidance
 from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
+from std_msgs.msg import Header
 
 NODE_NAME = 'smc_guidance_node'
 

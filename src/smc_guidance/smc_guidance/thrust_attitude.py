@@ -15,7 +15,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
 from quad_common.rotations import matrix_to_quat
 from quad_common.vectors import norm_last
 

@@ -4,11 +4,10 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from quad_common.rotations import quat_multiply
 from quad_common.params import ConfigError
-from smc_guidance.attitude_pd import (
-    AttitudeConfig, AttitudeNodeConfig, AttitudePD, attitude_error, level_attitude)
+from quad_common.rotations import quat_multiply
+from smc_guidance.attitude_pd import (attitude_error, AttitudeConfig, AttitudeNodeConfig,
+                                      AttitudePD, level_attitude)
 
 J_XX = 0.0171  # kg m^2, Table 1
 PAPER = AttitudeConfig.from_params({})

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from smc_guidance.attitude_pd import AttitudeConfig, AttitudePD
 from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch
 from smc_guidance.guidance_params import GuidanceConfig

@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-
 from quad_common.params import ConfigError
-from smc_guidance.cascaded_pid import (
-    PID_PARAMS, BatchedCascadedPid, CascadedPid, PidConfig, velocity_setpoint)
+from smc_guidance.cascaded_pid import (BatchedCascadedPid, CascadedPid, PID_PARAMS, PidConfig,
+                                       velocity_setpoint)
 from smc_guidance.guidance_factory import (
     GUIDANCE_NODE_PARAMS, GuidanceSetup, make_batched_guidance, make_guidance)
 from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch

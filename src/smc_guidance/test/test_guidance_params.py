@@ -3,7 +3,6 @@
 import math
 
 import pytest
-
 from quad_common.params import ConfigError
 from smc_guidance.attitude_pd import AttitudeNodeConfig
 from smc_guidance.guidance_factory import GuidanceSetup

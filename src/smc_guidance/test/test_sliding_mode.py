@@ -4,13 +4,13 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from smc_guidance.guidance_law import (
-    SmcGuidance, SmcGuidanceBatch, guidance_step, guidance_step_floats)
+from smc_guidance.guidance_law import (guidance_step, guidance_step_floats, SmcGuidance,
+                                       SmcGuidanceBatch)
 from smc_guidance.guidance_params import GuidanceConfig
-from smc_guidance.sliding_mode import (
-    SIGMA, Condition22, DiscreteModel, DisturbanceBounds, check_condition_22, control_input,
-    force_command, reaching_reference, reference_state, sliding_variable)
+from smc_guidance.sliding_mode import (check_condition_22, Condition22, control_input,
+                                       DiscreteModel, DisturbanceBounds, force_command,
+                                       reaching_reference, reference_state, SIGMA,
+                                       sliding_variable)
 
 I3 = np.eye(3)
 PAPER = GuidanceConfig.from_params({})

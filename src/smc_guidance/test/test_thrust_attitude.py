@@ -5,13 +5,12 @@ import warnings
 
 import numpy as np
 import pytest
-
 from quad_common.rotations import quat_to_matrix
-from smc_guidance.guidance_law import SmcGuidance, _shepperd, guidance_step_floats
+from smc_guidance.guidance_law import _shepperd, guidance_step_floats, SmcGuidance
 from smc_guidance.guidance_params import GuidanceConfig
 from smc_guidance.sliding_mode import reference_state, sliding_variable
-from smc_guidance.thrust_attitude import (
-    CommandLimits, LimitFlags, limit_command, thrust_and_attitude)
+from smc_guidance.thrust_attitude import (CommandLimits, limit_command, LimitFlags,
+                                          thrust_and_attitude)
 
 FORCES = [[0.0, 0.0, 9.81], [0.5, -0.2, 9.0], [3.0, 4.0, 1.0], [-2.0, 0.0, 0.5],
           [1.0, 0.0, 0.0], [0.0, 0.0, -4.0], [0.3, 0.3, -9.0]]

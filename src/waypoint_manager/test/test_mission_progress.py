@@ -2,9 +2,8 @@
 
 import numpy as np
 import pytest
-
 from quad_common.params import ConfigError
-from waypoint_manager.mission_progress import MissionProgress, load_progress
+from waypoint_manager.mission_progress import load_progress, MissionProgress
 from waypoint_manager.waypoint_sequence import WaypointConfig, WaypointSequencer
 
 POINTS = [0.0, 0.0, 1.0, 1.0, 0.0, 1.0]

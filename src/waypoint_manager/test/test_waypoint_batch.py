@@ -1,7 +1,6 @@
 """WaypointSequencerBatch: each row judges as a single WaypointSequencer fed that row."""
 
 import numpy as np
-
 from waypoint_manager.waypoint_sequence import (
     WaypointConfig, WaypointSequencer, WaypointSequencerBatch)
 

@@ -5,10 +5,9 @@ import math
 
 import numpy as np
 import pytest
-
 from quad_common.params import ConfigError
-from waypoint_manager.waypoint_sequence import (
-    WaypointConfig, WaypointSequencer, WaypointSequencerBatch, in_detection_sphere, is_slow)
+from waypoint_manager.waypoint_sequence import (in_detection_sphere, is_slow, WaypointConfig,
+                                                WaypointSequencer, WaypointSequencerBatch)
 
 STILL = np.zeros(3)
 

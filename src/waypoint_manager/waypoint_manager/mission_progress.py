@@ -11,17 +11,16 @@ of another mission is refused. No rclpy import.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import os
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import yaml
 
 from quad_common.params import ConfigError, ParamSpec
 from waypoint_manager.waypoint_sequence import (
     WAYPOINT_PARAMS, WaypointConfig, WaypointSequencer)
+import yaml
 
 PROGRESS_FILE = ParamSpec(
     'progress_file', '', '',

@@ -25,21 +25,20 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 import numpy as np
-from rclpy.context import Context
-from std_msgs.msg import Header
-from visualization_msgs.msg import MarkerArray
-
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError, resolve, seconds_to_ns
 from quad_common.ros_conversions import point, ros_time, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
+from quad_common.shared_params import RUN_SHAPE
 from quad_common.stamp_sync import StampedInputs
-from waypoint_manager.mission_progress import (
-    PROGRESS_FILE, STATUS_CONSUMERS, WAYPOINT_NODE_PARAMS, MissionProgress, load_progress)
+from rclpy.context import Context
+from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
+from waypoint_manager.mission_progress import (load_progress, MissionProgress, PROGRESS_FILE,
+                                               STATUS_CONSUMERS, WAYPOINT_NODE_PARAMS)
 from waypoint_manager.waypoint_markers import waypoint_markers
 from waypoint_manager.waypoint_sequence import WaypointConfig, WaypointSequencer
 

@@ -10,10 +10,9 @@ an earlier mission drew. Message building only; the node publishes it latched.
 from __future__ import annotations
 
 import numpy as np
+from quad_common.ros_conversions import point
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
-
-from quad_common.ros_conversions import point
 
 SPHERES_NS = 'detection_spheres'
 LABELS_NS = 'waypoint_labels'

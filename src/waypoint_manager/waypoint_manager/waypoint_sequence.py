@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
-
 from quad_common.params import ConfigError, ParamSpec, resolve
 from quad_common.shared_params import SAMPLING_TIME
 from quad_common.vectors import norm_last
