@@ -109,7 +109,7 @@ def fly_realtime(config: Path, folder: Path, seed: int, factors: list[float],
             spinner = (subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                        if busy else None)
             try:
-                run = fly(config, folder / f'x{factor:g}_{compose}_{"busy" if busy else "idle"}',
+                run = fly(config, folder / f"x{factor:g}_{compose}_{'busy' if busy else 'idle'}",
                           seed, compose, factor)
             finally:
                 if spinner is not None:

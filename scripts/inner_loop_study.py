@@ -228,9 +228,9 @@ def choose_rate(summary: dict) -> tuple[float | None, list[str]]:
         tv_gap = [abs(a - b) / b for a, b in zip(m['u_total_variation'],
                                                  reference['u_total_variation'])]
         ok = max(band_gap) <= BAND_POINTS and max(tv_gap) <= TV_RELATIVE
-        reasons.append(f'{rate:g} Hz: band off by {" / ".join(f"{100 * g:.1f}" for g in band_gap)}'
-                       f' points, TV(u) by {" / ".join(f"{100 * g:.1f}" for g in tv_gap)} % of '
-                       f'{top:g} Hz: {"meets" if ok else "fails"} the rule')
+        reasons.append(f"{rate:g} Hz: band off by {' / '.join(f'{100 * g:.1f}' for g in band_gap)}"
+                       f" points, TV(u) by {' / '.join(f'{100 * g:.1f}' for g in tv_gap)} % of "
+                       f"{top:g} Hz: {'meets' if ok else 'fails'} the rule")
         if ok:
             return rate, reasons
     return None, reasons
@@ -246,7 +246,7 @@ def plot(summary: dict, path: Path) -> None:
             rows = [r for r in summary['rows'] if r['wind_scale'] == scale]
             ax.plot([r['rate'] for r in rows],
                     [100 * r['medians']['band_fraction'][i] for r in rows], 'o-',
-                    label=f'wind x{scale:g} ({rows[0]["runs"]} missions)')
+                    label=f"wind x{scale:g} ({rows[0]['runs']} missions)")
         ax.set_xscale('log')
         ax.set_xticks([r['rate'] for r in rows], [f"{r['rate']:g}" for r in rows])
         ax.set_xlabel('attitude PD rate (Hz)')
@@ -404,7 +404,7 @@ def main(argv: list[str] | None = None) -> int:
         table += f"\nRows flown apart, {walls} s of wall time, {summary['machine']}.\n"
     else:
         table += (f'\n{time.perf_counter() - started:.0f} s wall time on {args.workers} '
-                  f'worker(s), {summary["machine"]}.\n')
+                  f"worker(s), {summary['machine']}.\n")
     (out_dir / f'{mode}.md').write_text(table)
     (out_dir / f'{mode}.json').write_text(json.dumps(summary) + '\n')
     print(table)

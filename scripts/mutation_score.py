@@ -121,7 +121,7 @@ def _pinned_version() -> str:
 def _ensure_tool() -> None:
     """pip-install requirements-mutation.txt into .venv unless the pinned cosmic-ray is there."""
     if Path(sys.prefix).resolve() != (ROOT / '.venv').resolve():
-        raise SystemExit('mutation_score: run it with .venv\'s Python: '
+        raise SystemExit("mutation_score: run it with .venv's Python: "
                          'source scripts/setup_env.sh first')
     try:
         if importlib.metadata.version('cosmic-ray') == _pinned_version():
@@ -163,7 +163,7 @@ def _baseline(work: Path, env: dict[str, str], package: str, module: Path,
                          text=True)
     if run.returncode != 0:
         sys.stdout.write(run.stdout[-3000:])
-        raise SystemExit(f'mutation_score: the unmutated tests fail: {" ".join(tests)}')
+        raise SystemExit(f"mutation_score: the unmutated tests fail: {' '.join(tests)}")
     return time.monotonic() - start
 
 
@@ -206,7 +206,7 @@ def _report(name: str, session: Path, seconds: float) -> tuple[int, int]:
             changed = [ln for ln in (result.diff or '').splitlines()
                        if ln[:1] in '+-' and ln[:3] not in ('+++', '---')]
             print(f'  survived: line {m.start_pos[0]} {m.operator_name} '
-                  f'#{m.occurrence}: {" | ".join(ln.strip() for ln in changed)}')
+                  f"#{m.occurrence}: {' | '.join(ln.strip() for ln in changed)}")
     return killed, len(survivors)
 
 
@@ -215,7 +215,7 @@ def _run_module(name: str, work: Path, env: dict[str, str]) -> tuple[int, int]:
     env = {**env, **MODULE_ENV.get(name, {})}
     package = relative.split('/', 1)[0]
     module = work / 'src' / relative
-    print(f'{name}: tests {" ".join(tests)}', flush=True)
+    print(f"{name}: tests {' '.join(tests)}", flush=True)
     base = _baseline(work, env, package, module, tests)
     timeout = max(MIN_TIMEOUT_S, 3.0 * base)
     config = work / f'{name}.toml'
@@ -237,11 +237,11 @@ def main() -> int:
     args = parser.parse_args()
     if args.list:
         for name, (path, tests) in MODULES.items():
-            print(f'{name}\tsrc/{path}\t{" ".join(tests)}')
+            print(f"{name}\tsrc/{path}\t{' '.join(tests)}")
         return 0
     unknown = [m for m in args.modules if m not in MODULES]
     if unknown:
-        parser.error(f'unknown module {unknown[0]!r}: expected one of {", ".join(MODULES)}')
+        parser.error(f"unknown module {unknown[0]!r}: expected one of {', '.join(MODULES)}")
     _ensure_tool()
     totals = [0, 0]
     with tempfile.TemporaryDirectory(prefix='mutation_score_') as tmp:

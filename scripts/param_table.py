@@ -37,7 +37,7 @@ def value_text(value: object) -> str:
 
 def row(spec: ParamSpec) -> str:
     text = value_text(spec.default)
-    return (f'| `{spec.name}` | {spec.unit or "-"} | `{text}` | {spec.source} | '
+    return (f"| `{spec.name}` | {spec.unit or '-'} | `{text}` | {spec.source} | "
             f"{spec.description.replace('|', '&#124;')} |")
 
 

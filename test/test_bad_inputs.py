@@ -308,7 +308,7 @@ def test_guidance_keeps_the_last_valid_input_and_says_when_the_state_stops(start
     feed_tick(driver, 2, (0.5, 0.0, 3.0), (0.0, 0.0, 0.0), (9.0, 9.0, 9.0), 'map')
     assert_setpoints(guidance, driver, 2, [0.5, 0.0, 0.0])
     assert_logged(guidance, "rejected /waypoints/active: frame_id 'map' (expected 'world') "
-                            "stamped 0.200 s: keeping the last valid input")
+                            'stamped 0.200 s: keeping the last valid input')
     # Tick 1 again, after tick 2: dropped (the pose and waypoint warnings are throttled).
     feed_tick(driver, 1, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), w1)
     feed_tick(driver, 3, (0.0, 0.0, 2.0), (0.0, 0.0, 0.5), w1)
@@ -353,7 +353,7 @@ def test_guidance_waits_for_its_setpoint_consumers_then_serves_the_newest_tick(
     for k in (50, 51):
         feed_tick(driver, k, (1.0, 0.0, 2.0), (0.0, 0.5, 0.0), (3.0, 0.0, 3.0))
     assert guidance.wait_for_line("waiting for ['attitude_pd_node'] to subscribe to the "
-                                  "setpoints before the first tick", REPLY_TIMEOUT_S), \
+                                  'setpoints before the first tick', REPLY_TIMEOUT_S), \
         logs(guidance)
     assert driver.stamps(topics.THRUST_SETPOINT) == []
     consumer = TopicDriver(ros_env, {}, {topics.ATTITUDE_SETPOINT: QuaternionStamped,

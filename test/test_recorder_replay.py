@@ -104,7 +104,7 @@ def read_mcap(path: Path) -> dict[str, list[tuple[int, int, bytes]]]:
 
 def test_recorder_logs_the_bag_and_the_counts(recording):
     log = recording['recorder'].log
-    assert f'recording {len(topics.TOPIC_TYPES)} topics to {recording["bag"]}' in log, log
+    assert f"recording {len(topics.TOPIC_TYPES)} topics to {recording['bag']}" in log, log
     for topic in topics.TOPIC_TYPES:
         assert f'{topic}: {COUNT} messages' in log, recording['logs']
     assert 'Traceback' not in log
@@ -267,7 +267,7 @@ def test_a_failing_write_stops_the_recorder_with_one_line(ros_executable, ros_en
     errors = [line for line in own if '[ERROR]' in line]
     assert status == 1, logs(recorder)
     assert len(errors) == 1, logs(recorder)
-    assert f'cannot write the bag {bag_dir / "full_0.mcap"} (File too large): stopping' in \
+    assert f"cannot write the bag {bag_dir / 'full_0.mcap'} (File too large): stopping" in \
         errors[0]
     assert 'Traceback' not in recorder.log
     mcap = bag_dir / 'full_0.mcap'

@@ -140,5 +140,5 @@ def logs(*processes: LoggedProcess) -> str:
     """Every process's command line, exit status and output, for a failing test's message."""
     parts = []
     for p in processes:
-        parts.append(f'--- {p.name} (exit {p.proc.poll()}): {" ".join(p.args)}\n{p.log}')
+        parts.append(f"--- {p.name} (exit {p.proc.poll()}): {' '.join(p.args)}\n{p.log}")
     return '\n'.join(parts)

@@ -350,7 +350,7 @@ def _storage_files(bag_dir: Path, info: dict | None) -> list[Path]:
         files = [bag_dir / Path(name).name for name in names]
         missing = [str(f) for f in files if not f.is_file()]
         if missing:
-            raise fmt.BagFormatError(f'{metadata}: storage file(s) missing: {", ".join(missing)}')
+            raise fmt.BagFormatError(f"{metadata}: storage file(s) missing: {', '.join(missing)}")
         if not files:
             raise fmt.BagFormatError(f'{metadata}: lists no storage file')
         return files

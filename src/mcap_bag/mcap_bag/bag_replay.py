@@ -206,7 +206,7 @@ def _wait_for_subscribers(publishers: dict[str, Publisher], wanted: int,
             return True
         if time.monotonic() >= deadline:
             print(f'{PROG}: error: --wait-for-subscribers {wanted}: after {timeout_s:g} s, '
-                  f'fewer than {wanted} subscriber(s) on {", ".join(missing)}', file=sys.stderr)
+                  f"fewer than {wanted} subscriber(s) on {', '.join(missing)}", file=sys.stderr)
             return False
         time.sleep(POLL_S)
 

@@ -73,7 +73,7 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     for problem in opened.problems:
         print(f'  BAG NOT WHOLE: {problem}')
     print(f'  {sum(counts.values())} messages on {len(counts)} topics'
-          f'{" (the readable part)" if opened.expected_counts is None else ""}:')
+          f"{' (the readable part)' if opened.expected_counts is None else ''}:")
     for topic in sorted(counts):
         print(f'    {topic}: {counts[topic]}')
     if not states:

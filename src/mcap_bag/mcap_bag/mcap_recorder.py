@@ -290,11 +290,11 @@ class McapRecorder(GraphNode):
             self.get_logger().info(f'{name}: {count} messages')
         never = [name for name in self._subscribed if name not in counts] + self._pending
         if never:
-            self.get_logger().info(f'no messages on {", ".join(never)}')
+            self.get_logger().info(f"no messages on {', '.join(never)}")
         total = sum(counts.values())
         self.get_logger().info(
-            f'bag {self.writer.bag_dir.resolve()}: {total} message{"s" * (total != 1)} on '
-            f'{len(counts)} topic{"s" * (len(counts) != 1)}')
+            f"bag {self.writer.bag_dir.resolve()}: {total} message{'s' * (total != 1)} on "
+            f"{len(counts)} topic{'s' * (len(counts) != 1)}")
 
 
 def main(argv: list[str] | None = None) -> int:

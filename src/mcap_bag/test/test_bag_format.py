@@ -101,7 +101,7 @@ def test_definition_holds_each_dependency_once(type_name):
     package, name = fmt.split_type_name(type_name)
     share = Path(fmt.get_package_share_directory(package))
     assert text.startswith((share / 'msg' / f'{name}.msg').read_text())
-    sections = text.split(f'\n{"=" * 80}\n')
+    sections = text.split(f"\n{'=' * 80}\n")
     names = [s.splitlines()[0] for s in sections[1:]]
     assert all(n.startswith('MSG: ') for n in names)
     assert len(set(names)) == len(names)
@@ -161,7 +161,7 @@ def sample_package(tmp_path, monkeypatch):
         'byte b\n'
         'char c\n')
     monkeypatch.setenv('AMENT_PREFIX_PATH',
-                       f'{tmp_path}:{__import__("os").environ.get("AMENT_PREFIX_PATH", "")}')
+                       f"{tmp_path}:{__import__('os').environ.get('AMENT_PREFIX_PATH', '')}")
     return share
 
 

@@ -101,7 +101,7 @@ def read_everything(path: Path) -> tuple[set[tuple[str, int, bytes]] | None, lis
         event('refused')
         return None, []
     read = {(m.topic, m.log_time_ns, m.data) for m in bag.messages()}
-    event(f'read {"nothing" if not read else "some"}, {len(bag.problems)} problem lines')
+    event(f"read {'nothing' if not read else 'some'}, {len(bag.problems)} problem lines")
     assert all(line and '\n' not in line for line in bag.problems), bag.problems
     try:
         decoded = read_topics(path)

@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except Exception as err:   # unreadable input of a kind not foreseen: still one line
         print(f'{PROG}: error: cannot analyze this input ({type(err).__name__}: '
-              f'{str(err).strip().splitlines()[0] if str(err).strip() else "no message"})',
+              f"{str(err).strip().splitlines()[0] if str(err).strip() else 'no message'})",
               file=sys.stderr)
         return 2
 

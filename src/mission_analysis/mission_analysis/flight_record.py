@@ -339,13 +339,13 @@ def from_history(npz_path: str | Path, config_path: str | Path) -> FlightRecord:
             missing = [name for name in HISTORY_ARRAYS if name not in data.files]
             if missing:
                 raise RecordError(f'{npz_path}: not an offline runner history '
-                                  f'(missing {", ".join(missing)})')
+                                  f"(missing {', '.join(missing)})")
             h = {name: np.array(data[name]) for name in HISTORY_ARRAYS}
     except (OSError, ValueError) as err:
         if isinstance(err, RecordError):
             raise
         raise RecordError(f'{npz_path}: cannot read it as a .npz history '
-                          f'({getattr(err, "strerror", None) or err})') from None
+                          f"({getattr(err, 'strerror', None) or err})") from None
     active = h['tick_active_index'].astype(int)
     if active.size == 0 or active.max() >= len(mission.waypoints) or not np.array_equal(
             h['tick_active_waypoint'], mission.waypoints[active]):

@@ -289,7 +289,7 @@ def histograms(doc: dict[str, Any], results: dict[str, np.ndarray], out_dir: Pat
             finite = values[np.isfinite(values)]
             d = doc['metrics'][member]
             label = _label(member)
-            title = f'{label}: {d["n"]} of {doc["runs"]} missions'
+            title = f"{label}: {d['n']} of {doc['runs']} missions"
             if finite.size:
                 edges, beyond = histogram_bins(finite, member, doc['sampling_time_s'])
                 ax.hist(finite[finite <= edges[-1]], bins=edges, color='tab:blue', alpha=0.8)

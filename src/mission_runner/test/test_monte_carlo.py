@@ -87,7 +87,7 @@ def test_writes_json_markdown_and_readable_pngs(study):
     table = (out / 'monte_carlo.md').read_text()
     assert '**Success rate:' in table
     for name, d in doc['metrics'].items():
-        assert f'| `{name}` | {d["unit"]} | {d["n"]} |' in table
+        assert f"| `{name}` | {d['unit']} | {d['n']} |" in table
     pngs = sorted(out.glob('hist_*.png'))
     assert {p.name for p in pngs} >= {'hist_mission_time_s.png', 'hist_band_fraction.png',
                                       'hist_cross_track_max_m.png'}
@@ -174,5 +174,5 @@ def test_bad_config_value_is_named(short_mission, tmp_path):
     bad.write_text(short_mission.read_text().replace('wind_model: gaussian', 'wind_model: storm'))
     result = run('--runs', '2', '--config', str(bad), '--out', str(tmp_path / 'o'), cwd=tmp_path)
     assert result.returncode == 2
-    assert result.stderr.strip() == ("monte_carlo: error: quad_sim_node.wind_model: expected one "
+    assert result.stderr.strip() == ('monte_carlo: error: quad_sim_node.wind_model: expected one '
                                      "of 'gaussian', 'gust', 'slow', got 'storm'")

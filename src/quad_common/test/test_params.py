@@ -100,5 +100,5 @@ def test_a_list_that_may_be_empty_takes_none_or_any_number_of_elements():
     with pytest.raises(ConfigError) as err:
         names.check('a', 'n')
     assert str(err.value) == "n.names: expected a list of strings, possibly empty, got 'a'"
-    with pytest.raises(ConfigError, match=r"^n\.names: expected a list of strings, possibly "):
+    with pytest.raises(ConfigError, match=r'^n\.names: expected a list of strings, possibly '):
         names.check([1], 'n')

@@ -118,7 +118,7 @@ class PlantConfig:
         _check_wind_bounds(p['wind_force_min'], p['wind_force_max'], owner)
         if p['initial_position'][2] < 0.0:
             raise ConfigError(f'{owner}.initial_position: expected z >= 0 (the ground is at '
-                              f'z = 0), got {p["initial_position"]!r}')
+                              f"z = 0), got {p['initial_position']!r}")
         max_rotor_speed = p['max_rotor_speed'] * RPM_TO_RAD_PER_S
         # a product, not ** 2: a huge speed then gives inf instead of raising OverflowError
         max_thrust = 4.0 * p['thrust_coefficient'] * max_rotor_speed * max_rotor_speed
@@ -126,7 +126,7 @@ class PlantConfig:
         if max_thrust <= weight:
             raise ConfigError(f'{owner}.max_rotor_speed: expected 4 k_f omega_max^2 '
                               f'({max_thrust:g} N) > m g ({weight:g} N) so the vehicle can '
-                              f'hover, got {p["max_rotor_speed"]!r} rpm')
+                              f"hover, got {p['max_rotor_speed']!r} rpm")
         physics_step_ns = seconds_to_ns(1.0 / p['physics_rate'])
         tau = p['motor_time_constant']
         if tau > 0.0 and tau * 1e9 < physics_step_ns - 0.5:   # below the step, to the ns

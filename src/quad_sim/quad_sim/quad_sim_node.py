@@ -309,7 +309,7 @@ class QuadSimNode(GraphNode):
         if overdue:
             gone = sorted(n for n in self.run.wait_for_nodes if n not in present)
             self.get_logger().error(f'giving up after {grace:g} s of wall time: '
-                                    f'{"; ".join(overdue)}; missing nodes: {gone or "none"}')
+                                    f"{'; '.join(overdue)}; missing nodes: {gone or 'none'}")
             self.finish(EXIT_PEER_MISSING)
 
     def awaited(self) -> tuple[float, str] | None:

@@ -162,7 +162,7 @@ def make_wind(model: str, force_min: np.ndarray, force_max: np.ndarray,
         return GustWind(force_min, force_max, period_s, rng)
     if model == 'slow':
         return SlowWind(force_min, force_max, period_s, rng)
-    raise ValueError(f'wind model: expected one of {", ".join(WIND_MODELS)}, got {model!r}')
+    raise ValueError(f"wind model: expected one of {', '.join(WIND_MODELS)}, got {model!r}")
 
 
 def plant_wind(config: 'PlantConfig', rng: np.random.Generator | None = None) -> WindModel:

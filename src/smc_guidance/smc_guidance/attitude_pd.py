@@ -72,7 +72,7 @@ FAILSAFE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('hover_thrust', 9.81, 'N', 'thrust of the failsafe hold: m g of Table 1',
               'Table 1', minimum=0.0, maximum=1.0e3),
     ParamSpec('setpoint_latency_warning', 0.03, 's',
-              'sim time from a setpoint\'s stamp to the first state it is applied to above '
+              "sim time from a setpoint's stamp to the first state it is applied to above "
               'which the PD warns (real-time mode; offline the paper mission fails at 60 ms)',
               'ours, scripts/latency_margin.py', minimum=0.0, maximum=60.0),
 )

@@ -145,7 +145,7 @@ class SmcGuidanceNode(GraphNode):
                    if not self.inputs.has(name, t)]
         if not missing:
             return None
-        return self.last_tick_wall, (f'not publishing setpoints: no {", ".join(missing)} '
+        return self.last_tick_wall, (f"not publishing setpoints: no {', '.join(missing)} "
                                      f'stamped {t / 1e9:.2f} s')
 
     def publish(self, t: int, c: GuidanceCommand) -> None:

@@ -311,6 +311,6 @@ def test_batched_factory_matches_the_single_choice():
     assert isinstance(make_batched_guidance({}, 3), SmcGuidanceBatch)
     batch = make_batched_guidance({'controller': 'pid'}, 3)
     assert isinstance(batch, BatchedCascadedPid) and batch.n == 3
-    with pytest.raises(ConfigError, match=r"^smc_guidance_node\.controller: expected one of "
+    with pytest.raises(ConfigError, match=r'^smc_guidance_node\.controller: expected one of '
                                           r"'smc', 'pid', got 'mpc'$"):
         make_batched_guidance({'controller': 'mpc'}, 3)
