@@ -93,7 +93,9 @@ def ros_env() -> Dict[str, str]:
 @pytest.fixture(scope='session')
 def new_ros_env() -> Callable[[], Dict[str, str]]:
     """
-    ``new_ros_env()``: an environment like ``ros_env``'s, with a domain of its own.
+    Return a maker of environments like ``ros_env``'s, each with a domain of its own.
+
+    Called as ``new_ros_env()``.
 
     For fixtures that outlive one test (module-scoped recordings).
     """
@@ -103,7 +105,9 @@ def new_ros_env() -> Callable[[], Dict[str, str]]:
 @pytest.fixture(scope='session')
 def ros_executable(repo_root: Path) -> Callable[[str, str], Path]:
     """
-    ``ros_executable(package, name)``: the installed console script.
+    Return a finder of installed console scripts.
+
+    Called as ``ros_executable(package, name)``.
 
     Where ``ros2 run`` would find it (``install/<package>/lib/<package>/<name>``); fails the test
     if missing.
@@ -170,7 +174,7 @@ def no_process_outlives_the_module(request) -> Iterator[None]:
 
 @pytest.fixture(autouse=True)
 def no_process_outlives_the_test(request, monkeypatch) -> Iterator[None]:
-    """Marks the test's environment; after its teardown, nothing it started may still run."""
+    """Mark the test's environment; after its teardown, nothing it started may still run."""
     mark = f'{os.getpid()}-{next(_CASES)}'
     monkeypatch.setenv(_CASE_MARK, _add_mark(_CASE_MARK, mark))
     yield

@@ -51,7 +51,7 @@ GUIDANCE_OUT = {topics.SLIDING_SURFACE: Vector3Stamped, topics.THRUST_SETPOINT: 
 
 
 def roll(angle: float, yaw: float = 0.0) -> tuple[float, float, float, float]:
-    """[x, y, z, w] of yaw(yaw) * roll(angle): a roll by ``angle`` about the yawed body x."""
+    """Return the quaternion [x, y, z, w] of a roll by ``angle`` about the yawed body x."""
     sx, cx = math.sin(angle / 2), math.cos(angle / 2)
     sz, cz = math.sin(yaw / 2), math.cos(yaw / 2)
     return (cz * sx, sz * sx, cx * sz, cz * cx)
@@ -92,7 +92,9 @@ def waypoint(t: int, w, frame: str = topics.WORLD_FRAME) -> PointStamped:
 @pytest.fixture
 def start_node(ros_env, ros_executable, repo_root):
     """
-    ``start_node(package, node, params, feeds, collects)``.
+    Return a starter of the node under test.
+
+    Called as ``start_node(package, node, params, feeds, collects)``.
 
     The node under test started with the paper mission's parameters plus ``params``
     (``name:=value``), and a driver whose publishers and subscriptions have all matched it.

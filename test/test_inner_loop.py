@@ -40,7 +40,7 @@ def setpoints(t: int) -> tuple[QuaternionStamped, Vector3Stamped]:
 def start_composition(ros_env, ros_executable, repo_root, *params: str,
                       executable: str = 'inner_loop') -> LoggedProcess:
     """
-    ``executable`` of mission_runner with the paper mission's parameters plus ``params``.
+    Run ``executable`` of mission_runner with the paper mission's parameters plus ``params``.
 
     (``node:name:=value``).
     """

@@ -47,7 +47,7 @@ def imported_packages(source: str) -> list[tuple[int, str]]:
 
 
 def violations(owner: str | None, rank: int, source: str, where: str) -> list[str]:
-    """Imports of workspace packages in ``source`` that do not point down the layers."""
+    """Return the imports of workspace packages in ``source`` that do not point down the layers."""
     return [f"{where}:{line}: {owner or 'top'} (layer {rank}) imports {pkg} "
             f'(layer {LAYERS[pkg]})'
             for line, pkg in imported_packages(source)

@@ -252,9 +252,13 @@ def test_recorder_refuses_a_bag_dir_it_cannot_use(ros_executable, ros_env, tmp_p
 
 
 def test_a_failing_write_stops_the_recorder_with_one_line(ros_executable, ros_env, tmp_path):
-    """The bag file may not grow past FILE_LIMIT bytes (RLIMIT_FSIZE: writes beyond fail as on
-    a full disk): one error line naming the file, exit 1, and the file holds its complete
-    chunks, read as a cut bag."""
+    """
+    Check that a write failure stops the recorder with one error line, the bag kept.
+
+    The bag file may not grow past FILE_LIMIT bytes (RLIMIT_FSIZE: writes beyond fail as on a
+    full disk): one error line naming the file, exit 1, and the file holds its complete
+    chunks, read as a cut bag.
+    """
     assert shutil.which('prlimit'), 'needs prlimit (util-linux, on every Debian and Ubuntu)'
     bag_dir = tmp_path / 'full'
     recorder = start_recorder(ros_executable, ros_env, bag_dir, f'chunk_size:={CHUNK_SIZE}',

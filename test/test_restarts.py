@@ -32,7 +32,9 @@ STEP_NS = round(1e9 / ATTITUDE_RATE.default)   # the paper config's attitude ste
 @pytest.fixture
 def launch():
     """
-    ``launch(name, args, env)``: a LoggedProcess stopped (SIGINT, then SIGKILL) at teardown.
+    Return a launcher of LoggedProcesses, each stopped (SIGINT, then SIGKILL) at teardown.
+
+    Called as ``launch(name, args, env)``.
 
     The last launched first (a restarted node before the mission script).
     """
@@ -75,8 +77,12 @@ def kill_node(mission: LoggedProcess, node: str) -> None:
 
 
 def restart_command(mission: LoggedProcess, node: str) -> str:
-    """The command the script printed for starting ``node`` again (after its exit status:
-    137, SIGKILL, or 'unknown' where bash's wait lost it, run_mission.sh's leader_status)."""
+    """
+    Return the command the script printed for starting ``node`` again.
+
+    It follows the node's exit status: 137, SIGKILL, or 'unknown' where bash's wait lost it
+    (run_mission.sh's leader_status).
+    """
     assert mission.wait_for_line(f'{node} exited (status ', 20), logs(mission)
     lines = mission.lines
     at = next(i for i, line in enumerate(lines) if f'{node} exited (status ' in line)

@@ -117,9 +117,12 @@ def descendants(pid: int) -> list[int]:
 
 
 def environment_values(variable: str) -> dict[int, str]:
-    """pid -> the value of ``variable`` in the environment of each live process (of this user;
-    a zombie's environment reads empty) that sets it. A process's environment is that of its
-    start: what it set in itself later is not there."""
+    """
+    Map pid to the value of ``variable`` for each live process whose environment sets it.
+
+    Processes of this user; a zombie's environment reads empty. A process's environment is that
+    of its start: what it set in itself later is not there.
+    """
     found = {}
     wanted = f'{variable}='.encode()
     for entry in os.listdir('/proc'):

@@ -93,7 +93,7 @@ class TopicDriver:
         self.publishers[topic].publish(msg)
 
     def stamps(self, topic: str) -> list[int]:
-        """Return the header stamps (ns) of what arrived on ``topic``, in arrival order."""
+        """Return the header stamps in ns that arrived on ``topic``, in arrival order."""
         with self.changed:
             return [stamp_ns(msg.header.stamp) for msg in self.received[topic]]
 

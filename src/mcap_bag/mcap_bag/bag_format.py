@@ -252,7 +252,11 @@ LIVELINESS_NAMES = {0: 'system_default', 1: 'automatic', 2: 'manual_by_node',
 
 
 def duration_dict(nanoseconds: int) -> dict[str, int]:
-    """A QoS duration as rosbag2 writes it (infinite, 2**63 - 1 ns: 9223372036 s 854775807 ns)."""
+    """
+    Return a QoS duration as rosbag2 writes it.
+
+    Infinite is 2**63 - 1 ns: 9223372036 s 854775807 ns.
+    """
     return {'sec': int(nanoseconds) // 1_000_000_000, 'nsec': int(nanoseconds) % 1_000_000_000}
 
 

@@ -39,7 +39,7 @@ def decoder(type_name: str) -> Callable[[bytes], Any]:
 
 
 def read_topics(bag: Path, wanted: Iterable[str] | None = None) -> dict[str, list[Recorded]]:
-    """Decoded messages of the ``wanted`` topics (default: all), in log-time order."""
+    """Decode the messages of the ``wanted`` topics (default: all), in log-time order."""
     by_topic: dict[str, list[Recorded]] = defaultdict(list)
     for item in open_bag(bag).messages(None if wanted is None else list(wanted)):
         by_topic[item.topic].append(

@@ -1,4 +1,7 @@
-"""Replay a bag: ``bag_replay BAG [--rate R] [--topics T ...] [--wait-for-subscribers N]
+"""
+Replay a bag on its topics, at its recorded timing (scaled).
+
+Usage: ``bag_replay BAG [--rate R] [--topics T ...] [--wait-for-subscribers N]
 [--start-delay S]``.
 
 BAG is a bag directory (``metadata.yaml`` and .mcap files, as ``mcap_recorder`` or

@@ -49,7 +49,11 @@ def tick_grid(status_stamps: np.ndarray) -> np.ndarray:
 
 
 def missing_spans(expected: np.ndarray, present: np.ndarray, step: int) -> list[tuple[int, int]]:
-    """The runs of ``expected`` stamps (ns, sorted) absent from ``present``: (first, last)."""
+    """
+    Return the runs of ``expected`` stamps (ns, sorted) absent from ``present``.
+
+    Each run is (first, last).
+    """
     absent = np.setdiff1d(expected, present)
     if absent.size == 0:
         return []
@@ -58,10 +62,13 @@ def missing_spans(expected: np.ndarray, present: np.ndarray, step: int) -> list[
 
 
 def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> bool:
-    """Print the summary; True when the bag is whole (``realtime``: when the pose stream is
-    present and has no gap; other streams' gaps are listed). A cut bag (its recorder killed:
-    no summary) is counted as far as it is readable, with the reader's line saying what was
-    lost, and is never whole."""
+    """
+    Print the summary of ``bag``; return True when the bag is whole.
+
+    With ``realtime``, whole means the pose stream is present and has no gap; other streams'
+    gaps are listed. A cut bag (its recorder killed: no summary) is counted as far as it is
+    readable, with the reader's line saying what was lost, and is never whole.
+    """
     opened = open_bag(bag)
     counts = opened.expected_counts
     if counts is None:
@@ -140,7 +147,8 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog='bag_summary', description=__doc__.strip().splitlines()[0])
+    parser = argparse.ArgumentParser(prog='bag_summary',
+                                     description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', type=Path, help='bag directory (or .mcap file)')
     parser.add_argument('--wall-seconds', type=float, default=None,
                         help='wall time the run took, for the real-time factor')

@@ -177,8 +177,12 @@ class BagWriter:
         return {t.name: t.message_count for t in self.summary.topics}
 
     def close(self) -> None:
-        """Finish the MCAP file (last chunk, rosbag2 metadata record, summary, index, footer)
-        and write the final metadata.yaml. Safe to call twice."""
+        """
+        Finish the MCAP file and write the final metadata.yaml.
+
+        Writes the last chunk, the rosbag2 metadata record, summary, index and footer. Safe to
+        call twice.
+        """
         if self._writer is None:
             return
         writer, self._writer = self._writer, None
@@ -191,8 +195,12 @@ class BagWriter:
         self._write_metadata()
 
     def abandon(self) -> None:
-        """Close the file as it is, without a summary (after a write failed: the completed
-        chunks stay readable, as after a crash); metadata.yaml keeps its topic list."""
+        """
+        Close the file as it is, without a summary.
+
+        For use after a write failed: the completed chunks stay readable, as after a crash;
+        metadata.yaml keeps its topic list.
+        """
         self._writer = None
         if self._file is not None:
             self._file.close()

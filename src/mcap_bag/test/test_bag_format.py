@@ -113,7 +113,9 @@ def test_definition_holds_each_dependency_once(type_name):
 
 def test_pose_stamped_definition_matches_rosbags_own():
     """
-    rosbags generates rosbag2's ros2msg text from its Jazzy store; ours has the comments too.
+    Check our definition text against the one rosbags generates.
+
+    Rosbags generates rosbag2's ros2msg text from its Jazzy store; ours has the comments too.
 
     But the same sections in the same order (rosbag2 sorts dependencies by name).
     """
@@ -131,8 +133,11 @@ def test_pose_stamped_definition_matches_rosbags_own():
 
 @pytest.fixture
 def sample_package(tmp_path, monkeypatch):
-    """An ament prefix holding package ``quad_test_msgs`` with .msg files using every part of
-    the syntax, put first on AMENT_PREFIX_PATH."""
+    """
+    Return an ament prefix with package ``quad_test_msgs``, first on AMENT_PREFIX_PATH.
+
+    Its .msg files use every part of the syntax.
+    """
     share = tmp_path / 'share' / 'quad_test_msgs'
     (share / 'msg').mkdir(parents=True)
     index = tmp_path / 'share' / 'ament_index' / 'resource_index' / 'packages'

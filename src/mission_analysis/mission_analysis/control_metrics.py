@@ -20,9 +20,13 @@ THRUST_TOLERANCE = 1e-9  # relative
 
 
 def band_counts(s: np.ndarray, s_bar: np.ndarray, delta_d: np.ndarray) -> dict:
-    """Per axis, over the ticks where s_bar^i = 0 (eq. 21: the phase's k >= k_{j-1} + tau^i,
-    or s_0^i = 0): how many, how many with |s^i| <= delta_d^i, that fraction, and the largest
-    |s^i| / delta_d^i (None when there is no such tick or delta_d^i = 0)."""
+    """
+    Count, per axis, the ticks on the sliding surface that lie in the +-delta_d band.
+
+    Over the ticks where s_bar^i = 0 (eq. 21: the phase's k >= k_{j-1} + tau^i, or
+    s_0^i = 0): how many, how many with |s^i| <= delta_d^i, that fraction, and the largest
+    |s^i| / delta_d^i (None when there is no such tick or delta_d^i = 0).
+    """
     s = np.asarray(s, dtype=float).reshape(-1, 3)
     s_bar = np.asarray(s_bar, dtype=float).reshape(-1, 3)
     out = {}

@@ -142,10 +142,10 @@ def _box_3d(ax: Axes, points: np.ndarray) -> str:
 
 def _clear_of_each_other(ax: Axes, points: np.ndarray) -> list[int]:
     """
-    Indices of ``points`` (n, 3), m.
+    Return the indices of ``points`` (n, 3), m, whose names do not touch.
 
-    Whose names keep NAME_CLEARANCE from each other as the 3D axes project them: the last point,
-    then the others in order.
+    Those whose names keep NAME_CLEARANCE from each other as the 3D axes project them: the last
+    point, then the others in order.
     """
     x, y = _projected(ax, points)
     dx, dy = np.multiply(NAME_CLEARANCE, _projected_size(ax).max())

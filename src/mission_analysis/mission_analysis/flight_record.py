@@ -138,9 +138,9 @@ class FlightRecord:
 def applied_from_setpoints(thrust: np.ndarray, attitude: np.ndarray, mass: float,
                            gravity: float) -> np.ndarray:
     """
-    u applied = F/m + g_G (eq. 5, g_G = [0, 0, -g]) with F = |F_bar| R(q) e_z (Section 3.5).
+    Return the applied u: the command the limits let through, m/s^2, (m, 3).
 
-    The command the limits let through, m/s^2, (m, 3).
+    u = F/m + g_G (eq. 5, g_G = [0, 0, -g]) with F = |F_bar| R(q) e_z (Section 3.5).
     """
     x, y, z, w = np.asarray(attitude, dtype=float).reshape(-1, 4).T
     body_z = np.column_stack([2.0 * (x * z + y * w), 2.0 * (y * z - x * w),

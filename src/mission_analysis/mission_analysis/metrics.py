@@ -30,7 +30,7 @@ def mission_summary(record: FlightRecord) -> dict:
 
 def timing(record: FlightRecord, detections: list[int | None]) -> dict:
     """
-    Detection time of each waypoint and the mission time (completion, s).
+    Return the detection time of each waypoint and the mission time (completion, s).
 
     Completion is the flight's own mission status when the record carries it (the bag's
     /mission/status, the offline runner's summary.json), else the waypoint manager's settle

@@ -1,6 +1,10 @@
-"""``metrics.json`` (the metrics dict, indent 2) and ``report.md`` (a markdown report: a short
+"""
+Write ``metrics.json`` and ``report.md`` for one flight.
+
+``metrics.json`` is the metrics dict (indent 2); ``report.md`` a markdown report: a short
 summary first, then the mission, the metrics, the per-waypoint table, condition (22) per
-segment and the figures) for one flight."""
+segment and the figures.
+"""
 
 from __future__ import annotations
 

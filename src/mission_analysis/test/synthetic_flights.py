@@ -34,8 +34,11 @@ def make_mission(waypoints, start=(0.0, 0.0, 0.0), **overrides) -> Mission:
 
 
 def sequence_active(tick_positions: np.ndarray, mission: Mission) -> np.ndarray:
-    """The waypoint manager's active index after judging each tick (eq. 19, one switch per
-    tick, the last waypoint stays active)."""
+    """
+    Return the waypoint manager's active index after judging each tick (eq. 19).
+
+    One switch per tick; the last waypoint stays active.
+    """
     j, out = 0, []
     last = len(mission.waypoints) - 1
     for p in tick_positions:

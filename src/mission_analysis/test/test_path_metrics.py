@@ -54,8 +54,12 @@ def test_distance_to_a_segment_clamps_at_its_ends():
 
 
 def overshoot_flight():
-    """Along x at 1 m/s from 0 to 2.25 m (0.25 m past w1 = (2, 0, 0)), then to (2, 2, 0) and
-    0.1 m past w2 = (2, 2, 0) along y, where it stays."""
+    """
+    Return a flight that overshoots w1 by 0.25 m and w2 by 0.1 m.
+
+    Along x at 1 m/s from 0 to 2.25 m (0.25 m past w1 = (2, 0, 0)), then to (2, 2, 0) and
+    0.1 m past w2 = (2, 2, 0) along y, where it stays.
+    """
     mission = make_mission([[2.0, 0.0, 0.0], [2.0, 2.0, 0.0]])
     leg_a = np.column_stack([np.arange(226) / 100.0, np.zeros(226), np.zeros(226)])
     i = np.arange(1, 201)
@@ -175,10 +179,14 @@ def test_last_waypoint_is_detected_only_once_it_is_active():
 
 
 def settle_flight(odd_tick: list[float], odd_speed: float):
-    """w1 = [0, 0, 1], w2 = [0, 0, 2] (lambda 0.5 m, settle below 0.1 m/s for 1 s: more than
+    """
+    Return a two-waypoint flight that settles on w2 except for one odd tick.
+
+    w1 = [0, 0, 1], w2 = [0, 0, 2] (lambda 0.5 m, settle below 0.1 m/s for 1 s: more than
     ceil(1.0 / 0.1) = 10 ticks). Tick 0 at the start, tick 1 at z = 0.5 m (on w1's sphere:
     detects w1), tick 2 at z = 2.5 m (on w2's sphere, 1.5 m from w1: detects w2), then on w2's
-    sphere at 0.05 m/s up to tick 20, except tick 7 at ``odd_tick`` with ``odd_speed``."""
+    sphere at 0.05 m/s up to tick 20, except tick 7 at ``odd_tick`` with ``odd_speed``.
+    """
     mission = make_mission([[0.0, 0.0, 1.0], [0.0, 0.0, 2.0]])
     positions = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.5]] + [[0.0, 0.0, 2.5]] * 19
     speeds = [0.0, 1.0] + [0.05] * 19

@@ -14,9 +14,10 @@ def test_phase_starts_at_the_first_tick_and_at_each_waypoint_change():
 
 def test_s_bar_recomputation_equals_eq_21_by_hand():
     """
-    tau = [4, 2, 3]; phase 1 from k = 0 with s_0 = [2, -1, 3], phase 2 from k = 5 with s_0 = [1, 1.
+    Check s_bar over two reaching phases against its closed form.
 
-    1]: s_bar^i_k = (tau^i + k_{j-1} - k) / tau^i s_0^i while positive, else 0.
+    tau = [4, 2, 3]; phase 1 from k = 0 with s_0 = [2, -1, 3], phase 2 from k = 5 with
+    s_0 = [1, 1.1]: s_bar^i_k = (tau^i + k_{j-1} - k) / tau^i s_0^i while positive, else 0.
     """
     k = np.arange(8)
     active = np.array([0, 0, 0, 0, 0, 1, 1, 1])

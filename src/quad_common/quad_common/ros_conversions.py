@@ -58,8 +58,12 @@ _COVARIANCE = (0.0,) * 36
 
 def odometry_bytes(t_ns: int, position: Any, orientation: Any, linear: Any,
                    angular: Any) -> bytes:
-    """``/quad/odometry`` serialized: ``world`` -> ``base_link``, covariances zero (unknown:
-    the true state), ``linear`` and ``angular`` in ``base_link`` as REP-105 has it."""
+    """
+    Serialize a ``/quad/odometry`` message.
+
+    Frames ``world`` -> ``base_link``, covariances zero (unknown: the true state), ``linear``
+    and ``angular`` in ``base_link`` as REP-105 has it.
+    """
     return encode_flat(t_ns, (topics.WORLD_FRAME, topics.BODY_FRAME),
                        (*position, *orientation, *_COVARIANCE, *linear, *angular, *_COVARIANCE))
 

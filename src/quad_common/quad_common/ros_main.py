@@ -168,15 +168,19 @@ class GraphNode(Node):
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
     def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> Any:
-        """A publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters may change."""
+        """Create a publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters set."""
         publisher = self._overridable('publisher', topic, lambda profile: self.create_publisher(
             msg_type, topic, profile, qos_overriding_options=OVERRIDES), qos)
         self._outputs.append(publisher)
         return publisher
 
     def outputs_matched(self) -> bool:
-        """Whether every publisher has matched each subscription the graph shows that its
-        type and QoS can serve (a subscription of another type never matches)."""
+        """
+        Return whether every publisher has matched the subscriptions it can serve.
+
+        Those are the subscriptions the graph shows whose type and QoS the publisher can
+        serve (a subscription of another type never matches).
+        """
         return all(publisher.get_subscription_count() >= sum(
             info.topic_type == type_name(publisher.msg_type)
             and serves(publisher.qos_profile, info.qos_profile)
@@ -328,10 +332,10 @@ class GraphNode(Node):
                           INPUT_QOS, raw=True)
 
     def wind_down(self, executor: Executor, stop: StopRequest) -> None:
-        """Called once the spin has ended normally; the default does nothing."""
+        """Act once the spin has ended normally; the default does nothing."""
 
     def close(self) -> None:
-        """Called before the node is destroyed, however the run ended; the default does nothing."""
+        """Act before the node is destroyed, however the run ended; the default does nothing."""
 
 
 def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None = None) -> int:
@@ -341,9 +345,11 @@ def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None
 
 def run_nodes(name: str, factories: Iterable[Callable[[], GraphNode]],
               argv: list[str] | None = None) -> int:
-    """Build a node with each factory, in order, and spin them all on one executor (one
-    process: a composition) until Ctrl-C, SIGTERM or the first ``finish``; exit with the
-    first non-zero exit code of a node, else 0. ``name`` names the process in error lines.
+    """
+    Build a node with each factory, in order, and spin them all on one executor.
+
+    One process: a composition, spun until Ctrl-C, SIGTERM or the first ``finish``; exit with
+    the first non-zero exit code of a node, else 0. ``name`` names the process in error lines.
 
     Nodes of one process share its DDS participant, so Fast DDS hands a message from one to
     the other within the process (intraprocess delivery, no transport) and the executor runs

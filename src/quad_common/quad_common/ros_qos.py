@@ -81,9 +81,12 @@ def offered_profile(offered: list[QoSProfile]) -> QoSProfile:
 
 
 def serves(offered: QoSProfile, requested: QoSProfile) -> bool:
-    """Whether a publisher offering ``offered`` matches a subscription requesting
-    ``requested`` in the two policies the graph sets (DDS's request-offered rule: reliable
-    asks a reliable publisher, transient_local a transient_local one)."""
+    """
+    Return whether a publisher offering ``offered`` matches a subscription of ``requested``.
+
+    In the two policies the graph sets (DDS's request-offered rule: reliable asks a reliable
+    publisher, transient_local a transient_local one).
+    """
     return not ((requested.reliability == ReliabilityPolicy.RELIABLE
                  and offered.reliability == ReliabilityPolicy.BEST_EFFORT)
                 or (requested.durability == DurabilityPolicy.TRANSIENT_LOCAL

@@ -110,9 +110,9 @@ def _rotor_command(thrust, torque, c, cmd):
 @njit(cache=True)
 def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
     """
-    ``steps`` physics steps of ``step`` s under the wrench (held), ``state`` in place; ``ideal_q``.
+    Advance ``state`` in place by ``steps`` physics steps of ``step`` s under the held wrench.
 
-    (4, [x, y, z, w]) is the ideal attitude response's setpoint, or empty.
+    ``ideal_q`` (4, [x, y, z, w]) is the ideal attitude response's setpoint, or empty.
     """
     cmd = np.empty(4)
     _rotor_command(thrust, torque, c, cmd)
@@ -237,7 +237,7 @@ class FastQuadrotor(VehicleState):
 
     @property
     def state(self) -> np.ndarray:
-        """Return the state (17; slices of :mod:`quad_sim.quadrotor`), a copy."""
+        """Return a copy of the 17 state values (slices of :mod:`quad_sim.quadrotor`)."""
         return self._state.copy()
 
     @property

@@ -1,5 +1,9 @@
-"""Wind models: the truncated Gaussian (Section 4.1, eq. 3: bounds, variance, determinism,
-degenerate axes) and the gust and slow stress models (bounds, seeds, shape)."""
+"""
+Tests of the wind models.
+
+The truncated Gaussian (Section 4.1, eq. 3: bounds, variance, determinism, degenerate axes)
+and the gust and slow stress models (bounds, seeds, shape).
+"""
 
 import math
 

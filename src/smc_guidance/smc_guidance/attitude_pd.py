@@ -58,7 +58,7 @@ def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
 
 
 def level_attitude(attitude: np.ndarray) -> np.ndarray:
-    """The level attitude ([x, y, z, w], zero roll and pitch) with the heading of ``attitude``."""
+    """Return the level attitude ([x, y, z, w]: zero roll, pitch) with ``attitude``'s heading."""
     x, y, z, w = attitude
     return yaw_quaternion(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
@@ -118,7 +118,9 @@ class AttitudePD:
     def torque(self, attitude: np.ndarray, body_rates: np.ndarray,
                setpoint: np.ndarray) -> np.ndarray:
         """
-        Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint.
+        Return the body torque command, N m.
+
+        For measured attitude, body rates (rad/s) and attitude setpoint.
 
         One attitude (4,) or a batch (N, 4) with rates (N, 3) and setpoints (N, 4). One
         attitude is computed on Python floats with the float operations of a batch row (the

@@ -152,8 +152,11 @@ MOTOR_TIME_CONSTANT = 0.01  # s, Table 1
 
 
 def sampled_step_torques(rate: float, step: float = 0.02, duration: float = 1.0) -> np.ndarray:
-    """Torque commands (N m, body x) of the PD sampled at ``rate`` (Hz, zero-order hold) after
-    a ``step`` (rad) roll setpoint, on one body axis with the motor lag.
+    """
+    Return the PD's torque commands (N m, body x) after a roll setpoint step.
+
+    The PD sampled at ``rate`` (Hz, zero-order hold) after a ``step`` (rad) roll setpoint, on
+    one body axis with the motor lag.
 
     Plant: J theta'' = tau, tau' = (tau_c - tau) / t_m: the rotors' first-order lag (Table 1,
     t_m = 0.01 s) linearised about hover, where the torque is proportional to the rotor-speed
