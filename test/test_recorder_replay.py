@@ -453,7 +453,7 @@ def test_replay_delivers_the_recorded_bytes_in_order(recording, ros_executable, 
     assert process.proc.returncode == 0, logs(process)
     wall = time.monotonic() - started
     assert collector.wait_for_counts({t: COUNT for t in topics.TOPIC_TYPES}, timeout=10), \
-        logs(process) + f'\nreceived {dict((t, len(v)) for t, v in collector.received.items())}'
+        logs(process) + '\nreceived ' + str({t: len(v) for t, v in collector.received.items()})
     for topic in topics.TOPIC_TYPES:
         assert collector.received[topic] == [data for _, _, data in recorded[topic]], topic
         assert f'  {topic}: {COUNT}' in process.log

@@ -307,7 +307,7 @@ class TopicSummary:
     """One topic of a bag: what ``topics_with_message_count`` lists."""
 
     name: str
-    type: str                      # pkg/msg/Type
+    type_name: str                 # pkg/msg/Type (metadata.yaml key: type)
     message_count: int = 0
     offered_qos_profiles: list[dict[str, Any]] = field(default_factory=list)
     type_description_hash: str = ''
@@ -348,7 +348,7 @@ def bag_metadata(summary: BagSummary) -> dict[str, Any]:
             {
                 'topic_metadata': {
                     'name': topic.name,
-                    'type': topic.type,
+                    'type': topic.type_name,
                     'serialization_format': SERIALIZATION_FORMAT,
                     'offered_qos_profiles': [dict(p) for p in topic.offered_qos_profiles],
                     'type_description_hash': topic.type_description_hash,

@@ -80,7 +80,7 @@ class _Channel:
 
 class BagWriter:
     """
-    One bag directory being written: ``open()``, ``add_topic()``, ``write()``, ``close()``.
+    One bag directory being written: ``create()``, ``add_topic()``, ``write()``, ``close()``.
 
     ``bag_dir`` must not exist yet (its parent directories are created). ``chunk_size`` is the
     uncompressed size in bytes at which a chunk is compressed (zstd) and written.
@@ -108,7 +108,7 @@ class BagWriter:
     def is_open(self) -> bool:
         return self._writer is not None
 
-    def open(self) -> None:
+    def create(self) -> None:
         """Create the directory, the initial metadata.yaml and the MCAP file's header."""
         if self.bag_dir.exists():
             raise BagWriteError(f'{self.bag_dir} exists already (a bag is never overwritten)')

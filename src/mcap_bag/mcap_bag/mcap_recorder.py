@@ -97,7 +97,7 @@ class McapRecorder(GraphNode):
                         'for a type without one, the latest /clock',
         })
         try:
-            self.writer.open()
+            self.writer.create()
         except BagWriteError as err:
             raise ConfigError(f'bag_dir: {err}') from None
         self.last_message_wall = time.monotonic()

@@ -43,14 +43,14 @@ class Original(NamedTuple):
     starts (the data section, ended by its DataEnd record, is before).
     """
 
-    bytes: bytes
+    mcap_bytes: bytes
     metadata: bytes
     messages: set[tuple[str, int, bytes]]
     chunks: list[tuple[int, int, set[tuple[str, int, bytes]]]]
     summary_start: int
 
     def __repr__(self) -> str:               # what hypothesis prints for a failing example
-        return f'Original({len(self.bytes)} B, {len(self.messages)} messages)'
+        return f'Original({len(self.mcap_bytes)} B, {len(self.messages)} messages)'
 
 
 @pytest.fixture(scope='module')
@@ -134,7 +134,7 @@ def test_random_bytes_are_refused_or_read_as_nothing(tmp_path, original, data, m
 @FUZZ
 @given(cut=POSITIONS)
 def test_a_cut_bag_gives_every_chunk_before_the_cut(tmp_path, original, cut):
-    data = original.bytes
+    data = original.mcap_bytes
     cut %= len(data) + 1
     read, problems = read_everything(copy_with(original, tmp_path, data[:cut]))
     if cut < len(MCAP_MAGIC):
@@ -176,7 +176,7 @@ def test_a_damaged_byte_costs_at_most_its_chunk(tmp_path, original, where, flip)
     Damage in a chunk loses that chunk only, and says so; damage elsewhere (summary, footer,
     message indexes) loses nothing.
     """
-    data = bytearray(original.bytes)
+    data = bytearray(original.mcap_bytes)
     where %= len(data)
     data[where] ^= flip
     read, problems = read_everything(copy_with(original, tmp_path, bytes(data)))
@@ -192,7 +192,8 @@ def test_a_damaged_byte_costs_at_most_its_chunk(tmp_path, original, where, flip)
 @FUZZ
 @given(mutations=MUTATIONS)
 def test_a_damaged_bag_gives_only_what_was_written(tmp_path, original, mutations):
-    read, _ = read_everything(copy_with(original, tmp_path, mutate(original.bytes, mutations)))
+    damaged = mutate(original.mcap_bytes, mutations)
+    read, _ = read_everything(copy_with(original, tmp_path, damaged))
     # What comes out was written: the stamp and the bytes (the topic name can come from a
     # damaged record outside the CRC-checked chunks).
     written = {(t, d) for _, t, d in original.messages}
@@ -205,5 +206,5 @@ def test_a_damaged_metadata_yaml_is_refused_in_one_line_or_ignored(tmp_path, ori
                                                                    mutations, cut):
     metadata = mutate(original.metadata, mutations)
     metadata = metadata[:cut % (len(metadata) + 1)]
-    read, problems = read_everything(copy_with(original, tmp_path, original.bytes, metadata))
+    read, problems = read_everything(copy_with(original, tmp_path, original.mcap_bytes, metadata))
     assert read is None or (read == original.messages and not problems)

@@ -43,7 +43,7 @@ def write_bag(bag_dir, count: int, chunk_size: int = 2048,
               close: bool = True) -> tuple[BagWriter, dict[str, list[bytes]]]:
     """Return a bag of ``count`` clock and pose messages; the writer and the bytes written."""
     writer = BagWriter(bag_dir, chunk_size=chunk_size)
-    writer.open()
+    writer.create()
     writer.add_topic(topics.CLOCK, 'rosgraph_msgs/msg/Clock', [QOS])
     writer.add_topic(topics.POSE, 'geometry_msgs/msg/PoseStamped', [QOS, QOS])
     written = {topics.CLOCK: [], topics.POSE: []}
@@ -136,13 +136,13 @@ def test_corrupt_chunk_stops_with_a_count_of_what_was_lost(tmp_path):
 
 def test_writer_refuses_an_existing_directory(tmp_path):
     with pytest.raises(BagWriteError, match='exists already'):
-        BagWriter(tmp_path).open()
+        BagWriter(tmp_path).create()
 
 
 def test_writer_reports_a_directory_it_cannot_create(tmp_path):
     (tmp_path / 'file').write_text('')
     with pytest.raises(BagWriteError, match='cannot create the bag'):
-        BagWriter(tmp_path / 'file' / 'bag').open()
+        BagWriter(tmp_path / 'file' / 'bag').create()
 
 
 def test_writer_that_fails_after_creating_the_directory_leaves_none(tmp_path, monkeypatch):
@@ -151,13 +151,13 @@ def test_writer_that_fails_after_creating_the_directory_leaves_none(tmp_path, mo
         raise OSError(28, 'No space left on device')
     monkeypatch.setattr(fmt, 'write_metadata', refuse)
     with pytest.raises(BagWriteError, match=r'cannot create the bag \(No space left on device\)'):
-        BagWriter(tmp_path / 'bag').open()
+        BagWriter(tmp_path / 'bag').create()
     assert not (tmp_path / 'bag').exists()
 
 
 def test_empty_bag_is_a_valid_bag(tmp_path):
     writer = BagWriter(tmp_path / 'empty')
-    writer.open()
+    writer.create()
     writer.close()
     writer.close()                                # twice is harmless
     with Reader(tmp_path / 'empty') as reader:
@@ -207,7 +207,7 @@ def state_stream_bag(bag_dir, count: int, repeat: int | None = None, drop: int |
     stamped = {'geometry_msgs/msg/TwistStamped': topics.TWIST,
                'geometry_msgs/msg/WrenchStamped': topics.WRENCH_COMMAND}
     writer = BagWriter(bag_dir, chunk_size=4096)
-    writer.open()
+    writer.create()
     writer.add_topic(topics.CLOCK, 'rosgraph_msgs/msg/Clock', [QOS])
     writer.add_topic(topics.POSE, 'geometry_msgs/msg/PoseStamped', [QOS])
     for type_name, topic in stamped.items():
@@ -264,7 +264,7 @@ def tick_bag(bag_dir, ticks: int, lost: dict[str, set[int]]) -> None:
                  for topic in (topics.POSE, *bag_summary.PER_STATE, *bag_summary.SAMPLED)}
     per_tick = {topic: topics.TOPIC_TYPES[topic] for topic in bag_summary.PER_TICK}
     writer = BagWriter(bag_dir, chunk_size=4096)
-    writer.open()
+    writer.create()
     for topic in (*per_state, *per_tick):
         writer.add_topic(topic, topics.TOPIC_TYPES[topic], [QOS])
     for k in range(ticks * 10):

@@ -30,6 +30,7 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
+
     def error(self, message: str) -> None:   # one line, no usage block
         raise UsageError(message)
 

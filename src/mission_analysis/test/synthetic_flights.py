@@ -19,16 +19,17 @@ TICK_NS = 100_000_000
 
 def make_mission(waypoints, start=(0.0, 0.0, 0.0), **overrides) -> Mission:
     """Return a mission with the paper's Table 2 values unless overridden."""
-    values = dict(
-        waypoints=np.array(waypoints, dtype=float), start_position=np.array(start, dtype=float),
-        detection_radius=0.5, sampling_time=0.1, sampling_period_ns=TICK_NS,
-        convergence_steps=np.array([60, 60, 60]), delta_d=np.array([0.021, 0.021, 0.01575]),
-        d_0=np.zeros(3), disturbance_force_min=np.array([-0.2, -0.2, -0.15]),
-        disturbance_force_max=np.array([0.2, 0.2, 0.15]),
-        wind_force_min=np.array([-0.2, -0.2, -0.15]),
-        wind_force_max=np.array([0.2, 0.2, 0.15]), wind_period_ns=TICK_NS, mass=1.0,
-        gravity=9.81, control_input_limit=np.zeros(3), max_tilt=0.0, thrust_min=0.0,
-        thrust_max=0.0, settle_speed=0.1, settle_time=1.0)
+    values = {
+        'waypoints': np.array(waypoints, dtype=float),
+        'start_position': np.array(start, dtype=float), 'detection_radius': 0.5,
+        'sampling_time': 0.1, 'sampling_period_ns': TICK_NS,
+        'convergence_steps': np.array([60, 60, 60]), 'delta_d': np.array([0.021, 0.021, 0.01575]),
+        'd_0': np.zeros(3), 'disturbance_force_min': np.array([-0.2, -0.2, -0.15]),
+        'disturbance_force_max': np.array([0.2, 0.2, 0.15]),
+        'wind_force_min': np.array([-0.2, -0.2, -0.15]),
+        'wind_force_max': np.array([0.2, 0.2, 0.15]), 'wind_period_ns': TICK_NS, 'mass': 1.0,
+        'gravity': 9.81, 'control_input_limit': np.zeros(3), 'max_tilt': 0.0, 'thrust_min': 0.0,
+        'thrust_max': 0.0, 'settle_speed': 0.1, 'settle_time': 1.0}
     values.update(overrides)
     return Mission(**values)
 
@@ -65,15 +66,16 @@ def make_record(mission: Mission, positions: np.ndarray, velocity: np.ndarray | 
     m = len(tick_t)
     active = sequence_active(positions[::10], mission)
     identity = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-    values = dict(
-        mission=mission, state_t_ns=t, position=positions, velocity=np.asarray(velocity),
-        quaternion=identity, tick_t_ns=tick_t, tick_k=tick_t // TICK_NS, active_index=active,
-        active_waypoint=mission.waypoints[active], sliding_surface=np.zeros((m, 3)),
-        reaching_reference=np.zeros((m, 3)), control_input=np.zeros((m, 3)),
-        applied_control_input=np.zeros((m, 3)), thrust=np.full(m, mission.mass * 9.81),
-        attitude_setpoint=np.tile([0.0, 0.0, 0.0, 1.0], (m, 1)), wind_t_ns=tick_t,
-        wind_force=np.zeros((m, 3)), status_known=False, status_complete_ns=None,
-        source='synthetic')
+    values = {
+        'mission': mission, 'state_t_ns': t, 'position': positions,
+        'velocity': np.asarray(velocity), 'quaternion': identity, 'tick_t_ns': tick_t,
+        'tick_k': tick_t // TICK_NS, 'active_index': active,
+        'active_waypoint': mission.waypoints[active], 'sliding_surface': np.zeros((m, 3)),
+        'reaching_reference': np.zeros((m, 3)), 'control_input': np.zeros((m, 3)),
+        'applied_control_input': np.zeros((m, 3)), 'thrust': np.full(m, mission.mass * 9.81),
+        'attitude_setpoint': np.tile([0.0, 0.0, 0.0, 1.0], (m, 1)), 'wind_t_ns': tick_t,
+        'wind_force': np.zeros((m, 3)), 'status_known': False, 'status_complete_ns': None,
+        'source': 'synthetic'}
     values.update(overrides)
     return FlightRecord(**values)
 

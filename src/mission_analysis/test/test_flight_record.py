@@ -118,7 +118,7 @@ def tick_messages(record, i, t):
 def write_bag(record, bag_dir, close: bool = True, chunk_size: int = 64 * 1024,
               skip=frozenset()) -> None:
     writer = BagWriter(bag_dir, chunk_size=chunk_size)
-    writer.open()
+    writer.create()
     for topic, type_name in topics.TOPIC_TYPES.items():
         writer.add_topic(topic, type_name)
     for topic, message in record_messages(record, skip):

@@ -167,7 +167,7 @@ class SmcGuidanceNode(GraphNode):
             self.get_logger().info(
                 f'reaching phase towards {c.new_phase.waypoint.tolist()} from k = {c.k}, '
                 f's_0 = {np.round(c.new_phase.s_0, 4).tolist()} m; condition (22): {verdicts}')
-        if c.limits.any:
+        if c.limits.any_active:
             self.get_logger().warn(
                 f'command limited at t = {t / 1e9:.2f} s (u bound {c.limits.control_input}, '
                 f'tilt {c.limits.tilt}, thrust {c.limits.thrust})',

@@ -30,7 +30,7 @@ class LimitFlags:
     thrust: bool = False
 
     @property
-    def any(self) -> bool:
+    def any_active(self) -> bool:
         return self.control_input or self.tilt or self.thrust
 
 

@@ -87,7 +87,7 @@ def test_hover_at_the_waypoint_gives_m_g_up(mass):
     np.testing.assert_allclose(c.attitude, [0.0, 0.0, 0.0, 1.0], atol=1e-15)
     np.testing.assert_array_equal(c.sliding_surface, ORIGIN)
     np.testing.assert_array_equal(c.reaching_reference, ORIGIN)
-    assert not c.limits.any
+    assert not c.limits.any_active
 
 
 def test_integrator_accumulates_ki_e_t():

@@ -54,7 +54,7 @@ def test_limits_off_change_nothing():
     u_applied, force, flags = off_limits().apply(u, 1.5, 9.81)
     np.testing.assert_allclose(u_applied, u, atol=1e-14)
     np.testing.assert_allclose(force, 1.5 * (u + [0, 0, 9.81]), atol=1e-14)
-    assert not flags.any
+    assert not flags.any_active
 
 
 def test_control_input_limit_clips_each_axis():
@@ -170,9 +170,9 @@ def test_shepperd_of_half_turns_by_hand(axis):
 
 
 def test_limit_flags_default_to_no_limit_and_any_is_any_single_flag():
-    assert LimitFlags() == LimitFlags(False, False, False) and not LimitFlags().any
+    assert LimitFlags() == LimitFlags(False, False, False) and not LimitFlags().any_active
     for flags in ([True, False, False], [False, True, False], [False, False, True]):
-        assert LimitFlags(*flags).any
+        assert LimitFlags(*flags).any_active
 
 
 def test_limit_records_are_frozen():
@@ -206,7 +206,7 @@ def test_tilt_inside_or_exactly_at_the_limit_is_not_changed(u_x):
     limits = CommandLimits(np.zeros(3), 0.3, 0.0, 0.0)
     _, force, flags = limits.apply(np.array([u_x, 0.0, 0.0]), 1.0, 10.0)
     np.testing.assert_array_equal(force, [u_x, 0.0, 10.0])
-    assert not flags.any
+    assert not flags.any_active
 
 
 def test_tilt_limit_on_a_downward_force_leaves_no_force():
