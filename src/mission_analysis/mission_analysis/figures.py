@@ -208,13 +208,12 @@ def _sliding_line(ax: Axes, delta: float, band: bool) -> None:
 
 def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
     """
-    Figs.
+    Draw Figs. 4-6: the phase plane of one axis.
 
-    4-6: phase plane of one axis, position error e = r^i - w_j^i (m) against the velocity v^i
-    (m/s), one colour per reaching phase (segment to w_j; a legend up to LEGEND_MAX phases, else a
-    colour bar), with the sliding line s^i = e + v = 0 (v = -e: in error coordinates the same line
-    for every phase). Right: the states within 1.2 lambda of w_j, where they slide, with the band
-    |s^i| <= delta_d^i.
+    Position error e = r^i - w_j^i (m) against the velocity v^i (m/s), one colour per reaching
+    phase (segment to w_j; a legend up to LEGEND_MAX phases, else a colour bar), with the sliding
+    line s^i = e + v = 0 (v = -e: in error coordinates the same line for every phase). Right: the
+    states within 1.2 lambda of w_j, where they slide, with the band |s^i| <= delta_d^i.
     """
     fig = Figure(figsize=(12.0, 5.2), layout='constrained')
     whole, near = fig.subplots(1, 2, width_ratios=[1.5, 1.0])

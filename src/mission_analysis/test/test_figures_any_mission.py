@@ -1,9 +1,9 @@
 """
-Every figure of ``analyze`` and of ``monte_carlo`` renders readably for synthetic flights of 1.
+Every figure of ``analyze`` and of ``monte_carlo`` renders readably for any waypoint count.
 
-5 and 100 waypoints: no matplotlib warning (turned into errors, so a collapsed constrained layout
-fails), the PNG of the size its figsize and dpi give, not blank, and no overlap among the tick and
-axis labels of an axes or among the names written in a plot.
+Synthetic flights of 1, 5 and 100 waypoints: no matplotlib warning (turned into errors, so a
+collapsed constrained layout fails), the PNG of the size its figsize and dpi give, not blank, and
+no overlap among the tick and axis labels of an axes or among the names written in a plot.
 """
 
 from __future__ import annotations

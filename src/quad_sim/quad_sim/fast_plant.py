@@ -173,9 +173,9 @@ def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
 
 def plant_constants(config: PlantConfig) -> np.ndarray:
     """
-    Return the constants vector of the compiled step: m, g, J, J^-1, 1/tau, w_max, w_max^2, M.
+    Return the constants vector of the compiled step.
 
-    M^-1.
+    Its entries: m, g, J, J^-1, 1/tau, w_max, w_max^2, M, M^-1.
     """
     allocation = RotorAllocation(config)
     c = np.empty(_CONSTANTS)

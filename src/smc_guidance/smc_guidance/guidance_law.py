@@ -57,9 +57,10 @@ class GuidanceCommand:
 def smc_design(config: GuidanceConfig
                ) -> tuple[DiscreteModel, DisturbanceBounds, CommandLimits]:
     """
-    Return what the law derives from its parameters once: the ZOH model (eqs.
+    Return what the law derives from its parameters once.
 
-    6-10), the disturbance bounds d_0, delta_d (eqs. 14-18) and the optional command limits.
+    The ZOH model (eqs. 6-10), the disturbance bounds d_0, delta_d (eqs. 14-18) and the optional
+    command limits.
     """
     model = DiscreteModel.zoh(config.sampling_time)
     bounds = DisturbanceBounds.from_forces(
