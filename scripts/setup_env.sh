@@ -22,16 +22,20 @@
 #      the constraints are constraints.txt with numpy and PyYAML pinned to the system's
 #      versions (.venv/.quad_constraints_ros.txt), so that pip never puts a second numpy or
 #      PyYAML into .venv (Ubuntu 24.04: numpy 1.26.4, PyYAML 6.0.1; ROS is built against them).
+#      The same holds for flake8 and its plugins (requirements-ros.txt pins Ubuntu 24.04's
+#      versions for the wheels): with a ROS install .venv uses the system's, and a copy of
+#      anything requirements-ros.txt names that an older .venv holds is uninstalled.
 #   4. runs `colcon build` when a file under src/ (tests aside) or config/ was added, removed
 #      or touched since the last build (stamp: install/.quad_build.stamp); its output goes to
 #      log/setup_env_build.log, shown only if the build fails.
 #   5. with the wheels, puts .venv on AMENT_PREFIX_PATH (the wheels' ament index, message
 #      definitions); sources install/setup.bash (the workspace overlay).
 # It sets VIRTUAL_ENV, PATH (.venv/bin first), what the sourced setup.bash files set, and
-# PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 with PYTEST_PLUGINS naming the one plugin the tests use
-# (hypothesis's): a ROS install registers pytest plugins of its own (launch_testing's does not
-# load in pytest 9), and `pytest` or `colcon test` here must not depend on them. It does not change the caller's directory. Errors are one line on stderr and a
-# non-zero return status; it is safe to source under `set -euo pipefail`.
+# PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 with PYTEST_PLUGINS naming the plugins the tests use
+# (hypothesis's, and the ament linters' markers): a ROS install registers pytest plugins of
+# its own (launch_testing's does not load in pytest 9), and `pytest` or `colcon test` here
+# must not depend on them. It does not change the caller's directory. Errors are one line on
+# stderr and a non-zero return status; it is safe to source under `set -euo pipefail`.
 
 if [ -z "${BASH_VERSION:-}" ]; then
     echo "setup_env.sh: needs bash (source it from bash)" >&2
@@ -68,14 +72,26 @@ _quad_find_python() {
 
 # Prints "numpy==X PyYAML==Y", the versions the system Python (the base of .venv $1, with the
 # ROS install's PYTHONPATH) has; one line on stderr and status 1 if it lacks one. A .venv's
-# own copy (a pip run before the pins) is removed first: the system's must be the one used.
+# own copy of anything requirements-ros.txt ($2) names besides the ROS wheels (numpy, PyYAML,
+# flake8 and its plugins: what the ROS install and its apt dependencies bring) is removed
+# first (a pip run before these rules): the system's must be the one used.
 _quad_system_pins() {
-    local base out
+    local base out entry name wanted
+    local -a stale=()
     base=$(sed -n 's/^executable *= *//p' "$1/pyvenv.cfg")
     [ -x "$base" ] || base="$1/bin/python"
-    if compgen -G "$1/lib/python3*/site-packages/numpy" >/dev/null ||
-            compgen -G "$1/lib/python3*/site-packages/yaml" >/dev/null; then
-        "$1/bin/python" -m pip uninstall --quiet --yes numpy PyYAML >/dev/null 2>&1
+    wanted=" $(sed -n 's/^\([A-Za-z0-9][A-Za-z0-9_.-]*\)==.*/\1/p' "$2" | grep -v '^ros-' |
+        tr 'A-Z._\n' 'a-z-- ') "
+    for entry in "$1"/lib/python3*/site-packages/*.dist-info; do
+        [ -d "$entry" ] || continue
+        name=${entry##*/}
+        name=${name%%-*}
+        name=${name,,}
+        name=${name//[._]/-}
+        case "$wanted" in *" $name "*) stale+=("$name") ;; esac
+    done
+    if [ "${#stale[@]}" -gt 0 ]; then
+        "$1/bin/python" -m pip uninstall --quiet --yes "${stale[@]}" >/dev/null 2>&1
     fi
     out=$("$base" -s -c 'from importlib.metadata import version as v
 print(f"numpy=={v("numpy")} PyYAML=={v("PyYAML")}")' 2>/dev/null) || {
@@ -206,7 +222,7 @@ _quad_setup_env() {
     done
     system_pins=''
     if [ "$mode" = opt ]; then
-        system_pins=$(_quad_system_pins "$venv") || return 1
+        system_pins=$(_quad_system_pins "$venv" "$root/requirements-ros.txt") || return 1
     fi
     req_hash=$( { cat "${req_files[@]}"; echo "python=$venv_ver mode=$mode $system_pins"; } |
         sha256sum)
@@ -281,10 +297,19 @@ _quad_setup_env() {
     fi
     exec {lock_fd}>&-
 
-    # 5. The workspace overlay; pytest with only the plugins the tests use.
+    # 5. The workspace overlay; pytest with only the plugins the tests use: hypothesis's and
+    # the ament linters' marker plugins (the marks of test_flake8.py, test_pep257.py), those
+    # installed (probed once per pip run: .venv/.quad_pytest_plugins).
     _quad_source_lenient "$root/install/setup.bash" || {
         echo "setup_env.sh: sourcing $root/install/setup.bash failed" >&2; return 1; }
-    export PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 PYTEST_PLUGINS=_hypothesis_pytestplugin
+    f="$venv/.quad_pytest_plugins"
+    if [ ! -f "$f" ] || [ "$stamp" -nt "$f" ]; then
+        "$venv/bin/python" -c 'from importlib.util import find_spec
+print("".join(f",{m}.pytest_marker" for m in ("ament_lint", "ament_flake8", "ament_pep257")
+              if find_spec(m) and find_spec(m + ".pytest_marker")))' > "$f" || {
+            rm -f "$f"; echo "setup_env.sh: probing the pytest plugins failed" >&2; return 1; }
+    fi
+    export PYTEST_DISABLE_PLUGIN_AUTOLOAD=1 PYTEST_PLUGINS="_hypothesis_pytestplugin$(cat "$f")"
     return 0
 }
 

@@ -25,6 +25,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- mcap (recorder, replay) and rosbags (tests) have no rosdep key: requirements.txt pins them. -->
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <!-- test_bag_fuzz.py; requirements.txt pins it. -->
   <test_depend>python3-hypothesis</test_depend>

@@ -19,6 +19,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <!-- mcap and mcap-ros2-support have no rosdep key: requirements.txt pins them. -->
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
   <!-- test_disturbance_stress.py drives the plant's wind models directly. -->
   <test_depend>quad_sim</test_depend>

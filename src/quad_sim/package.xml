@@ -21,6 +21,8 @@
   <!-- fast_plant.py; requirements.txt pins it. -->
   <exec_depend>python3-numba</exec_depend>
 
+  <test_depend>ament_flake8</test_depend>
+  <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
