@@ -59,6 +59,15 @@ def test_sample_variance_matches_the_truncated_normal(case):
     np.testing.assert_allclose(correlation - np.eye(3), 0.0, atol=5.0 / math.sqrt(DRAWS))
 
 
+def trapezoid(y: np.ndarray, x: np.ndarray) -> float:
+    """
+    Integrate samples ``y`` over ``x`` by the trapezoid rule.
+
+    Written out: numpy 2 names it np.trapezoid, numpy 1.26 (Ubuntu 24.04's) np.trapz.
+    """
+    return float(np.sum((y[1:] + y[:-1]) * np.diff(x)) / 2.0)
+
+
 @pytest.mark.parametrize('sigma, low, high', [
     (0.1, -0.2, 0.2),       # Table 2 / Section 4.1, x and y
     (0.075, -0.15, 0.15),   # z
@@ -70,9 +79,9 @@ def test_sample_variance_matches_the_truncated_normal(case):
 def test_closed_form_variance_matches_numerical_integration(sigma, low, high):
     x = np.linspace(low, high, 200_001)
     density = np.exp(-0.5 * (x / sigma) ** 2)
-    mass = np.trapezoid(density, x)
-    mean = np.trapezoid(x * density, x) / mass
-    variance = np.trapezoid((x - mean) ** 2 * density, x) / mass
+    mass = trapezoid(density, x)
+    mean = trapezoid(x * density, x) / mass
+    variance = trapezoid((x - mean) ** 2 * density, x) / mass
     # trapezoid rule error ~ (width / 2e5)^2 relative: < 1e-9; the closed form's cancellation
     # for the narrow case ~ 1e-16 (sigma / width)^2 = 1e-12
     assert truncated_gaussian_variance(sigma, low, high) == pytest.approx(variance, rel=1e-8)
