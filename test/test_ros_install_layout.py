@@ -5,7 +5,11 @@ Stood in for by one built here from the same PyPI wheels, in the layout of the U
 
 - a "system" Python 3.12 with a prefix of its own (the interpreter, the standard library
   linked in) whose site-packages hold numpy 1.26.4 and PyYAML 6.0.1, Ubuntu 24.04's
-  python3-numpy and python3-yaml;
+  python3-numpy and python3-yaml, and the flake8, pydocstyle and flake8 plugins that
+  ros-dev-tools installs (python3-flake8-*, at the versions requirements-ros.txt pins for
+  Ubuntu 24.04), with setuptools 68.1.2 (python3-setuptools); externally managed as Ubuntu's
+  is (PEP 668: an ``EXTERNALLY-MANAGED`` file beside its standard library), so a ``pip
+  install`` into it fails, and built from outside (``pip --target``, as apt would);
 - ``opt/ros/jazzy``: the ROS packages installed under that prefix (``lib/python3.12/
   site-packages``, ``lib/*.so``, ``share/``) and a ``setup.bash`` putting them on PYTHONPATH,
   LD_LIBRARY_PATH, AMENT_PREFIX_PATH and PATH, as the real one does;
@@ -15,13 +19,15 @@ Stood in for by one built here from the same PyPI wheels, in the layout of the U
   ``pytest_pycollect_makemodule(path, parent)``, which pytest 9 refuses.
 
 A copy of this workspace sets itself up there (``QUAD_ROS_SETUP``, ``QUAD_PYTHON``); then each
-test checks one thing a user of such an install meets: the Python libraries in use, a node
-killed by the pid the mission script printed and started again with the command it printed,
-and the test command.
+test checks one thing a user of such an install meets: the Python libraries in use (and that
+the set-up installed nothing into the system Python), the numpy names the code uses (all in
+numpy 1.26.4), the lint tests with the system's flake8 plugins, a node killed by the pid the
+mission script printed and started again with the command it printed, and the test command.
 """
 
 from __future__ import annotations
 
+import ast
 import os
 from pathlib import Path
 import re
@@ -34,7 +40,8 @@ import time
 import pytest
 from support.processes import LoggedProcess, logs
 
-SYSTEM_PINS = ('numpy==1.26.4', 'PyYAML==6.0.1')   # Ubuntu 24.04's python3-numpy, python3-yaml
+SYSTEM_PINS = ('numpy==1.26.4', 'PyYAML==6.0.1',   # Ubuntu 24.04's python3-numpy, python3-yaml
+               'setuptools==68.1.2')                # python3-setuptools (pkg_resources)
 STEP_TIMEOUT_S = 900.0   # a set-up or pip run: ~1-3 min here; generous for a loaded CI machine
 RUN_TIMEOUT_S = 400.0    # a lockstep mission, as in test_restarts.py
 # Variables of this test run's environment that a fresh shell on the ROS install lacks.
@@ -77,11 +84,31 @@ def python312_prefix(env: dict) -> Path:
                 pytrace=False)
 
 
-def make_system_python(base: Path, root: Path, env: dict) -> Path:
-    """
-    Return a Python of its own prefix ``root``: ``base``'s interpreter and standard library.
+def system_lint_pins(repo_root: Path) -> list[str]:
+    """Return the flake8 tools requirements-ros.txt pins: what ros-dev-tools brings by apt."""
+    return [line.strip() for line in (repo_root / 'requirements-ros.txt').read_text().splitlines()
+            if re.match(r'(flake8|pycodestyle|pyflakes|mccabe|pydocstyle|snowballstemmer)\S*==',
+                        line)]
 
-    (linked), an empty site-packages, then pip and the system's numpy and PyYAML in it.
+
+def make_pip(base: Path, root: Path, env: dict) -> Path:
+    """
+    Return the pip of a venv of ``base``, the installer that lays out the stand-in.
+
+    A venv is never externally managed, and it installs into other places with ``--target``
+    and ``--prefix``, which PEP 668 leaves to the installer, as apt installs into /usr.
+    """
+    checked([base / 'bin' / 'python3.12', '-m', 'venv', root], env, root.parent)
+    return root / 'bin' / 'pip'
+
+
+def make_system_python(base: Path, root: Path, pip: Path, repo_root: Path, env: dict) -> Path:
+    """
+    Return a Python of its own prefix ``root``, externally managed as Ubuntu's is.
+
+    ``base``'s interpreter and standard library (linked), the PEP 668 marker beside them, and a
+    site-packages holding what Ubuntu's packages would (SYSTEM_PINS and the lint tools),
+    installed by ``pip`` from outside.
     """
     (root / 'bin').mkdir(parents=True)
     python = root / 'bin' / 'python3.12'
@@ -90,17 +117,19 @@ def make_system_python(base: Path, root: Path, env: dict) -> Path:
     for entry in (base / 'lib').glob('libpython3*'):
         (root / 'lib' / entry.name).symlink_to(entry)
     for entry in (base / 'lib' / 'python3.12').iterdir():
-        if entry.name != 'site-packages':
+        if entry.name not in ('site-packages', 'EXTERNALLY-MANAGED'):
             (root / 'lib' / 'python3.12' / entry.name).symlink_to(entry)
+    (root / 'lib' / 'python3.12' / 'EXTERNALLY-MANAGED').write_text(
+        '[externally-managed]\nError=The stand-in system Python is managed by its test.\n')
     site = checked([python, '-c', 'import site; print(site.getsitepackages()[0])'], env,
                    root).strip()
     Path(site).mkdir(parents=True, exist_ok=True)
-    checked([python, '-m', 'ensurepip'], env, root)
-    checked([python, '-m', 'pip', 'install', '--quiet', *SYSTEM_PINS], env, root)
+    checked([pip, 'install', '--quiet', '--no-deps', '--only-binary=:all:', '--target', site,
+             *SYSTEM_PINS, *system_lint_pins(repo_root)], env, root)
     return python
 
 
-def make_ros_install(python: Path, prefix: Path, repo_root: Path, env: dict) -> Path:
+def make_ros_install(python: Path, pip: Path, prefix: Path, repo_root: Path, env: dict) -> Path:
     """
     ``prefix`` laid out as /opt/ros/jazzy from the ROS wheels of constraints.txt.
 
@@ -108,7 +137,7 @@ def make_ros_install(python: Path, prefix: Path, repo_root: Path, env: dict) -> 
     """
     wheels = [line.strip() for line in (repo_root / 'constraints.txt').read_text().splitlines()
               if line.startswith('ros-') and not line.startswith('ros-wheels-bootstrapper')]
-    checked([python, '-m', 'pip', 'install', '--quiet', '--no-deps', '--no-warn-script-location',
+    checked([pip, 'install', '--quiet', '--no-deps', '--no-warn-script-location',
              '--prefix', prefix, *wheels], env, prefix.parent)
     site = prefix / 'lib' / 'python3.12' / 'site-packages'
     assert (site / 'rclpy').is_dir(), f'the ROS wheels did not install into {site}'
@@ -150,18 +179,27 @@ def copy_workspace(repo_root: Path, dest: Path, env: dict) -> None:
             shutil.copy2(source, dest / name)
 
 
+def system_files(prefix: Path) -> dict[str, float]:
+    """Return every file under the system prefix with its modification time."""
+    return {str(path): path.lstat().st_mtime for path in sorted(prefix.rglob('*'))
+            if '__pycache__' not in path.parts}
+
+
 class RosInstall:
     """The stand-in install, the workspace copy set up on it, and a shell's environment."""
 
     def __init__(self, root: Path, repo_root: Path) -> None:
         self.repo_root = repo_root
         self.ros = {}
-        self.python = make_system_python(python312_prefix(self.env), root / 'usr', self.env)
+        base = python312_prefix(self.env)
+        pip = make_pip(base, root / 'installer', self.env)
+        self.python = make_system_python(base, root / 'usr', pip, repo_root, self.env)
         self.site = Path(checked([self.python, '-c', 'import site; '
                                   'print(site.getsitepackages()[0])'], self.env, root).strip())
         self.prefix = root / 'opt' / 'ros' / 'jazzy'
         self.prefix.mkdir(parents=True)
-        setup = make_ros_install(self.python, self.prefix, repo_root, self.env)
+        setup = make_ros_install(self.python, pip, self.prefix, repo_root, self.env)
+        self.system_files = system_files(root / 'usr')
         self.ros = {'QUAD_ROS_SETUP': str(setup), 'QUAD_PYTHON': str(self.python)}
         self.ws = root / 'ws'
         copy_workspace(repo_root, self.ws, self.env)
@@ -202,9 +240,96 @@ def test_set_up_keeps_the_system_numpy_and_pyyaml(ros_install):
     assert yaml_line.startswith(f'6.0.1 {ros_install.site}/'), yaml_line
     assert rclpy_line.startswith(f'{ros_install.prefix}/'), rclpy_line
     venv_site = ros_install.ws / '.venv' / 'lib' / 'python3.12' / 'site-packages'
+    system_names = {re.split('==', pin)[0].lower().replace('-', '_')
+                    for pin in (*SYSTEM_PINS, *system_lint_pins(ros_install.repo_root))}
     second = sorted(p.name for p in venv_site.iterdir()
-                    if re.match(r'(numpy|pyyaml|yaml)([-_.]|$)', p.name, re.I))
-    assert not second, f'pip put a second numpy/PyYAML into .venv: {second}'
+                    if p.name.lower().split('-')[0] in system_names
+                    or re.match(r'(numpy|yaml|flake8|pycodestyle|pyflakes|pydocstyle)([_.]|$)',
+                                p.name, re.I))
+    assert not second, f'pip put a second copy of a system package into .venv: {second}'
+
+
+def test_set_up_installs_nothing_into_the_externally_managed_system_python(ros_install):
+    assert ros_install.setup.returncode == 0, ros_install.setup.stderr
+    # The marker works: pip refuses the system Python, as on Ubuntu 24.04.
+    refused = run([ros_install.python, '-m', 'pip', 'install', 'numpy==1.26.4'],
+                  ros_install.env, ros_install.ws, 120)
+    assert refused.returncode != 0 and 'externally-managed-environment' in refused.stderr, \
+        refused.stdout + refused.stderr
+    changed = sorted(set(system_files(ros_install.python.parents[1]).items())
+                     ^ set(ros_install.system_files.items()))
+    assert not changed, f'the set-up changed the system Python: {changed[:20]}'
+
+
+def numpy_names(path: Path) -> set[str]:
+    """
+    Return the dotted numpy names ``path`` uses: ``np.linalg.norm`` -> ``linalg.norm``.
+
+    Attribute chains on a name bound by ``import numpy [as x]`` or ``from numpy[.sub] import``.
+    """
+    tree = ast.parse(path.read_text(), str(path))
+    aliases, names = {}, set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            aliases.update({(a.asname or a.name): a.name[len('numpy'):].lstrip('.')
+                            for a in node.names if a.name.split('.')[0] == 'numpy'})
+        elif isinstance(node, ast.ImportFrom) and (node.module or '').split('.')[0] == 'numpy':
+            sub = node.module[len('numpy'):].lstrip('.')
+            for a in node.names:
+                aliases[a.asname or a.name] = f'{sub}.{a.name}'.lstrip('.')
+                names.add(aliases[a.asname or a.name])
+    for node in ast.walk(tree):
+        chain = []
+        while isinstance(node, ast.Attribute):
+            chain.insert(0, node.attr)
+            node = node.value
+        if chain and isinstance(node, ast.Name) and node.id in aliases:
+            names.add('.'.join(filter(None, [aliases[node.id], *chain])))
+    return names
+
+
+def test_every_numpy_name_the_code_uses_exists_in_ubuntu_s_numpy_1_26(ros_install):
+    # numpy 2 added names (np.trapezoid, ...); the pinned numpy 2.x has them, Ubuntu's 1.26.4
+    # does not. Every name the workspace's code and tests use must resolve in the system's.
+    files = [p for top in ('src', 'test', 'scripts')
+             for p in (ros_install.repo_root / top).rglob('*.py')]
+    used = sorted(set().union(*map(numpy_names, files)))
+    assert 'random.default_rng' in used, used   # the collector finds the names (a known one)
+    probe = ('import importlib, sys, numpy\n'
+             'for name in sys.argv[1:]:\n'
+             '    obj = numpy\n'
+             '    for i, part in enumerate(name.split(".")):\n'
+             '        try:\n'
+             '            obj = getattr(obj, part)\n'
+             '        except AttributeError:\n'
+             '            try:\n'
+             '                path = ".".join(["numpy", *name.split(".")[:i + 1]])\n'
+             '                obj = importlib.import_module(path)\n'
+             '            except ImportError:\n'
+             '                print(numpy.__version__, name)\n'
+             '                break\n')
+    result = run([ros_install.python, '-c', probe, *used], ros_install.env, ros_install.ws, 120)
+    assert result.returncode == 0, result.stderr
+    assert not result.stdout, f'numpy names missing in the system numpy:\n{result.stdout}'
+
+
+def test_the_lint_tests_pass_with_the_system_s_flake8_plugins(ros_install):
+    # .venv's Python sees the system's flake8 and plugins (no copy of its own, see above) and
+    # the ROS install's ament_flake8/ament_pep257; the lint tests of every package and of
+    # test/ and scripts/ pass with them.
+    where = ros_install.shell('python -c "import ament_flake8, flake8, flake8_docstrings, '
+                              'flake8_quotes; print(ament_flake8.__file__); '
+                              'print(flake8.__file__, flake8_docstrings.__file__, '
+                              'flake8_quotes.__file__)"')
+    assert where.returncode == 0, where.stderr
+    ament_line, plugin_line = where.stdout.split('\n')[:2]
+    assert ament_line.startswith(f'{ros_install.prefix}/'), ament_line
+    assert all(p.startswith(f'{ros_install.site}/') for p in plugin_line.split()), plugin_line
+    result = ros_install.shell('python -m pytest -q -p no:cacheprovider test/test_lint.py '
+                               'src/*/test/test_flake8.py src/*/test/test_pep257.py')
+    output = result.stdout + result.stderr
+    assert result.returncode == 0, output[-6000:]
+    assert re.search(r'\b2[0-9] passed', output), output[-3000:]   # 14 package tests + 7
 
 
 def node_processes(ws: Path, node: str) -> list[int]:
