@@ -124,7 +124,7 @@ def make_system_python(base: Path, root: Path, pip: Path, repo_root: Path, env: 
     site = checked([python, '-c', 'import site; print(site.getsitepackages()[0])'], env,
                    root).strip()
     Path(site).mkdir(parents=True, exist_ok=True)
-    checked([pip, 'install', '--quiet', '--no-deps', '--only-binary=:all:', '--target', site,
+    checked([pip, 'install', '--quiet', '--no-deps', '--target', site,
              *SYSTEM_PINS, *system_lint_pins(repo_root)], env, root)
     return python
 
