@@ -178,7 +178,7 @@ def test_bag_without_config_is_one_line_error(flights, tmp_path):
 
 
 def test_truncated_bag_is_analysed_as_far_as_it_is_readable(flights, tmp_path):
-    """Check that a recorder killed mid-flight: the first half of the file, no summary."""
+    """Check a recorder killed mid-flight: the first half of the file, no summary."""
     shutil.copytree(flights['graph'] / 'bag', tmp_path / 'bag')
     shutil.copy(flights['graph'] / 'config.yaml', tmp_path / 'config.yaml')
     mcap = next((tmp_path / 'bag').glob('*.mcap'))

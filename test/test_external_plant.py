@@ -365,7 +365,7 @@ def test_bad_qos_override_is_one_line(ros_env, ros_executable, override, reason)
 def test_best_effort_plant_in_real_time_completes_the_mission(ros_env, nodes_under_test,
                                                               repo_root, tmp_path):
     """
-    Check that the independent plant publishing BEST_EFFORT at wall-clock pace.
+    Check the independent plant publishing BEST_EFFORT at wall-clock pace.
 
     (one tick per 0.1 s of wall time, the latest u_k it holds applied), the nodes told so by the
     switch that external_plant.yaml documents.

@@ -148,7 +148,7 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
 def test_real_time_run_holds_level_without_guidance_and_the_bag_shows_the_gap(
         launch, repo_root, ros_env, tmp_path):
     """
-    Check that what the run did around the gap, in sim time and in order.
+    Check what the run did around the gap, in sim time and in order.
 
     However loaded the machine: the last setpoint A of the killed guidance, the PD's hold from A +
     0.51 s (timeout 0.5 s), hover wrenches until the restarted guidance's first tick M, the PD

@@ -180,7 +180,7 @@ def test_open_bag_refuses_what_is_not_a_bag(tmp_path, case, message):
 
 def test_bag_summary_counts_a_cut_bag_and_says_what_was_lost(tmp_path, capsys):
     """
-    Check that a killed recorder's bag: the readable part counted, what was lost said.
+    Check a killed recorder's bag: the readable part counted, what was lost said.
 
     Never whole.
     """

@@ -249,7 +249,7 @@ def test_the_readme_seed_0_band_figures_of_the_100_hz_inner_loop(tmp_path):
 
 
 def test_batch_metrics_agree_with_the_flight_record_metrics(paper_batch, tmp_path):
-    """Check that the same definitions as ``mission_analysis.metrics`` on the offline history."""
+    """Check the same definitions as ``mission_analysis.metrics`` on the offline history."""
     from mission_analysis.flight_record import FlightRecord
     from mission_analysis.metrics import compute_metrics
 
@@ -298,7 +298,7 @@ def test_missions_out_of_time_are_frozen_at_the_max_duration():
 
 def test_the_pid_baseline_flies_in_the_batch_as_it_flies_alone():
     """
-    Check that the hook for another law.
+    Check the hook for another law.
 
     Smc_guidance.cascaded_pid's batch in place of the SMC.
     """

@@ -167,7 +167,7 @@ def test_the_100_waypoint_phase_plane_has_a_colour_bar_not_100_legend_entries(an
 @pytest.mark.parametrize('waypoints', [1, 100], ids=lambda n: f'{n}_waypoints')
 def test_monte_carlo_histograms_render_without_warnings_at_their_size(waypoints, tmp_path):
     """
-    Check that the histograms of 20 synthetic missions of the given waypoint count.
+    Check the histograms of 20 synthetic missions of the given waypoint count.
 
     One metric equal in every mission (a degenerate histogram) and some missions without a mission
     time. (The paper's 5 waypoints: test_monte_carlo.py, on real flights.)

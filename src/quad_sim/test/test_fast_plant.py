@@ -207,7 +207,7 @@ def test_fast_plant_flies_as_a_batch_row_through_ground_contact(rate):
                                        'ground_contact': False}])
 def test_each_plant_switch_flies_as_in_the_batch_row(switches):
     """
-    Check that the ablation's switches (issue 9) in the compiled plant.
+    Check the ablation's switches (issue 9) in the compiled plant.
 
     The same flight as a batch row with the same switches, resting, lifting off, flying and (ground
     off) sinking below z = 0.
