@@ -214,7 +214,7 @@ def rates_table(summary: dict) -> str:
 
 def choose_rate(summary: dict) -> tuple[float | None, list[str]]:
     """
-    Return the rule (module docstring) at wind x1.
+    Apply the rule (module docstring) at wind x1.
 
     Returns the rate and why each lower one failed.
     """

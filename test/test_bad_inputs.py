@@ -143,7 +143,7 @@ def assert_wrench(wrench: WrenchStamped, thrust: float, torque) -> None:
 
 
 def feed_pd_state(driver: TopicDriver, t: int, orientation=LEVEL, rates=(0.0, 0.0, 0.0)) -> None:
-    """Return the PD's state: /quad/odometry, world -> base_link, the body rates in its twist."""
+    """Publish the PD's state: /quad/odometry, world -> base_link, the body rates in its twist."""
     msg = Odometry(header=header(t), child_frame_id=topics.BODY_FRAME)
     msg.pose.pose.position = point((0.0, 0.0, 3.0))
     msg.pose.pose.orientation = quaternion(orientation)
@@ -285,7 +285,7 @@ def feed_tick(driver: TopicDriver, k: int, position, velocity, w,
 
 
 def assert_setpoints(process: LoggedProcess, driver: TopicDriver, k: int, surface) -> None:
-    """Return the tick's setpoints are published, finite, and s_k is the hand-derived one."""
+    """Assert the tick's setpoints are published, finite, and s_k is the hand-derived one."""
     t = k * TICK_NS
     np.testing.assert_allclose(
         xyz(reply(process, driver, topics.SLIDING_SURFACE, t).vector), surface, atol=1e-12)

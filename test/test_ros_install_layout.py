@@ -169,7 +169,7 @@ export PATH="{prefix}/bin:$PATH"
 
 
 def copy_workspace(repo_root: Path, dest: Path, env: dict) -> None:
-    """Return the workspace's files as a fresh clone has them (tracked and new, not ignored)."""
+    """Copy the workspace's files as a fresh clone has them (tracked and new, not ignored)."""
     listed = checked(['git', 'ls-files', '-z', '--cached', '--others', '--exclude-standard'],
                      env, repo_root)
     for name in filter(None, listed.split('\0')):

@@ -113,9 +113,9 @@ class MissionGraph:
 
     def processes(self) -> list[LoggedProcess]:
         """
-        Return the simulator first, the other nodes, the recorders last.
+        Return the processes: the simulator first, the other nodes, the recorders last.
 
-        (the order of stop()).
+        That is the order of stop().
         """
         nodes = sorted(self.nodes.values(), key=lambda p: p.name != 'quad_sim_node')
         return [*nodes, *self.recorders.values()]

@@ -166,7 +166,7 @@ def _read_indexed(bag_file: _File, wanted: set[str],
 def _read_records(bag_file: _File, wanted: set[str],
                   problems: list[str]) -> Iterator[BagMessage]:
     """
-    Return a file whose writer did not finish (no summary) or whose summary is damaged.
+    Read a file whose writer did not finish (no summary) or whose summary is damaged.
 
     Its records in file order, up to the first incomplete or damaged one or the data's end.
     """

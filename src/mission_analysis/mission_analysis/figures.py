@@ -53,7 +53,7 @@ def _phase_colour(j: int, n: int) -> str | tuple:
 
 
 def _phase_colourbar(fig: Figure, axes: list[Axes], n: int) -> None:
-    """Return the colour bar naming the phase colours of :func:`_phase_colour` (n > LEGEND_MAX)."""
+    """Draw the colour bar naming the phase colours of :func:`_phase_colour` (n > LEGEND_MAX)."""
     bar = fig.colorbar(ScalarMappable(Normalize(1, n), PHASE_MAP), ax=axes, aspect=40,
                        pad=0.01, ticks=MaxNLocator(nbins=10, integer=True))
     bar.set_label('reaching phase towards $w_j$: j', fontsize=9)
@@ -194,7 +194,7 @@ def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
 
 
 def _sliding_line(ax: Axes, delta: float, band: bool) -> None:
-    """Return the line s = e + v = 0 across the axes' current limits, and the band |s| <= delta."""
+    """Draw the line s = e + v = 0 across the axes' current limits, and the band |s| <= delta."""
     (low, high), y_limits = ax.get_xlim(), ax.get_ylim()
     e = np.array([low, high])
     ax.plot(e, -e, color='black', linestyle='--', linewidth=1.0,
@@ -385,9 +385,9 @@ def sliding_vs_reference(record: FlightRecord, metrics: dict) -> Figure:
 
 def wind(record: FlightRecord, metrics: dict) -> Figure:
     """
-    Return the wind force F_G^d per axis (N) against time, with the plant's truncation bounds and.
+    Plot the wind force F_G^d per axis (N) against time, with the plant's truncation bounds.
 
-    When they differ, the bounds the guidance assumes (eq. 3).
+    And, when they differ, the bounds the guidance assumes (eq. 3).
     """
     m = record.mission
     fig, axes = _three_axes('Wind force $F_G^d$ and its bounds (eq. 3)', '$F^d$ {axis} (N)')

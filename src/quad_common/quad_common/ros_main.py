@@ -264,7 +264,7 @@ class GraphNode(Node):
         self._catch_of[index] = catch
 
     def catch_up_again(self) -> None:
-        """Return a catch-up subscription for every input that has none running."""
+        """Start a catch-up subscription for every input that has none running."""
         for index in range(len(self._inputs)):
             if index not in self._catch_of:
                 self._start_catch_up(index)

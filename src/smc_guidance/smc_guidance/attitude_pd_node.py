@@ -94,7 +94,7 @@ class AttitudePdNode(GraphNode):
             self.get_logger().info(summary)
 
     def on_odometry(self, data: bytes) -> None:
-        """Return the orientation (frame_id) and the body rates (child_frame_id) of a state."""
+        """Store the orientation (frame_id) and the body rates (child_frame_id) of a state."""
         t, (frame_id, child_frame_id), values = read_flat(data, Odometry)
         self.store(self.states, 'orientation', t, frame_id, np.array(values[ORIENTATION]))
         self.store(self.states, 'rates', t, child_frame_id, np.array(values[ANGULAR]))

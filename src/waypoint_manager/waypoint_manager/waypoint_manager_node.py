@@ -142,11 +142,7 @@ class WaypointManagerNode(GraphNode):
         self.publish_markers(0)
 
     def publish_markers(self, t: int) -> None:
-        """
-        Return the detection spheres as they stand after judging the state stamped ``t``.
-
-        (ns).
-        """
+        """Publish the detection spheres as they stand after judging the state at ``t`` (ns)."""
         seq = self.sequencer
         self.markers_pub.publish(waypoint_markers(
             seq.config.waypoints, seq.config.detection_radius, seq.active_index,
