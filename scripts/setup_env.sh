@@ -81,7 +81,7 @@ _quad_system_pins() {
     base=$(sed -n 's/^executable *= *//p' "$1/pyvenv.cfg")
     [ -x "$base" ] || base="$1/bin/python"
     wanted=" $(sed -n 's/^\([A-Za-z0-9][A-Za-z0-9_.-]*\)==.*/\1/p' "$2" | grep -v '^ros-' |
-        tr 'A-Z._\n' 'a-z-- ') "
+        tr '[:upper:]._\n' '[:lower:]\055\055 ') "
     for entry in "$1"/lib/python3*/site-packages/*.dist-info; do
         [ -d "$entry" ] || continue
         name=${entry##*/}
