@@ -192,13 +192,13 @@ class RosInstall:
         self.repo_root = repo_root
         self.ros = {}
         base = python312_prefix(self.env)
-        pip = make_pip(base, root / 'installer', self.env)
-        self.python = make_system_python(base, root / 'usr', pip, repo_root, self.env)
+        self.pip = make_pip(base, root / 'installer', self.env)
+        self.python = make_system_python(base, root / 'usr', self.pip, repo_root, self.env)
         self.site = Path(checked([self.python, '-c', 'import site; '
                                   'print(site.getsitepackages()[0])'], self.env, root).strip())
         self.prefix = root / 'opt' / 'ros' / 'jazzy'
         self.prefix.mkdir(parents=True)
-        setup = make_ros_install(self.python, pip, self.prefix, repo_root, self.env)
+        setup = make_ros_install(self.python, self.pip, self.prefix, repo_root, self.env)
         self.system_files = system_files(root / 'usr')
         self.ros = {'QUAD_ROS_SETUP': str(setup), 'QUAD_PYTHON': str(self.python)}
         self.ws = root / 'ws'
@@ -251,8 +251,8 @@ def test_set_up_keeps_the_system_numpy_and_pyyaml(ros_install):
 
 def test_set_up_installs_nothing_into_the_externally_managed_system_python(ros_install):
     assert ros_install.setup.returncode == 0, ros_install.setup.stderr
-    # The marker works: pip refuses the system Python, as on Ubuntu 24.04.
-    refused = run([ros_install.python, '-m', 'pip', 'install', 'numpy==1.26.4'],
+    # The marker works: pip refuses to install into the system Python, as on Ubuntu 24.04.
+    refused = run([ros_install.pip, '--python', ros_install.python, 'install', 'numpy==1.26.4'],
                   ros_install.env, ros_install.ws, 120)
     assert refused.returncode != 0 and 'externally-managed-environment' in refused.stderr, \
         refused.stdout + refused.stderr
