@@ -325,8 +325,10 @@ def test_the_lint_tests_pass_with_the_system_s_flake8_plugins(ros_install):
     ament_line, plugin_line = where.stdout.split('\n')[:2]
     assert ament_line.startswith(f'{ros_install.prefix}/'), ament_line
     assert all(p.startswith(f'{ros_install.site}/') for p in plugin_line.split()), plugin_line
-    result = ros_install.shell('python -m pytest -q -p no:cacheprovider test/test_lint.py '
-                               'src/*/test/test_flake8.py src/*/test/test_pep257.py')
+    # importlib mode: the packages' lint test files share their names, as ROS packages' do.
+    result = ros_install.shell('python -m pytest -q -p no:cacheprovider --import-mode=importlib '
+                               'test/test_lint.py src/*/test/test_flake8.py '
+                               'src/*/test/test_pep257.py')
     output = result.stdout + result.stderr
     assert result.returncode == 0, output[-6000:]
     assert re.search(r'\b2[0-9] passed', output), output[-3000:]   # 14 package tests + 7
