@@ -325,13 +325,15 @@ def test_the_lint_tests_pass_with_the_system_s_flake8_plugins(ros_install):
     ament_line, plugin_line = where.stdout.split('\n')[:2]
     assert ament_line.startswith(f'{ros_install.prefix}/'), ament_line
     assert all(p.startswith(f'{ros_install.site}/') for p in plugin_line.split()), plugin_line
-    # importlib mode: the packages' lint test files share their names, as ROS packages' do.
-    result = ros_install.shell('python -m pytest -q -p no:cacheprovider --import-mode=importlib '
-                               'test/test_lint.py src/*/test/test_flake8.py '
-                               'src/*/test/test_pep257.py')
+    # importlib mode for the packages' ones: their file names repeat, as ROS packages' do.
+    result = ros_install.shell('python -m pytest -q -p no:cacheprovider test/test_lint.py && '
+                               'python -m pytest -q -p no:cacheprovider --import-mode=importlib '
+                               'src/*/test/test_flake8.py src/*/test/test_pep257.py')
     output = result.stdout + result.stderr
     assert result.returncode == 0, output[-6000:]
-    assert re.search(r'\b2[0-9] passed', output), output[-3000:]   # 14 package tests + 7
+    passed = [int(n) for n in re.findall(r'^(\d+) passed', output, re.M)]
+    # test_lint.py: 5 plugins checked, flake8, pep257; then 7 packages x 2 tests
+    assert passed == [7, 14], output[-3000:]
 
 
 def node_processes(ws: Path, node: str) -> list[int]:
