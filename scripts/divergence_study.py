@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Why a few SMC missions fly away at 5x the design wind: flight records and ablations.
+"""
+Why a few SMC missions fly away at 5x the design wind: flight records and ablations.
 
     python scripts/divergence_study.py find --seeds 5000-5299 [--wind-scale 5]
     python scripts/divergence_study.py record --seed 5007 [--wind-scale 5] [--variant V]
@@ -27,23 +28,22 @@ headed by the date, the machine and the command. ``--wind-scale`` scales the pla
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 import dataclasses
 import datetime
 import math
-import sys
-import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from pathlib import Path
-
-import numpy as np
-import yaml
+import sys
+import tempfile
 
 from mission_analysis.control_metrics import band_counts
 from mission_runner.closed_loop import ClosedLoop
-from mission_runner.monte_carlo import Study, simulate
+from mission_runner.monte_carlo import simulate, Study
+import numpy as np
 from quad_common.run_output import describe_machine
 from quad_sim.rotor_allocation import RotorAllocation
+import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'config/paper_mission.yaml'
@@ -215,7 +215,7 @@ def ablate(args: argparse.Namespace) -> int:
             flipped = [int(s) for s, tilt in zip(r['seed'], r['max_tilt_deg']) if tilt > 90.0]
             print(f'| {name} | {100.0 * ok.mean():.1f} % | {listed(failed)} | '
                   f'{listed(flipped)} | {time_cell} | '
-                  f'{band[2]:.0f} | {band[0]:.0f} | {r["max_tilt_deg"].max():.0f} |',
+                  f"{band[2]:.0f} | {band[0]:.0f} | {r['max_tilt_deg'].max():.0f} |",
                   flush=True)
     return 0
 

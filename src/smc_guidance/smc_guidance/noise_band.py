@@ -1,4 +1,5 @@
-"""The band of s_k when the law reads a noisy state (docs/noise_bound.md, from eqs. 6-23).
+"""
+The band of s_k when the law reads a noisy state (docs/noise_bound.md, from eqs. 6-23).
 
 On the ideal model (eq. 6, Assumption 1) the law of eq. 23 fed the measured state
 x_hat_k = x_k + n_k, n_k = [n_p; n_v] (position m, velocity m/s, per axis), gives per axis i
@@ -24,7 +25,8 @@ import numpy as np
 
 def measured_band(delta_d: np.ndarray, sampling_time: float, position_bound: np.ndarray,
                   velocity_bound: np.ndarray) -> np.ndarray:
-    """Return the half-width (m) of the measured band for |n_p| <= a, |n_v| <= b (N4).
+    """
+    Return the half-width (m) of the measured band for |n_p| <= a, |n_v| <= b (N4).
 
     |s_hat_{k+1} - s_bar_{k+1}| <= delta_d + 2 a + (2 + T) b, the worst case of N3: reached
     by noise alternating in sign from tick to tick with d_k alternating between d_min and
@@ -36,7 +38,8 @@ def measured_band(delta_d: np.ndarray, sampling_time: float, position_bound: np.
 
 def true_band(delta_d: np.ndarray, sampling_time: float, position_bound: np.ndarray,
               velocity_bound: np.ndarray) -> np.ndarray:
-    """Return the half-width (m) of the true state's band for the bounds of N4 (N5).
+    """
+    Return the half-width (m) of the true state's band for the bounds of N4 (N5).
 
     |s_{k+1} - s_bar_{k+1}| <= delta_d + a + (1 + T) b: only the noise the law read at tick
     k reaches the vehicle.
@@ -47,7 +50,8 @@ def true_band(delta_d: np.ndarray, sampling_time: float, position_bound: np.ndar
 
 def measured_noise_std(sampling_time: float, position_std: np.ndarray,
                        velocity_std: np.ndarray) -> np.ndarray:
-    """Return the standard deviation (m) of e_k of N3 for white zero-mean noise (N6).
+    """
+    Return the standard deviation (m) of e_k of N3 for white zero-mean noise (N6).
 
     sigma_e = sqrt(2 sigma_p^2 + (1 + (1 + T)^2) sigma_v^2), the four noise draws being
     independent.
@@ -57,7 +61,8 @@ def measured_noise_std(sampling_time: float, position_std: np.ndarray,
 
 
 def union_bound_multiplier(ticks: int, axes: int = 3, miss_probability: float = 1e-3) -> float:
-    """Return the multiplier c of the union bound over ``ticks`` x ``axes`` (N7).
+    """
+    Return the multiplier c of the union bound over ``ticks`` x ``axes`` (N7).
 
     P(any |e_k^i| > c sigma_e) <= ``miss_probability``: a Gaussian e_k^i exceeds c sigma_e
     with probability erfc(c / sqrt 2); the union bound over the ticks and axes needs no
@@ -72,7 +77,8 @@ def union_bound_multiplier(ticks: int, axes: int = 3, miss_probability: float = 
 def gaussian_measured_band(delta_d: np.ndarray, sampling_time: float,
                            position_std: np.ndarray, velocity_std: np.ndarray, ticks: int,
                            miss_probability: float = 1e-3) -> np.ndarray:
-    """Return the half-width (m) of the measured band under Gaussian noise (N8).
+    """
+    Return the half-width (m) of the measured band under Gaussian noise (N8).
 
     |s_hat_{k+1} - s_bar_{k+1}| stays within it on every one of ``ticks`` ticks and 3 axes
     with probability >= 1 - ``miss_probability``: delta_d + c sigma_e, sigma_e of N6 and c

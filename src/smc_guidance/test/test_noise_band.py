@@ -1,4 +1,5 @@
-"""The band of the measured s_k under measurement noise (docs/noise_bound.md), on eq. 6.
+"""
+The band of the measured s_k under measurement noise (docs/noise_bound.md), on eq. 6.
 
 The paper's mission flown on the ideal model (eq. 6, Assumption 1) by the guidance core,
 the law reading x_hat_k = x_k + n_k and switching waypoints on the measured position
@@ -7,13 +8,12 @@ the law reading x_hat_k = x_k + n_k and switching waypoints on the measured posi
 
 import numpy as np
 import pytest
-
 from smc_guidance.guidance_law import SmcGuidance
 from smc_guidance.guidance_params import GuidanceConfig
 from smc_guidance.noise_band import (
     gaussian_measured_band, measured_band, measured_noise_std, true_band,
     union_bound_multiplier)
-from smc_guidance.sliding_mode import SIGMA, reaching_reference, reference_state, sliding_variable
+from smc_guidance.sliding_mode import reaching_reference, reference_state, SIGMA, sliding_variable
 
 PAPER = GuidanceConfig.from_params({})
 WAYPOINTS = np.array([[0.0, 0, 3], [3, 0, 3], [3, 3, 3], [6, 3, 3], [6, 3, 0]])  # m, Sec. 4.2
@@ -26,7 +26,8 @@ EXACT = 1e-12
 
 
 def fly(noise, disturbance, ticks=TICKS):
-    """Fly the mission on eq. 6 and return each tick's terms of N2 and N3, and delta_d.
+    """
+    Fly the mission on eq. 6 and return each tick's terms of N2 and N3, and delta_d.
 
     Per tick k: s_hat_{k+1}, s_{k+1}, s_bar_{k+1} of tick k's phase, d_k - d_0 and the noise
     n_k, n_{k+1} the law read (each (ticks, 3) or (ticks, 6)). ``noise(k)`` -> n_k (6,)
@@ -88,8 +89,12 @@ def test_measured_s_obeys_the_derived_recursion_at_every_tick(seed):
 
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_gaussian_noise_keeps_measured_s_in_the_derived_band_on_every_tick(seed):
-    """N8: with Gaussian noise every tick stays in delta_d + c sigma_e, c of the union bound
-    for a miss probability of 1e-3 over the run (so a seed outside it has odds <= 1e-3)."""
+    """
+    Check N8: with Gaussian noise every tick stays in delta_d + c sigma_e.
+
+    c is the union bound's multiplier for a miss probability of 1e-3 over the run (so a seed
+    outside it has odds <= 1e-3).
+    """
     noise_rng, wind_rng = np.random.default_rng([seed, 1]), np.random.default_rng([seed, 2])
     run, delta_d = fly(gaussian_noise(noise_rng), uniform_wind(wind_rng))
     band = gaussian_measured_band(delta_d, PAPER.sampling_time, POSITION_STD, VELOCITY_STD,
