@@ -301,7 +301,7 @@ def histograms(doc: dict[str, Any], results: dict[str, np.ndarray], out_dir: Pat
                     shown = value <= edges[-1]
                     ax.axvline(value if shown else edges[-1], color=color, linestyle=style,
                                label=f'{what} {value:.4g}' + ('' if shown else ' (off scale)'))
-                ax.legend(fontsize=8)
+                ax.legend(fontsize=8, loc='best')   # named: a default 'best' warns past 1 s
                 if beyond:
                     title += f'; {beyond} beyond the axis'
             else:
