@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Microbenchmarks of the cores on the paper mission's numbers (a benchmark, not a test).
+"""
+Microbenchmarks of the cores on the paper mission's numbers (a benchmark, not a test).
 
     python scripts/benchmark_cores.py [--repeats N]
 
@@ -13,19 +14,18 @@ codec (``/quad/odometry`` written, read). Prints a README-ready table with the m
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 import statistics
 import sys
 import time
-from pathlib import Path
 from typing import Callable
 
+from mission_runner.mission_config import MissionConfig
 from nav_msgs.msg import Odometry
 import numpy as np
-
 from quad_common.ros_conversions import odometry_bytes, read_flat
 from quad_common.run_output import describe_machine
 from quad_sim.fast_plant import FastQuadrotor
-from mission_runner.mission_config import MissionConfig
 from quad_sim.quadrotor import DynamicsConstants, initial_state, physics_step
 from smc_guidance.attitude_pd import AttitudePD
 from smc_guidance.guidance_law import SmcGuidance
@@ -48,7 +48,7 @@ def per_call_us(call: Callable[[], object], loops: int, repeats: int) -> float:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--repeats', type=int, default=7, help='timed loops (default 7)')
     args = parser.parse_args()
     if args.repeats < 1:

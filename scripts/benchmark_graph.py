@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark the node graph on the paper mission (a benchmark, not a test).
+"""
+Benchmark the node graph on the paper mission (a benchmark, not a test).
 
     python scripts/benchmark_graph.py [--runs N] [--seed S] [--attitude-rates 500 100]
                                       [--config FILE] [--compose inner-loop stack none]
@@ -29,16 +30,15 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import re
 import statistics
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
-
-import yaml
 
 from quad_common.run_output import describe_machine
+import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 PACE = re.compile(r'([\d.]+) s of sim time in ([\d.]+) s of wall time: ([\d.]+)x real time'
@@ -56,7 +56,7 @@ PROCESSES = {'inner-loop': ('inner_loop', 'smc_guidance_node', 'waypoint_manager
 
 
 def config_at(rate: float, base: Path, folder: Path) -> Path:
-    """``base`` with the shared ``attitude_rate`` set to ``rate`` (Hz)."""
+    """Return ``base`` with the shared ``attitude_rate`` set to ``rate`` (Hz)."""
     sections = yaml.safe_load(base.read_text())
     sections['/**']['ros__parameters']['attitude_rate'] = float(rate)
     path = folder / f'config_{rate:g}Hz.yaml'
@@ -97,7 +97,11 @@ def fly(config: Path, out: Path, seed: int, compose: str,
 
 def fly_realtime(config: Path, folder: Path, seed: int, factors: list[float],
                  ways: list[str]) -> int:
-    """The real-time latency table: each factor and way, idle and with one core kept busy."""
+    """
+    Return the real-time latency table: each factor and way.
+
+    Idle and with one core kept busy.
+    """
     rows = []
     for factor, compose in ((f, c) for f in factors for c in ways):
         row = []
@@ -105,7 +109,7 @@ def fly_realtime(config: Path, folder: Path, seed: int, factors: list[float],
             spinner = (subprocess.Popen([sys.executable, '-c', 'while True: pass'])
                        if busy else None)
             try:
-                run = fly(config, folder / f'x{factor:g}_{compose}_{"busy" if busy else "idle"}',
+                run = fly(config, folder / f"x{factor:g}_{compose}_{'busy' if busy else 'idle'}",
                           seed, compose, factor)
             finally:
                 if spinner is not None:
@@ -141,7 +145,7 @@ def offline_factor(config: Path, out: Path, seed: int) -> float:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--runs', type=int, default=3, help='lockstep graph runs (default 3)')
     parser.add_argument('--seed', type=int, default=0, help='wind seed (default 0)')
     parser.add_argument('--attitude-rates', type=float, nargs='+', default=[500.0, 100.0],

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark the vectorised Monte Carlo and the offline runner on the paper mission.
+"""
+Benchmark the vectorised Monte Carlo and the offline runner on the paper mission.
 
     python scripts/benchmark_monte_carlo.py [--runs N] [--workers W] [--sizes 1,10,...]
                                             [--reference | --no-reference] [--profile]
@@ -26,13 +27,13 @@ from __future__ import annotations
 import argparse
 import cProfile
 import os
+from pathlib import Path
 import pstats
 import resource
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
@@ -46,7 +47,7 @@ COLD_RUN = ('import time; t = time.perf_counter(); '
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--runs', type=int, default=1000, help='missions of the comparison')
     parser.add_argument('--workers', type=int, default=os.cpu_count() or 1)
     parser.add_argument('--sizes', default='1,10,100,1000,10000',

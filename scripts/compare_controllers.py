@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""The SMC-vs-PID comparison table (markdown) from monte_carlo runs.
+"""
+The SMC-vs-PID comparison table (markdown) from monte_carlo runs.
 
     python scripts/compare_controllers.py [--runs N] [--seed S] [--out DIR]
     python scripts/compare_controllers.py --from DIR    # tabulate runs made earlier
@@ -14,10 +15,10 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 MONTE_CARLO = ROOT / 'install/mission_runner/lib/mission_runner/monte_carlo'
@@ -59,7 +60,7 @@ def table(results: dict[tuple[str, float], dict]) -> str:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--runs', type=int, default=1000)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--out', type=Path, default=None)

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""The inner loop the paper assumes: attitude-rate study and Assumption 1 ablation (a study).
+"""
+The inner loop the paper assumes: attitude-rate study and Assumption 1 ablation (a study).
 
     python scripts/inner_loop_study.py rates [--runs N] [--rates 100 200 ...] [--winds 1 2 5]
     python scripts/inner_loop_study.py ablation [--runs N] [--rate R] [--rows I ...]
@@ -44,13 +45,13 @@ and the success rate (completed within ``--max-duration``).
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 import json
+from multiprocessing import get_context
 import os
+from pathlib import Path
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
-from pathlib import Path
 
 import numpy as np
 import yaml
@@ -76,7 +77,8 @@ ABLATION = (
 
 
 class InnerLoopProbe:
-    """Stands in for the batch loop's attitude PD: same torques, plus the per-step metrics.
+    """
+    Stands in for the batch loop's attitude PD: same torques, plus the per-step metrics.
 
     Called once per attitude step by ``BatchClosedLoop.step`` (after the tick's setpoints
     are set); accumulates the sign changes of the torque command and the thrust deficit per
@@ -167,7 +169,8 @@ def medians(results: dict[str, np.ndarray]) -> dict[str, list[float] | float]:
 
 def write_config(base: Path, out_dir: Path, name: str, rate: float,
                  plant: dict[str, object]) -> Path:
-    """``base`` with the attitude rate and the plant switches set, as ``out_dir/name.yaml``.
+    """
+    Return ``base`` with the attitude rate and the plant switches set, as ``out_dir/name.yaml``.
 
     ``wind_period: 'attitude step'`` means one attitude step. Validated by loading it.
     """
@@ -210,7 +213,11 @@ def rates_table(summary: dict) -> str:
 
 
 def choose_rate(summary: dict) -> tuple[float | None, list[str]]:
-    """The rule (module docstring) at wind x1; returns the rate and why each lower one failed."""
+    """
+    Apply the rule (module docstring) at wind x1.
+
+    Returns the rate and why each lower one failed.
+    """
     rows = {r['rate']: r['medians'] for r in summary['rows'] if r['wind_scale'] == 1.0}
     top = max(rows)
     reference = rows[top]
@@ -221,9 +228,9 @@ def choose_rate(summary: dict) -> tuple[float | None, list[str]]:
         tv_gap = [abs(a - b) / b for a, b in zip(m['u_total_variation'],
                                                  reference['u_total_variation'])]
         ok = max(band_gap) <= BAND_POINTS and max(tv_gap) <= TV_RELATIVE
-        reasons.append(f'{rate:g} Hz: band off by {" / ".join(f"{100 * g:.1f}" for g in band_gap)}'
-                       f' points, TV(u) by {" / ".join(f"{100 * g:.1f}" for g in tv_gap)} % of '
-                       f'{top:g} Hz: {"meets" if ok else "fails"} the rule')
+        reasons.append(f"{rate:g} Hz: band off by {' / '.join(f'{100 * g:.1f}' for g in band_gap)}"
+                       f" points, TV(u) by {' / '.join(f'{100 * g:.1f}' for g in tv_gap)} % of "
+                       f"{top:g} Hz: {'meets' if ok else 'fails'} the rule")
         if ok:
             return rate, reasons
     return None, reasons
@@ -239,7 +246,7 @@ def plot(summary: dict, path: Path) -> None:
             rows = [r for r in summary['rows'] if r['wind_scale'] == scale]
             ax.plot([r['rate'] for r in rows],
                     [100 * r['medians']['band_fraction'][i] for r in rows], 'o-',
-                    label=f'wind x{scale:g} ({rows[0]["runs"]} missions)')
+                    label=f"wind x{scale:g} ({rows[0]['runs']} missions)")
         ax.set_xscale('log')
         ax.set_xticks([r['rate'] for r in rows], [f"{r['rate']:g}" for r in rows])
         ax.set_xlabel('attitude PD rate (Hz)')
@@ -277,7 +284,7 @@ def ablation_table(summary: dict) -> str:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('mode', choices=('rates', 'ablation', 'merge'))
     parser.add_argument('runs_to_merge', type=Path, nargs='*', help='merge: the run folders')
     parser.add_argument('--runs', type=int, default=1000, help='missions per row (seeds 0..N-1)')
@@ -342,8 +349,11 @@ def fly_ablation(args: argparse.Namespace, rate: float, out_dir: Path) -> list[d
 
 
 def merged(folders: list[Path]) -> dict:
-    """The rows of several runs of one mode (each folder's ``rates.json`` or
-    ``ablation.json``), in table order."""
+    """
+    Return the rows of several runs of one mode.
+
+    (each folder's ``rates.json`` or ``ablation.json``), in table order.
+    """
     docs = [json.loads(next(d.glob('*.json')).read_text()) for d in folders]
     modes = {d['mode'] for d in docs}
     if len(modes) != 1:
@@ -398,7 +408,7 @@ def main(argv: list[str] | None = None) -> int:
         table += f"\nRows flown apart, {walls} s of wall time, {summary['machine']}.\n"
     else:
         table += (f'\n{time.perf_counter() - started:.0f} s wall time on {args.workers} '
-                  f'worker(s), {summary["machine"]}.\n')
+                  f"worker(s), {summary['machine']}.\n")
     (out_dir / f'{mode}.md').write_text(table)
     (out_dir / f'{mode}.json').write_text(json.dumps(summary) + '\n')
     print(table)

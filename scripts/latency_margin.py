@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""How much setpoint latency the SMC law of eq. 23 tolerates on the paper mission (a study).
+"""
+How much setpoint latency the SMC law of eq. 23 tolerates on the paper mission (a study).
 
     python scripts/latency_margin.py [--seeds N] [--max-steps D] [--workers W]
 
@@ -14,10 +15,10 @@ the same on any machine.
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 from concurrent.futures import ProcessPoolExecutor
+import os
 from pathlib import Path
+import sys
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = ROOT / 'config' / 'paper_mission.yaml'
@@ -35,7 +36,7 @@ def fly(seed: int, delay_steps: int, max_duration: float) -> float | None:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--seeds', type=int, default=10)
     parser.add_argument('--max-steps', type=int, default=8)
     parser.add_argument('--max-duration', type=float, default=60.0,

@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Mutation score of the numeric cores (a benchmark that prints figures, not a CI test).
+"""
+Mutation score of the numeric cores (a benchmark that prints figures, not a CI test).
 
     source scripts/setup_env.sh && python scripts/mutation_score.py [MODULE ...] [--list]
 
@@ -50,12 +51,12 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import os
+from pathlib import Path
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 REQUIREMENTS = ROOT / 'requirements-mutation.txt'
@@ -120,7 +121,7 @@ def _pinned_version() -> str:
 def _ensure_tool() -> None:
     """pip-install requirements-mutation.txt into .venv unless the pinned cosmic-ray is there."""
     if Path(sys.prefix).resolve() != (ROOT / '.venv').resolve():
-        raise SystemExit('mutation_score: run it with .venv\'s Python: '
+        raise SystemExit("mutation_score: run it with .venv's Python: "
                          'source scripts/setup_env.sh first')
     try:
         if importlib.metadata.version('cosmic-ray') == _pinned_version():
@@ -162,7 +163,7 @@ def _baseline(work: Path, env: dict[str, str], package: str, module: Path,
                          text=True)
     if run.returncode != 0:
         sys.stdout.write(run.stdout[-3000:])
-        raise SystemExit(f'mutation_score: the unmutated tests fail: {" ".join(tests)}')
+        raise SystemExit(f"mutation_score: the unmutated tests fail: {' '.join(tests)}")
     return time.monotonic() - start
 
 
@@ -205,7 +206,7 @@ def _report(name: str, session: Path, seconds: float) -> tuple[int, int]:
             changed = [ln for ln in (result.diff or '').splitlines()
                        if ln[:1] in '+-' and ln[:3] not in ('+++', '---')]
             print(f'  survived: line {m.start_pos[0]} {m.operator_name} '
-                  f'#{m.occurrence}: {" | ".join(ln.strip() for ln in changed)}')
+                  f"#{m.occurrence}: {' | '.join(ln.strip() for ln in changed)}")
     return killed, len(survivors)
 
 
@@ -214,7 +215,7 @@ def _run_module(name: str, work: Path, env: dict[str, str]) -> tuple[int, int]:
     env = {**env, **MODULE_ENV.get(name, {})}
     package = relative.split('/', 1)[0]
     module = work / 'src' / relative
-    print(f'{name}: tests {" ".join(tests)}', flush=True)
+    print(f"{name}: tests {' '.join(tests)}", flush=True)
     base = _baseline(work, env, package, module, tests)
     timeout = max(MIN_TIMEOUT_S, 3.0 * base)
     config = work / f'{name}.toml'
@@ -229,18 +230,18 @@ def _run_module(name: str, work: Path, env: dict[str, str]) -> tuple[int, int]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('modules', nargs='*', metavar='MODULE',
                         help='modules to mutate (default: all, see --list)')
     parser.add_argument('--list', action='store_true', help='print the module names and exit')
     args = parser.parse_args()
     if args.list:
         for name, (path, tests) in MODULES.items():
-            print(f'{name}\tsrc/{path}\t{" ".join(tests)}')
+            print(f"{name}\tsrc/{path}\t{' '.join(tests)}")
         return 0
     unknown = [m for m in args.modules if m not in MODULES]
     if unknown:
-        parser.error(f'unknown module {unknown[0]!r}: expected one of {", ".join(MODULES)}')
+        parser.error(f"unknown module {unknown[0]!r}: expected one of {', '.join(MODULES)}")
     _ensure_tool()
     totals = [0, 0]
     with tempfile.TemporaryDirectory(prefix='mutation_score_') as tmp:

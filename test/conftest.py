@@ -1,4 +1,5 @@
-"""Fixtures for the system tests: where the workspace is, and a ROS environment of their own.
+"""
+Fixtures for the system tests: where the workspace is, and a ROS environment of their own.
 
 System tests start the installed node executables as subprocesses (launch_testing is not on
 PyPI). Run them with ``scripts/run_tests.sh``, which builds the workspace and sources it
@@ -20,7 +21,6 @@ import socket
 from typing import Callable, Dict, Iterator, List
 
 import pytest
-
 from support.environment import caller_environment
 from support.processes import environment_values
 from support.waiting import wait_until
@@ -33,7 +33,8 @@ _FIRST_DOMAIN, _LAST_DOMAIN = 1, 101
 
 
 def _domain_looks_free(domain_id: int) -> bool:
-    """Whether no DDS participant on this host holds domain ``domain_id``'s first unicast port.
+    """
+    Whether no DDS participant on this host holds domain ``domain_id``'s first unicast port.
 
     Fast DDS gives participant 0 of domain d the metatraffic unicast port 7410 + 250 d; if we
     can bind it, no local participant of that domain was started before us (a cheap hint, not
@@ -64,7 +65,7 @@ _DOMAINS = _domain_ids()
 
 @pytest.fixture(scope='session')
 def repo_root() -> Path:
-    """The repository's top directory (holds config/, scripts/, src/, install/)."""
+    """Return the repository's top directory (holds config/, scripts/, src/, install/)."""
     return REPO_ROOT
 
 
@@ -79,8 +80,11 @@ def _new_ros_env() -> Dict[str, str]:
 
 @pytest.fixture
 def ros_env() -> Dict[str, str]:
-    """Environment for the subprocesses of one test: the caller's (``caller_environment``) with a
-    ROS_DOMAIN_ID that no other test of this run uses and DDS discovery kept on localhost.
+    """
+    Return the environment for the subprocesses of one test.
+
+    The caller's (``caller_environment``) with a ROS_DOMAIN_ID that no other test of this run
+    uses and DDS discovery kept on localhost.
 
     Python output is unbuffered and log colours are off, so the logs a failing test prints
     come whole and plain.
@@ -90,15 +94,26 @@ def ros_env() -> Dict[str, str]:
 
 @pytest.fixture(scope='session')
 def new_ros_env() -> Callable[[], Dict[str, str]]:
-    """``new_ros_env()``: an environment like ``ros_env``'s, with a domain of its own, for
-    fixtures that outlive one test (module-scoped recordings)."""
+    """
+    Return a maker of environments like ``ros_env``'s, each with a domain of its own.
+
+    Called as ``new_ros_env()``.
+
+    For fixtures that outlive one test (module-scoped recordings).
+    """
     return _new_ros_env
 
 
 @pytest.fixture(scope='session')
 def ros_executable(repo_root: Path) -> Callable[[str, str], Path]:
-    """``ros_executable(package, name)``: the installed console script, where ``ros2 run``
-    would find it (``install/<package>/lib/<package>/<name>``); fails the test if missing."""
+    """
+    Return a finder of installed console scripts.
+
+    Called as ``ros_executable(package, name)``.
+
+    Where ``ros2 run`` would find it (``install/<package>/lib/<package>/<name>``); fails the test
+    if missing.
+    """
     def find(package: str, name: str) -> Path:
         path = repo_root / 'install' / package / 'lib' / package / name
         if not os.access(path, os.X_OK):
@@ -121,8 +136,11 @@ os.environ[_RUN_MARK] = _add_mark(_RUN_MARK, str(os.getpid()))
 
 
 def _marked_processes(variable: str, mark: str) -> List[int]:
-    """Pids of live processes (of this user) whose environment's ``variable`` holds ``mark``;
-    not this process (its environment is that of its start) nor zombies (theirs reads empty)."""
+    """
+    Pids of live processes (of this user) whose environment's ``variable`` holds ``mark``.
+
+    Not this process (its environment is that of its start) nor zombies (theirs reads empty).
+    """
     return [pid for pid, value in environment_values(variable).items()
             if pid != os.getpid() and mark in value.split(':')]
 
@@ -167,7 +185,7 @@ def no_process_outlives_the_module(request) -> Iterator[None]:
 
 @pytest.fixture(autouse=True)
 def no_process_outlives_the_test(request, monkeypatch) -> Iterator[None]:
-    """Marks the test's environment; after its teardown, nothing it started may still run."""
+    """Mark the test's environment; after its teardown, nothing it started may still run."""
     mark = f'{os.getpid()}-{next(_CASES)}'
     monkeypatch.setenv(_CASE_MARK, _add_mark(_CASE_MARK, mark))
     yield

@@ -1,4 +1,5 @@
-"""The catch-up subscription of a loop input (``ros_main.CatchUp``) carries no QoS event handler.
+"""
+The catch-up subscription of a loop input (``ros_main.CatchUp``) carries no QoS event handler.
 
 A catch-up subscription is destroyed once the input's own subscription delivers. A QoS event
 handler of a destroyed subscription whose event is still queued makes rclpy's events executor
@@ -11,11 +12,10 @@ incompatible-QoS handler, 0 in 4979 without.
 
 from __future__ import annotations
 
+from quad_common.ros_main import GraphNode
 import rclpy
 from rclpy.context import Context
 from std_msgs.msg import Int32
-
-from quad_common.ros_main import GraphNode
 
 
 def test_catch_up_subscription_has_no_event_handler(ros_env):

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import subprocess
 
-import numpy as np
-
-from quad_common import topics
 from mcap_bag.bag_reading import read_topics
+import numpy as np
+from quad_common import topics
 from support.environment import caller_environment
 
 

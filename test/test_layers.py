@@ -1,4 +1,5 @@
-"""One dependency direction for the whole tree, read from the imports of every module.
+"""
+One dependency direction for the whole tree, read from the imports of every module.
 
 Layers, bottom to top (README, Layout): quad_common; the plant (quad_sim), the guidance
 (smc_guidance), the waypoint manager (waypoint_manager) and the bag (mcap_bag) side by side;
@@ -10,8 +11,8 @@ lower layer; a package imports only what its package.xml declares.
 from __future__ import annotations
 
 import ast
-import xml.etree.ElementTree as ET
 from pathlib import Path
+import xml.etree.ElementTree as ET
 
 import pytest
 
@@ -26,8 +27,12 @@ IMPORT_CALLS = ('import_module', 'importorskip')  # importlib.import_module, pyt
 
 
 def imported_packages(source: str) -> list[tuple[int, str]]:
-    """(line, top-level package) of every absolute import in ``source``, nested ones and
-    ``import_module('x.y')`` / ``importorskip('x.y')`` with a literal name included."""
+    """
+    (line, top-level package) of every absolute import in ``source``.
+
+    Nested ones and ``import_module('x.y')`` / ``importorskip('x.y')`` with a literal name
+    included.
+    """
     found = []
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
@@ -42,8 +47,8 @@ def imported_packages(source: str) -> list[tuple[int, str]]:
 
 
 def violations(owner: str | None, rank: int, source: str, where: str) -> list[str]:
-    """Imports of workspace packages in ``source`` that do not point down the layers."""
-    return [f'{where}:{line}: {owner or "top"} (layer {rank}) imports {pkg} '
+    """Return the imports of workspace packages in ``source`` that do not point down the layers."""
+    return [f"{where}:{line}: {owner or 'top'} (layer {rank}) imports {pkg} "
             f'(layer {LAYERS[pkg]})'
             for line, pkg in imported_packages(source)
             if pkg in LAYERS and pkg != owner and LAYERS[pkg] >= rank]

@@ -1,5 +1,8 @@
-"""`ros2 param set` on every node: a bad value is refused with its reason and the old value
-stays in force; a good one takes effect; what sets up the run is fixed while the node runs.
+"""
+`ros2 param set` on every node.
+
+A bad value is refused with its reason and the old value stays in force; a good one takes effect;
+what sets up the run is fixed while the node runs.
 
 The nodes are built in this process (each on a context of its own, not spun): the set
 callbacks are the ones `ros2 param set` reaches through the node's parameter services.
@@ -10,11 +13,10 @@ from __future__ import annotations
 import math
 
 import pytest
+from quad_sim.quad_sim_node import QuadSimNode
 import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
-
-from quad_sim.quad_sim_node import QuadSimNode
 from smc_guidance.attitude_pd_node import AttitudePdNode
 from smc_guidance.smc_guidance_node import SmcGuidanceNode
 from waypoint_manager.waypoint_manager_node import WaypointManagerNode

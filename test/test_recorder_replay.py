@@ -1,4 +1,5 @@
-"""System tests of ``mcap_recorder`` and ``bag_replay``: real processes, real DDS.
+"""
+System tests of ``mcap_recorder`` and ``bag_replay``: real processes, real DDS.
 
 A helper (``support/publish_contract.py``) publishes known messages on every contract topic;
 the installed ``mcap_recorder`` records them and is stopped with SIGINT; the bag is read back
@@ -8,35 +9,34 @@ plays it to a subscriber in this process, which must receive the same bytes in o
 
 from __future__ import annotations
 
+from collections import defaultdict
 import os
+from pathlib import Path
 import shutil
 import sys
 import time
-from collections import defaultdict
-from pathlib import Path
 
-import pytest
-import rclpy
-import yaml
 from mcap.reader import make_reader
+from mcap_bag import bag_format
+from mcap_bag.bag_reader import open_bag
 from mcap_ros2.decoder import DecoderFactory
+import pytest
+from quad_common import topics
+from quad_common.cdr import stamp_ns_from_cdr
+from quad_common.ros_qos import STREAM_QOS
+import rclpy
 from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
-from rosbags.typesys import Stores, get_typestore
-
-from quad_common import topics
-from quad_common.ros_qos import STREAM_QOS
-from quad_common.cdr import stamp_ns_from_cdr
-from mcap_bag import bag_format
-from mcap_bag.bag_reader import open_bag
+from rosbags.typesys import get_typestore, Stores
 from support.contract_messages import make_message, stamp_ns
 from support.mission_graph import replay, start_recorder
 from support.processes import LoggedProcess, logs
 from support.topic_driver import TopicDriver
 from support.waiting import wait_until
+import yaml
 
 COUNT = 40               # messages per topic
 CHUNK_SIZE = 4096        # small chunks, so the bag has several (and can be cut between them)
@@ -65,8 +65,12 @@ def publish(env, *args: str, timeout: float = 30) -> LoggedProcess:
 
 def record(ros_executable, env, bag_dir: Path, count: int, rate: float,
            *params: str) -> tuple[LoggedProcess, LoggedProcess, float]:
-    """Record ``count`` messages per topic; returns the recorder, the publisher and the CPU
-    seconds the recorder used from its start of recording to the publisher's end."""
+    """
+    Record ``count`` messages per topic; returns the recorder.
+
+    The publisher and the CPU seconds the recorder used from its start of recording to the
+    publisher's end.
+    """
     recorder = start_recorder(ros_executable, env, bag_dir, *params)
     cpu_start = recorder.cpu_seconds()
     publisher = publish(env, '--count', str(count), '--rate', str(rate))
@@ -102,7 +106,7 @@ def read_mcap(path: Path) -> dict[str, list[tuple[int, int, bytes]]]:
 
 def test_recorder_logs_the_bag_and_the_counts(recording):
     log = recording['recorder'].log
-    assert f'recording {len(topics.TOPIC_TYPES)} topics to {recording["bag"]}' in log, log
+    assert f"recording {len(topics.TOPIC_TYPES)} topics to {recording['bag']}" in log, log
     for topic in topics.TOPIC_TYPES:
         assert f'{topic}: {COUNT} messages' in log, recording['logs']
     assert 'Traceback' not in log
@@ -209,8 +213,12 @@ def test_mcap_ros2_decodes_every_message(recording):
 
 
 def unusable_bag_dir(case: str, tmp_path: Path) -> Path:
-    """A bag_dir the recorder must refuse. Root writes into a 0555 folder, so for root the
-    read-only case is under /sys, where not even root creates a directory."""
+    """
+    Return a bag_dir the recorder must refuse.
+
+    Root writes into a 0555 folder, so for root the read-only case is under /sys, where not even
+    root creates a directory.
+    """
     if case == 'exists':
         return tmp_path
     if case == 'under-a-file':
@@ -246,9 +254,13 @@ def test_recorder_refuses_a_bag_dir_it_cannot_use(ros_executable, ros_env, tmp_p
 
 
 def test_a_failing_write_stops_the_recorder_with_one_line(ros_executable, ros_env, tmp_path):
-    """The bag file may not grow past FILE_LIMIT bytes (RLIMIT_FSIZE: writes beyond fail as on
-    a full disk): one error line naming the file, exit 1, and the file holds its complete
-    chunks, read as a cut bag."""
+    """
+    Check that a write failure stops the recorder with one error line, the bag kept.
+
+    The bag file may not grow past FILE_LIMIT bytes (RLIMIT_FSIZE: writes beyond fail as on a
+    full disk): one error line naming the file, exit 1, and the file holds its complete
+    chunks, read as a cut bag.
+    """
     assert shutil.which('prlimit'), 'needs prlimit (util-linux, on every Debian and Ubuntu)'
     bag_dir = tmp_path / 'full'
     recorder = start_recorder(ros_executable, ros_env, bag_dir, f'chunk_size:={CHUNK_SIZE}',
@@ -261,7 +273,7 @@ def test_a_failing_write_stops_the_recorder_with_one_line(ros_executable, ros_en
     errors = [line for line in own if '[ERROR]' in line]
     assert status == 1, logs(recorder)
     assert len(errors) == 1, logs(recorder)
-    assert f'cannot write the bag {bag_dir / "full_0.mcap"} (File too large): stopping' in \
+    assert f"cannot write the bag {bag_dir / 'full_0.mcap'} (File too large): stopping" in \
         errors[0]
     assert 'Traceback' not in recorder.log
     mcap = bag_dir / 'full_0.mcap'
@@ -271,8 +283,11 @@ def test_a_failing_write_stops_the_recorder_with_one_line(ros_executable, ros_en
 
 
 def test_killed_recorder_leaves_a_recognisable_readable_bag(ros_executable, ros_env, tmp_path):
-    """SIGKILL (no drain, no summary): metadata.yaml lists every topic, and the completed
-    chunks, all but at most the last chunk_size bytes of messages, are readable."""
+    """
+    SIGKILL (no drain, no summary): metadata.yaml lists every topic, and the completed chunks.
+
+    All but at most the last chunk_size bytes of messages, are readable.
+    """
     bag_dir = tmp_path / 'killed'
     recorder = start_recorder(ros_executable, ros_env, bag_dir, f'chunk_size:={CHUNK_SIZE}')
     publisher = publish(ros_env, '--count', str(COUNT), '--rate', '200')
@@ -309,8 +324,11 @@ def test_recorder_keeps_up_with_the_graph(ros_executable, ros_env, tmp_path):
 
 def test_recorder_records_a_topic_outside_the_contract(ros_executable, ros_env, tmp_path,
                                                        monkeypatch):
-    """A topic not in the contract is subscribed once the graph shows its type; without a
-    leading stamp its log time is the node's clock (wall time here: use_sim_time false)."""
+    """
+    Check that a topic not in the contract is subscribed once the graph shows its type.
+
+    Without a leading stamp its log time is the node's clock (wall time here: use_sim_time false).
+    """
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', ros_env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
     recorder = start_recorder(ros_executable, ros_env, tmp_path / 'extra',
                               'topics:=[/chatter, /quad/pose]', 'use_sim_time:=false')
@@ -340,10 +358,13 @@ def test_recorder_records_a_topic_outside_the_contract(ros_executable, ros_env, 
 
 def test_recorder_gets_what_a_publisher_sent_before_the_recorder_matched_it(
         ros_executable, ros_env, tmp_path, monkeypatch):
-    """A node restarted in flight answers at once; the recorder may match its publishers a
-    second later. Poses sent by a transient-local publisher (ours) before any match come from
-    its history; a volatile publisher (rclpy's default, an external plant) is recorded too,
-    from the match on."""
+    """
+    Check that a node restarted in flight answers at once.
+
+    The recorder may match its publishers a second later. Poses sent by a transient-local publisher
+    (ours) before any match come from its history; a volatile publisher (rclpy's default, an
+    external plant) is recorded too, from the match on.
+    """
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', ros_env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
     recorder = start_recorder(ros_executable, ros_env, tmp_path / 'late',
                               f'topics:=[{topics.POSE}, {topics.ACTIVE_WAYPOINT}]')
@@ -430,7 +451,7 @@ def test_replay_delivers_the_recorded_bytes_in_order(recording, ros_executable, 
     assert process.proc.returncode == 0, logs(process)
     wall = time.monotonic() - started
     assert collector.wait_for_counts({t: COUNT for t in topics.TOPIC_TYPES}, timeout=10), \
-        logs(process) + f'\nreceived {dict((t, len(v)) for t, v in collector.received.items())}'
+        logs(process) + '\nreceived ' + str({t: len(v) for t, v in collector.received.items()})
     for topic in topics.TOPIC_TYPES:
         assert collector.received[topic] == [data for _, _, data in recorded[topic]], topic
         assert f'  {topic}: {COUNT}' in process.log

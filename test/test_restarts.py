@@ -1,5 +1,7 @@
-"""A loop node killed mid-mission (SIGKILL) and started again: the mission resumes and
-completes, in lockstep and in real time (where the PD holds the vehicle meanwhile); one that
+"""
+A loop node killed mid-mission (SIGKILL) and started again: the mission resumes and completes.
+
+It does so in lockstep and in real time (where the PD holds the vehicle meanwhile); one that
 stays away ends the run after the grace period, named; a killed recorder stops the run, and
 what it wrote is analysed.
 
@@ -18,11 +20,10 @@ import re
 import signal
 import time
 
+from mcap_bag.bag_reading import read_topics
 import pytest
-
 from quad_common import topics
 from quad_common.shared_params import ATTITUDE_RATE
-from mcap_bag.bag_reading import read_topics
 from support.environment import caller_environment
 from support.processes import LoggedProcess, logs, wait_for_file_text
 from support.waiting import wait_until
@@ -38,8 +39,13 @@ LINE_TIMEOUT_S = 60.0
 
 @pytest.fixture
 def launch():
-    """``launch(name, args, env)``: a LoggedProcess stopped (SIGINT, then SIGKILL) at teardown,
-    the last launched first (a restarted node before the mission script)."""
+    """
+    Return a launcher of LoggedProcesses, each stopped (SIGINT, then SIGKILL) at teardown.
+
+    Called as ``launch(name, args, env)``.
+
+    The last launched first (a restarted node before the mission script).
+    """
     started: list[LoggedProcess] = []
 
     def start(name: str, args: list, env: dict) -> LoggedProcess:
@@ -71,8 +77,12 @@ def kill_node(mission: LoggedProcess, node: str) -> None:
 
 
 def restart_command(mission: LoggedProcess, node: str) -> str:
-    """The command the script printed for starting ``node`` again (after its exit status:
-    137, SIGKILL, or 'unknown' where bash's wait lost it, run_mission.sh's leader_status)."""
+    """
+    Return the command the script printed for starting ``node`` again.
+
+    It follows the node's exit status: 137, SIGKILL, or 'unknown' where bash's wait lost it
+    (run_mission.sh's leader_status).
+    """
     assert mission.wait_for_line(f'{node} exited (status ', LINE_TIMEOUT_S), logs(mission)
     lines = mission.lines
     at = next(i for i, line in enumerate(lines) if f'{node} exited (status ' in line)

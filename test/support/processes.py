@@ -58,8 +58,11 @@ class LoggedProcess:
                 self._changed.wait(min(left, 0.1))
 
     def wait(self, timeout: float) -> int | None:
-        """The exit status, or None if still running after ``timeout`` s; once it exited,
-        its output has been read to the end (``READER_DRAIN_S``)."""
+        """
+        Return the exit status, or None if still running after ``timeout`` s.
+
+        Once it exited, its output has been read to the end (``READER_DRAIN_S``).
+        """
         try:
             status = self.proc.wait(timeout)
         except subprocess.TimeoutExpired:
@@ -74,8 +77,11 @@ class LoggedProcess:
         return self.wait(timeout)
 
     def kill(self) -> None:
-        """SIGKILL this process and every process it started (``ros2 run`` does not pass
-        SIGKILL on to its node, which would be left running)."""
+        """
+        SIGKILL this process and every process it started.
+
+        (``ros2 run`` does not pass SIGKILL on to its node, which would be left running).
+        """
         if self.proc.poll() is None:
             for pid in [*descendants(self.proc.pid), self.proc.pid]:
                 try:
@@ -85,8 +91,11 @@ class LoggedProcess:
             self.wait(5)
 
     def wait_until_idle(self, quiet: float, timeout: float) -> bool:
-        """Wait until the process used no CPU for ``quiet`` s (it took all it was sent and is
-        waiting); False after ``timeout`` s."""
+        """
+        Wait until the process used no CPU for ``quiet`` s.
+
+        (it took all it was sent and is waiting); False after ``timeout`` s.
+        """
         deadline = time.monotonic() + timeout
         last, since = self.cpu_seconds(), time.monotonic()
         while time.monotonic() < deadline:
@@ -111,7 +120,7 @@ def wait_for_file_text(path: Path, text: str, timeout: float) -> bool:
 
 
 def descendants(pid: int) -> list[int]:
-    """The children of ``pid``, their children, ... (Linux /proc), deepest last."""
+    """Return the children of ``pid``, their children, ... (Linux /proc), deepest last."""
     found: list[int] = []
     kids: list[int] = []
     try:
@@ -126,9 +135,12 @@ def descendants(pid: int) -> list[int]:
 
 
 def environment_values(variable: str) -> dict[int, str]:
-    """pid -> the value of ``variable`` in the environment of each live process (of this user;
-    a zombie's environment reads empty) that sets it. A process's environment is that of its
-    start: what it set in itself later is not there."""
+    """
+    Map pid to the value of ``variable`` for each live process whose environment sets it.
+
+    Processes of this user; a zombie's environment reads empty. A process's environment is that
+    of its start: what it set in itself later is not there.
+    """
     found = {}
     wanted = f'{variable}='.encode()
     for entry in os.listdir('/proc'):
@@ -149,5 +161,5 @@ def logs(*processes: LoggedProcess) -> str:
     """Every process's command line, exit status and output, for a failing test's message."""
     parts = []
     for p in processes:
-        parts.append(f'--- {p.name} (exit {p.proc.poll()}): {" ".join(p.args)}\n{p.log}')
+        parts.append(f"--- {p.name} (exit {p.proc.poll()}): {' '.join(p.args)}\n{p.log}")
     return '\n'.join(parts)

@@ -1,4 +1,5 @@
-"""Publish known messages on every contract topic: ``publish_contract.py --count N ...``.
+"""
+Publish known messages on every contract topic: ``publish_contract.py --count N ...``.
 
 A helper process of the system tests. It creates one publisher per topic (RELIABLE,
 TRANSIENT_LOCAL as the contract's publishers, history deep enough to hold all N messages),
@@ -15,17 +16,17 @@ from pathlib import Path
 import sys
 import time
 
+from quad_common import topics
 import rclpy
 from rclpy.duration import Duration
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from quad_common import topics  # noqa: E402
 from support.contract_messages import make_message, PERIOD_NS, START_NS  # noqa: E402
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--count', type=int, required=True, help='messages per topic')
     parser.add_argument('--rate', type=float, default=0.0,
                         help='rounds (one message on every topic) per wall second; 0 = no pause')

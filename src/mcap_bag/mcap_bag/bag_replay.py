@@ -1,4 +1,7 @@
-"""Replay a bag: ``bag_replay BAG [--rate R] [--topics T ...] [--wait-for-subscribers N]
+"""
+Replay a bag on its topics, at its recorded timing (scaled).
+
+Usage: ``bag_replay BAG [--rate R] [--topics T ...] [--wait-for-subscribers N]
 [--start-delay S]``.
 
 BAG is a bag directory (``metadata.yaml`` and .mcap files, as ``mcap_recorder`` or
@@ -29,18 +32,17 @@ import sys
 import time
 from typing import NoReturn
 
-import rclpy
 from builtin_interfaces.msg import Time
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_reader import Bag, open_bag
+from quad_common import topics
+from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
+import rclpy
 from rclpy.duration import Duration
 from rclpy.publisher import Publisher
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock
-
-from quad_common import topics
-from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
-from mcap_bag import bag_format as fmt
-from mcap_bag.bag_reader import Bag, open_bag
 
 PROG = 'bag_replay'
 POLL_S = 0.02             # wall s between subscription-count checks
@@ -56,7 +58,7 @@ class _OneLineParser(argparse.ArgumentParser):
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = _OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _OneLineParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', metavar='BAG', help='bag directory or .mcap file')
     parser.add_argument('--rate', type=float, default=1.0, metavar='R',
                         help='playback speed factor (> 0; 2 = twice as fast); default 1')
@@ -90,7 +92,7 @@ def _fail(message: str) -> int:
 
 
 def _select(bag: Bag, wanted: list[str] | None) -> list[str]:
-    """The topics to replay, or raise ValueError naming the first one not in the bag."""
+    """Return the topics to replay, or raise ValueError naming the first one not in the bag."""
     if wanted is None:
         return list(bag.topics)
     selected = []
@@ -207,7 +209,7 @@ def _wait_for_subscribers(publishers: dict[str, Publisher], wanted: int,
             return True
         if time.monotonic() >= deadline:
             print(f'{PROG}: error: --wait-for-subscribers {wanted}: after {timeout_s:g} s, '
-                  f'fewer than {wanted} subscriber(s) on {", ".join(missing)}', file=sys.stderr)
+                  f"fewer than {wanted} subscriber(s) on {', '.join(missing)}", file=sys.stderr)
             return False
         time.sleep(POLL_S)
 

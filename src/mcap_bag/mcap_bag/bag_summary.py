@@ -1,4 +1,5 @@
-"""``python -m mcap_bag.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
+"""
+``python -m mcap_bag.bag_summary BAG``: what a recorded mission did; whether the bag is whole.
 
 Prints, from sim time only: the message count of every topic, whether the state stream
 (``/quad/odometry``, every attitude step; ``/quad/pose`` in a bag without it) has a gap or
@@ -17,15 +18,14 @@ itself has gaps.
 from __future__ import annotations
 
 import argparse
-import sys
 from collections import Counter
 from pathlib import Path
+import sys
 
-import numpy as np
-
-from quad_common import topics
 from mcap_bag.bag_reader import open_bag
 from mcap_bag.bag_reading import read_topics, stamp_s
+import numpy as np
+from quad_common import topics
 
 
 PER_STATE = (topics.WRENCH_COMMAND,)
@@ -36,9 +36,12 @@ PER_TICK = (topics.MISSION_STATUS, topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPO
 
 
 def tick_grid(status_stamps: np.ndarray) -> np.ndarray:
-    """The guidance ticks (ns) from the first to the last ``/mission/status``, one sampling
-    period T apart (T: the median spacing of the status stamps), so that a status lost
-    on the way is a missing tick, not a shorter mission."""
+    """
+    Return the guidance ticks (ns) from the first to the last ``/mission/status``.
+
+    One sampling period T apart (T: the median spacing of the status stamps), so that a status lost
+    on the way is a missing tick, not a shorter mission.
+    """
     if status_stamps.size < 2:
         return status_stamps
     period = int(np.median(np.diff(status_stamps)))
@@ -46,7 +49,11 @@ def tick_grid(status_stamps: np.ndarray) -> np.ndarray:
 
 
 def missing_spans(expected: np.ndarray, present: np.ndarray, step: int) -> list[tuple[int, int]]:
-    """The runs of ``expected`` stamps (ns, sorted) absent from ``present``: (first, last)."""
+    """
+    Return the runs of ``expected`` stamps (ns, sorted) absent from ``present``.
+
+    Each run is (first, last).
+    """
     absent = np.setdiff1d(expected, present)
     if absent.size == 0:
         return []
@@ -55,10 +62,13 @@ def missing_spans(expected: np.ndarray, present: np.ndarray, step: int) -> list[
 
 
 def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> bool:
-    """Print the summary; True when the bag is whole (``realtime``: when the pose stream is
-    present and has no gap; other streams' gaps are listed). A cut bag (its recorder killed:
-    no summary) is counted as far as it is readable, with the reader's line saying what was
-    lost, and is never whole."""
+    """
+    Print the summary of ``bag``; return True when the bag is whole.
+
+    With ``realtime``, whole means the pose stream is present and has no gap; other streams'
+    gaps are listed. A cut bag (its recorder killed: no summary) is counted as far as it is
+    readable, with the reader's line saying what was lost, and is never whole.
+    """
     opened = open_bag(bag)
     counts = opened.expected_counts
     if counts is None:
@@ -70,7 +80,7 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     for problem in opened.problems:
         print(f'  BAG NOT WHOLE: {problem}')
     print(f'  {sum(counts.values())} messages on {len(counts)} topics'
-          f'{" (the readable part)" if opened.expected_counts is None else ""}:')
+          f"{' (the readable part)' if opened.expected_counts is None else ''}:")
     for topic in sorted(counts):
         print(f'    {topic}: {counts[topic]}')
     if not states:
@@ -137,7 +147,8 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog='bag_summary', description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog='bag_summary',
+                                     description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', type=Path, help='bag directory (or .mcap file)')
     parser.add_argument('--wall-seconds', type=float, default=None,
                         help='wall time the run took, for the real-time factor')

@@ -1,4 +1,5 @@
-"""Write a rosbag2-compatible MCAP bag directory from serialized messages (no rclpy).
+"""
+Write a rosbag2-compatible MCAP bag directory from serialized messages (no rclpy).
 
 The recorder node hands each message's CDR bytes and log time to :class:`BagWriter`; the
 layout is :mod:`mcap_bag.bag_format`'s. ``metadata.yaml`` is written when the bag is created
@@ -17,14 +18,13 @@ read like a crashed one.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass
+import os
 from pathlib import Path
 import shutil
 from typing import Any, Iterable, Mapping
 
 from mcap.writer import CompressionType, Writer
-
 from mcap_bag import bag_format as fmt
 
 DEFAULT_CHUNK_SIZE = 256 * 1024      # bytes of uncompressed records per chunk
@@ -40,7 +40,8 @@ class BagWriteError(OSError):
 
 
 class _DirectFile:
-    """A write-only binary file without user-space buffering, for the MCAP writer.
+    """
+    A write-only binary file without user-space buffering, for the MCAP writer.
 
     The writer hands it whole records (a chunk with its message indexes at a time), so
     unbuffered writes cost nothing and a completed chunk is in the kernel's hands at once.
@@ -78,7 +79,8 @@ class _Channel:
 
 
 class BagWriter:
-    """One bag directory being written: ``open()``, ``add_topic()``, ``write()``, ``close()``.
+    """
+    One bag directory being written: ``create()``, ``add_topic()``, ``write()``, ``close()``.
 
     ``bag_dir`` must not exist yet (its parent directories are created). ``chunk_size`` is the
     uncompressed size in bytes at which a chunk is compressed (zstd) and written.
@@ -106,7 +108,7 @@ class BagWriter:
     def is_open(self) -> bool:
         return self._writer is not None
 
-    def open(self) -> None:
+    def create(self) -> None:
         """Create the directory, the initial metadata.yaml and the MCAP file's header."""
         if self.bag_dir.exists():
             raise BagWriteError(f'{self.bag_dir} exists already (a bag is never overwritten)')
@@ -175,8 +177,12 @@ class BagWriter:
         return {t.name: t.message_count for t in self.summary.topics}
 
     def close(self) -> None:
-        """Finish the MCAP file (last chunk, rosbag2 metadata record, summary, index, footer)
-        and write the final metadata.yaml. Safe to call twice."""
+        """
+        Finish the MCAP file and write the final metadata.yaml.
+
+        Writes the last chunk, the rosbag2 metadata record, summary, index and footer. Safe to
+        call twice.
+        """
         if self._writer is None:
             return
         writer, self._writer = self._writer, None
@@ -189,8 +195,12 @@ class BagWriter:
         self._write_metadata()
 
     def abandon(self) -> None:
-        """Close the file as it is, without a summary (after a write failed: the completed
-        chunks stay readable, as after a crash); metadata.yaml keeps its topic list."""
+        """
+        Close the file as it is, without a summary.
+
+        For use after a write failed: the completed chunks stay readable, as after a crash;
+        metadata.yaml keeps its topic list.
+        """
         self._writer = None
         if self._file is not None:
             self._file.close()

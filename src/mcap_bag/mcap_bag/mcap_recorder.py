@@ -1,4 +1,5 @@
-"""rclpy node ``mcap_recorder``: record topics into a rosbag2-compatible MCAP bag directory.
+"""
+rclpy node ``mcap_recorder``: record topics into a rosbag2-compatible MCAP bag directory.
 
 ``ros2 run mcap_bag mcap_recorder --ros-args -p bag_dir:=runs/flight1`` records every topic of
 the contract (:data:`quad_common.topics.TOPIC_TYPES`) as serialized bytes (no deserialization)
@@ -35,11 +36,19 @@ The file layout and the MCAP writing are in :mod:`mcap_bag.bag_format` and
 
 from __future__ import annotations
 
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 from typing import Any, Callable
 
+from mcap_bag import bag_format as fmt
+from mcap_bag.bag_writer import (BagWriteError, BagWriter, CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE,
+                                 LIBRARY)
+from quad_common import topics
+from quad_common.cdr import stamp_ns_from_cdr
+from quad_common.params import ConfigError
+from quad_common.ros_main import GraphNode, run_node, STEADY_CLOCK, StopRequest
+from quad_common.ros_qos import LATCHED_QOS, offered_profile
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import NameValidationException, ParameterException
@@ -48,15 +57,6 @@ from rclpy.parameter import Parameter
 from rclpy.qos import QoSPolicyKind, QoSProfile
 from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Bool
-
-from quad_common import topics
-from quad_common.cdr import stamp_ns_from_cdr
-from quad_common.params import ConfigError
-from quad_common.ros_main import STEADY_CLOCK, GraphNode, StopRequest, run_node
-from quad_common.ros_qos import LATCHED_QOS, offered_profile
-from mcap_bag import bag_format as fmt
-from mcap_bag.bag_writer import (CHUNK_COMPRESSION, DEFAULT_CHUNK_SIZE, LIBRARY, BagWriteError,
-                                 BagWriter)
 
 PROG = 'mcap_recorder'
 DRAIN_QUIET_S = 0.3       # wall s without a message that ends the drain
@@ -68,7 +68,7 @@ MAX_CHUNK_SIZE = 64 * 1024 * 1024
 
 
 def offered_qos_dict(profile: QoSProfile) -> dict[str, Any]:
-    """A publisher's offered QoS (as the graph reports it) in rosbag2's version-9 form."""
+    """Return a publisher's offered QoS (as the graph reports it) in rosbag2's version-9 form."""
     return fmt.qos_profile_dict(
         profile.history, profile.depth, profile.reliability, profile.durability,
         profile.deadline.nanoseconds, profile.lifespan.nanoseconds, profile.liveliness,
@@ -97,7 +97,7 @@ class McapRecorder(GraphNode):
                         'for a type without one, the latest /clock',
         })
         try:
-            self.writer.open()
+            self.writer.create()
         except BagWriteError as err:
             raise ConfigError(f'bag_dir: {err}') from None
         self.last_message_wall = time.monotonic()
@@ -200,10 +200,13 @@ class McapRecorder(GraphNode):
         return on_message
 
     def _offered(self, name: str) -> list[dict[str, Any]]:
-        """The offered QoS of ``name``'s publishers at its first message, or else those the
-        graph showed when it was subscribed (``_discover``): on a busy machine the first
-        message can be taken after its publisher has left the graph (seen: an empty
-        ``offered_qos_profiles`` once the publishing process had exited)."""
+        """
+        Return the offered QoS of ``name``'s publishers at its first message.
+
+        Or else those the graph showed when it was subscribed (``_discover``): on a busy
+        machine the first message can be taken after its publisher has left the graph (seen:
+        an empty ``offered_qos_profiles`` once the publishing process had exited).
+        """
         return [offered_qos_dict(info.qos_profile)
                 for info in self.get_publishers_info_by_topic(name)] or self._subscribed[name]
 
@@ -231,9 +234,12 @@ class McapRecorder(GraphNode):
             f'what the recorder asks for)')
 
     def _discover(self) -> None:
-        """Subscribe to each pending topic the graph shows a publisher of, with the QoS its
-        publishers offer (``offered_profile``); a contract topic only to publishers of its
-        contract type (a topic outside it takes the type the graph shows)."""
+        """
+        Subscribe to each pending topic the graph shows a publisher of.
+
+        With the QoS its publishers offer (``offered_profile``); a contract topic only to
+        publishers of its contract type (a topic outside it takes the type the graph shows).
+        """
         for name in list(self._pending):
             resolved = self.resolve_topic_name(name)
             infos = self.get_publishers_info_by_topic(resolved)
@@ -288,11 +294,11 @@ class McapRecorder(GraphNode):
             self.get_logger().info(f'{name}: {count} messages')
         never = [name for name in self._subscribed if name not in counts] + self._pending
         if never:
-            self.get_logger().info(f'no messages on {", ".join(never)}')
+            self.get_logger().info(f"no messages on {', '.join(never)}")
         total = sum(counts.values())
         self.get_logger().info(
-            f'bag {self.writer.bag_dir.resolve()}: {total} message{"s" * (total != 1)} on '
-            f'{len(counts)} topic{"s" * (len(counts) != 1)}')
+            f"bag {self.writer.bag_dir.resolve()}: {total} message{'s' * (total != 1)} on "
+            f"{len(counts)} topic{'s' * (len(counts) != 1)}")
 
 
 def main(argv: list[str] | None = None) -> int:

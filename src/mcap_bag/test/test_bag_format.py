@@ -1,4 +1,5 @@
-"""Unit tests of mcap_bag.bag_format: message definitions, CDR stamps, QoS and metadata.yaml.
+"""
+Unit tests of mcap_bag.bag_format: message definitions, CDR stamps, QoS and metadata.yaml.
 
 Message definitions are checked by the two readers of the field (mcap-ros2-support's dynamic
 decoder and rosbags' msg parser): both must parse our text and decode the bytes rclpy
@@ -8,19 +9,18 @@ serialized to the same fields and values.
 from __future__ import annotations
 
 import dataclasses
-import struct
 from pathlib import Path
+import struct
 
+from mcap_bag import bag_format as fmt
+from mcap_ros2._dynamic import generate_dynamic
 import numpy as np
 import pytest
-import yaml
-from mcap_ros2._dynamic import generate_dynamic
-from rclpy.serialization import serialize_message
-from rosbags.typesys import get_typestore, get_types_from_msg, Stores
-
 from quad_common import topics
 from quad_common.cdr import stamp_ns_from_cdr
-from mcap_bag import bag_format as fmt
+from rclpy.serialization import serialize_message
+from rosbags.typesys import get_types_from_msg, get_typestore, Stores
+import yaml
 
 STAMP_NS = 1_700_000_123 * 10**9 + 456_789_012
 OTHER_TYPES = [
@@ -38,7 +38,7 @@ STAMPED_CONTRACT_TYPES = [t for t in CONTRACT_TYPES if t not in UNSTAMPED_CONTRA
 
 
 def stamped(type_name: str, ns: int = STAMP_NS):
-    """A default message of ``type_name`` with its leading stamp (and frame) set."""
+    """Return a default message of ``type_name`` with its leading stamp (and frame) set."""
     msg = fmt.message_class(type_name)()
     sec, nanosec = divmod(ns, 10**9)
     if hasattr(msg, 'header'):
@@ -58,7 +58,7 @@ def stamped(type_name: str, ns: int = STAMP_NS):
 
 
 def plain(value):
-    """A decoded message (mcap_ros2 or rosbags object) as nested dicts and lists."""
+    """Return a decoded message (mcap_ros2 or rosbags object) as nested dicts and lists."""
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, (bytes, bytearray)):
@@ -101,7 +101,7 @@ def test_definition_holds_each_dependency_once(type_name):
     package, name = fmt.split_type_name(type_name)
     share = Path(fmt.get_package_share_directory(package))
     assert text.startswith((share / 'msg' / f'{name}.msg').read_text())
-    sections = text.split(f'\n{"=" * 80}\n')
+    sections = text.split(f"\n{'=' * 80}\n")
     names = [s.splitlines()[0] for s in sections[1:]]
     assert all(n.startswith('MSG: ') for n in names)
     assert len(set(names)) == len(names)
@@ -112,8 +112,13 @@ def test_definition_holds_each_dependency_once(type_name):
 
 
 def test_pose_stamped_definition_matches_rosbags_own():
-    """rosbags generates rosbag2's ros2msg text from its Jazzy store; ours has the comments
-    too, but the same sections in the same order (rosbag2 sorts dependencies by name)."""
+    """
+    Check our definition text against the one rosbags generates.
+
+    Rosbags generates rosbag2's ros2msg text from its Jazzy store; ours has the comments too.
+
+    But the same sections in the same order (rosbag2 sorts dependencies by name).
+    """
     ours = fmt.message_definition('geometry_msgs/msg/PoseStamped')
     theirs, _ = get_typestore(Stores.ROS2_JAZZY).generate_msgdef(
         'geometry_msgs/msg/PoseStamped', ros_version=2)
@@ -128,8 +133,11 @@ def test_pose_stamped_definition_matches_rosbags_own():
 
 @pytest.fixture
 def sample_package(tmp_path, monkeypatch):
-    """An ament prefix holding package ``quad_test_msgs`` with .msg files using every part of
-    the syntax, put first on AMENT_PREFIX_PATH."""
+    """
+    Return an ament prefix with package ``quad_test_msgs``, first on AMENT_PREFIX_PATH.
+
+    Its .msg files use every part of the syntax.
+    """
     share = tmp_path / 'share' / 'quad_test_msgs'
     (share / 'msg').mkdir(parents=True)
     index = tmp_path / 'share' / 'ament_index' / 'resource_index' / 'packages'
@@ -158,7 +166,7 @@ def sample_package(tmp_path, monkeypatch):
         'byte b\n'
         'char c\n')
     monkeypatch.setenv('AMENT_PREFIX_PATH',
-                       f'{tmp_path}:{__import__("os").environ.get("AMENT_PREFIX_PATH", "")}')
+                       f"{tmp_path}:{__import__('os').environ.get('AMENT_PREFIX_PATH', '')}")
     return share
 
 

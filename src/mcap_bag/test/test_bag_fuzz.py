@@ -1,4 +1,5 @@
-"""Fuzz tests of the bag reader: random bytes, and cut or damaged copies of a real bag.
+"""
+Fuzz tests of the bag reader: random bytes, and cut or damaged copies of a real bag.
 
 What the replay (``open_bag``, ``Bag.messages``), ``bag_summary`` (``read_topics``,
 ``message_counts``) and ``analyze`` (through ``open_bag`` and ``decoder``) read must never
@@ -10,20 +11,19 @@ damaged file still holds is read, and nothing that was not written comes out of 
 from __future__ import annotations
 
 import io
+from pathlib import Path
 import shutil
 import struct
-from pathlib import Path
 from typing import NamedTuple
 
-import pytest
-from hypothesis import HealthCheck, event, given, settings, strategies as st
+from hypothesis import event, given, HealthCheck, settings, strategies as st
 from mcap.reader import make_reader
 from mcap.records import Message
-from mcap.stream_reader import StreamReader, breakup_chunk
-
+from mcap.stream_reader import breakup_chunk, StreamReader
 from mcap_bag import bag_format as fmt
 from mcap_bag.bag_reader import MCAP_MAGIC, open_bag
 from mcap_bag.bag_reading import message_counts, read_topics
+import pytest
 from test_bag_io import write_bag
 
 FUZZ = settings(max_examples=300, deadline=None, derandomize=True,
@@ -36,18 +36,21 @@ POSITIONS = st.integers(min_value=0, max_value=2**20)
 
 
 class Original(NamedTuple):
-    """A small closed bag: its .mcap bytes, metadata.yaml bytes, messages (topic, log time,
-    data), each chunk's first and end offset in the file with the messages it holds, and where
-    the summary starts (the data section, ended by its DataEnd record, is before)."""
+    """
+    A small closed bag: its .mcap bytes, metadata.yaml bytes, messages (topic, log time, data).
 
-    bytes: bytes
+    Each chunk's first and end offset in the file with the messages it holds, and where the summary
+    starts (the data section, ended by its DataEnd record, is before).
+    """
+
+    mcap_bytes: bytes
     metadata: bytes
     messages: set[tuple[str, int, bytes]]
     chunks: list[tuple[int, int, set[tuple[str, int, bytes]]]]
     summary_start: int
 
     def __repr__(self) -> str:               # what hypothesis prints for a failing example
-        return f'Original({len(self.bytes)} B, {len(self.messages)} messages)'
+        return f'Original({len(self.mcap_bytes)} B, {len(self.messages)} messages)'
 
 
 @pytest.fixture(scope='module')
@@ -72,7 +75,7 @@ def original(tmp_path_factory) -> Original:
 
 
 def copy_with(original, tmp_path: Path, data: bytes, metadata: bytes | None = None) -> Path:
-    """A bag directory like the original, its .mcap file (and metadata.yaml) replaced."""
+    """Return a bag directory like the original, its .mcap file (and metadata.yaml) replaced."""
     bag_dir = tmp_path / 'orig'
     if bag_dir.exists():
         shutil.rmtree(bag_dir)
@@ -84,8 +87,10 @@ def copy_with(original, tmp_path: Path, data: bytes, metadata: bytes | None = No
 
 
 def read_everything(path: Path) -> tuple[set[tuple[str, int, bytes]] | None, list[str]]:
-    """What every entry point reads from ``path`` (None when the reader refused it), and the
-    reader's problem lines.
+    """
+    Return what every entry point reads from ``path`` (None when the reader refused it).
+
+    And the reader's problem lines.
 
     Fails the test on any exception but the documented refusals, or a message not one line.
     """
@@ -96,7 +101,7 @@ def read_everything(path: Path) -> tuple[set[tuple[str, int, bytes]] | None, lis
         event('refused')
         return None, []
     read = {(m.topic, m.log_time_ns, m.data) for m in bag.messages()}
-    event(f'read {"nothing" if not read else "some"}, {len(bag.problems)} problem lines')
+    event(f"read {'nothing' if not read else 'some'}, {len(bag.problems)} problem lines")
     assert all(line and '\n' not in line for line in bag.problems), bag.problems
     try:
         decoded = read_topics(path)
@@ -129,7 +134,7 @@ def test_random_bytes_are_refused_or_read_as_nothing(tmp_path, original, data, m
 @FUZZ
 @given(cut=POSITIONS)
 def test_a_cut_bag_gives_every_chunk_before_the_cut(tmp_path, original, cut):
-    data = original.bytes
+    data = original.mcap_bytes
     cut %= len(data) + 1
     read, problems = read_everything(copy_with(original, tmp_path, data[:cut]))
     if cut < len(MCAP_MAGIC):
@@ -165,10 +170,13 @@ def mutate(data: bytes, mutations) -> bytes:
 @FUZZ
 @given(where=POSITIONS, flip=st.integers(min_value=1, max_value=255))
 def test_a_damaged_byte_costs_at_most_its_chunk(tmp_path, original, where, flip):
-    """Chunk CRCs guard the data, the summary CRC guards the index: damage in a chunk loses
-    that chunk only, and says so; damage elsewhere (summary, footer, message indexes) loses
-    nothing."""
-    data = bytearray(original.bytes)
+    """
+    Chunk CRCs guard the data, the summary CRC guards the index.
+
+    Damage in a chunk loses that chunk only, and says so; damage elsewhere (summary, footer,
+    message indexes) loses nothing.
+    """
+    data = bytearray(original.mcap_bytes)
     where %= len(data)
     data[where] ^= flip
     read, problems = read_everything(copy_with(original, tmp_path, bytes(data)))
@@ -184,7 +192,8 @@ def test_a_damaged_byte_costs_at_most_its_chunk(tmp_path, original, where, flip)
 @FUZZ
 @given(mutations=MUTATIONS)
 def test_a_damaged_bag_gives_only_what_was_written(tmp_path, original, mutations):
-    read, _ = read_everything(copy_with(original, tmp_path, mutate(original.bytes, mutations)))
+    damaged = mutate(original.mcap_bytes, mutations)
+    read, _ = read_everything(copy_with(original, tmp_path, damaged))
     # What comes out was written: the stamp and the bytes (the topic name can come from a
     # damaged record outside the CRC-checked chunks).
     written = {(t, d) for _, t, d in original.messages}
@@ -197,5 +206,5 @@ def test_a_damaged_metadata_yaml_is_refused_in_one_line_or_ignored(tmp_path, ori
                                                                    mutations, cut):
     metadata = mutate(original.metadata, mutations)
     metadata = metadata[:cut % (len(metadata) + 1)]
-    read, problems = read_everything(copy_with(original, tmp_path, original.bytes, metadata))
+    read, problems = read_everything(copy_with(original, tmp_path, original.mcap_bytes, metadata))
     assert read is None or (read == original.messages and not problems)

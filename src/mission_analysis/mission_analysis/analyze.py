@@ -1,4 +1,5 @@
-"""``analyze BAG [--out DIR] [--config FILE]``: the paper's figures and the metrics of a flight.
+"""
+``analyze BAG [--out DIR] [--config FILE]``: the paper's figures and the metrics of a flight.
 
 Also ``analyze --history NPZ --config FILE [--out DIR]`` for an offline runner's history.
 Writes the figures (PNG), ``metrics.json`` and ``report.md`` into DIR (default: the run
@@ -11,15 +12,15 @@ killed) is analysed as far as it is readable, with a warning saying what was los
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
+import sys
 
-from quad_common.params import ConfigError
 from mcap_bag.bag_format import BagFormatError
 from mission_analysis.figures import CAPTIONS, write_figures
-from mission_analysis.flight_record import FlightRecord, RecordError, from_bag, from_history
+from mission_analysis.flight_record import FlightRecord, from_bag, from_history, RecordError
 from mission_analysis.metrics import compute_metrics
 from mission_analysis.report import write_report
+from quad_common.params import ConfigError
 
 PROG = 'analyze'
 
@@ -29,12 +30,13 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
+
     def error(self, message: str) -> None:   # one line, no usage block
         raise UsageError(message)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = _Parser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _Parser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', nargs='?', type=Path,
                         help='bag directory written by run_mission.sh (or its .mcap file)')
     parser.add_argument('--history', type=Path, default=None,
@@ -51,7 +53,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def run_folder(args: argparse.Namespace) -> Path:
-    """The folder of the run: the bag's parent, or the history's folder."""
+    """Return the folder of the run: the bag's parent, or the history's folder."""
     if args.history is not None:
         return args.history.resolve().parent
     bag = args.bag.resolve()
@@ -111,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     except Exception as err:   # unreadable input of a kind not foreseen: still one line
         print(f'{PROG}: error: cannot analyze this input ({type(err).__name__}: '
-              f'{str(err).strip().splitlines()[0] if str(err).strip() else "no message"})',
+              f"{str(err).strip().splitlines()[0] if str(err).strip() else 'no message'})",
               file=sys.stderr)
         return 2
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 import json
 import shutil
 
-import pytest
-
 from mission_analysis.analyze import main
 from mission_analysis.figures import FIGURES
+import pytest
 from synthetic_flights import PAPER_MISSION
 from test_flight_record import paper_flight, write_bag
 
@@ -17,7 +16,7 @@ PNG_MAGIC = b'\x89PNG\r\n\x1a\n'
 
 @pytest.fixture(scope='module')
 def run_folder(tmp_path_factory):
-    """A run folder as run_mission.sh leaves it: bag/ and config.yaml."""
+    """Return a run folder as run_mission.sh leaves it: bag/ and config.yaml."""
     folder = tmp_path_factory.mktemp('run')
     write_bag(paper_flight(), folder / 'bag')
     shutil.copy(PAPER_MISSION, folder / 'config.yaml')

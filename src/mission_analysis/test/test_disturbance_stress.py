@@ -1,4 +1,5 @@
-"""The band claim of Section 4.2 under every wind model inside the bounds (issue: item 4).
+"""
+The band claim of Section 4.2 under every wind model inside the bounds (issue: item 4).
 
 On the design model (eq. 6, Assumption 1: thrust = command) the reaching law (eq. 20) gives
 s_{k+1} = s_bar_{k+1} + d_k - d_0 exactly, so once s_bar^i = 0, |s^i| <= delta_d^i for ANY
@@ -12,12 +13,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from quad_common.vectors import matvec_last
 from quad_sim.wind import make_wind
 from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch
 from smc_guidance.guidance_params import GuidanceConfig
-from smc_guidance.sliding_mode import SIGMA, reaching_reference, reference_state, sliding_variable
+from smc_guidance.sliding_mode import reaching_reference, reference_state, SIGMA, sliding_variable
 
 PAPER = GuidanceConfig.from_params({})
 F_MIN, F_MAX = PAPER.disturbance_force_min, PAPER.disturbance_force_max

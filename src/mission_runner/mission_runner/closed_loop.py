@@ -1,4 +1,5 @@
-"""The mission as one process: plant, waypoint manager, SMC guidance and attitude PD in lockstep.
+"""
+The mission as one process: plant, waypoint manager, SMC guidance and attitude PD in lockstep.
 
 This fixes the order of operations the ROS node graph reproduces across processes. At
 attitude step n, sim time t_n = n * attitude_step (integer ns):
@@ -28,12 +29,11 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 
-import numpy as np
-
 from mission_runner.flight_kernel import FlightKernel
 from mission_runner.mission_config import MissionConfig
+import numpy as np
 from quad_sim.quadrotor import (
-    BODY_RATES, POSITION, QUATERNION, ROTOR_SPEEDS, VELOCITY, initial_state)
+    BODY_RATES, initial_state, POSITION, QUATERNION, ROTOR_SPEEDS, VELOCITY)
 from quad_sim.wind import plant_wind
 from smc_guidance.guidance_factory import make_guidance
 from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
@@ -161,7 +161,8 @@ class ClosedLoop:
                          limited=[c.limits.control_input, c.limits.tilt, c.limits.thrust])
 
     def run(self, max_duration: float) -> bool:
-        """Fly until the mission completes or ``max_duration`` (s) of sim time; True if complete.
+        """
+        Fly until the mission completes or ``max_duration`` (s) of sim time; True if complete.
 
         The loop ends on the tick that completes the mission, after that tick's step. The
         steps run in stretches from one event (tick, wind time, setpoint arrival) to the next.

@@ -1,4 +1,5 @@
-"""Monte Carlo over wind seeds: ``monte_carlo --runs N --seed S [--workers W] [options]``.
+"""
+Monte Carlo over wind seeds: ``monte_carlo --runs N --seed S [--workers W] [options]``.
 
 A study of one cell on the study runner (:mod:`mission_runner.study`): flies N copies of a
 mission with the wind seeds S .. S+N-1 on the vectorised closed loop
@@ -39,12 +40,9 @@ from concurrent.futures import ProcessPoolExecutor
 import json
 import math
 from multiprocessing import get_context
-import sys
 from pathlib import Path
+import sys
 from typing import Any
-
-import numpy as np
-import pyarrow.parquet as pq
 
 from mission_runner.batch_loop import AXIS_METRICS, KERNELS, SCALAR_METRICS, WAYPOINT_METRICS
 from mission_runner.mission_config import add_max_duration_option, check_max_duration_option
@@ -54,6 +52,8 @@ from mission_runner.study import (
 from mission_runner.study_cell import AXES, CONTROLLERS, fly, metric_columns, Study
 from mission_runner.study_file import make_plan, StudyPlan
 from mission_runner.study_report import TABLE_NAME, write_outputs
+import numpy as np
+import pyarrow.parquet as pq
 from quad_common.params import ConfigError
 from quad_common.run_output import describe_machine
 from quad_sim.wind import WIND_MODELS
@@ -90,7 +90,7 @@ def simulate(study: Study, seeds: list[int], workers: int) -> dict[str, np.ndarr
 
 def report(study: Study, seeds: list[int], workers: int, results: dict[str, np.ndarray],
            wall_s: float) -> dict[str, Any]:
-    """The JSON document: set-up, success rate, distributions and per-mission values."""
+    """Return the JSON document: set-up, success rate, distributions and per-mission values."""
     columns = metric_columns(results)
     completed = results['completed']
     mission = study.mission()
@@ -125,7 +125,7 @@ def report(study: Study, seeds: list[int], workers: int, results: dict[str, np.n
 
 
 def markdown(doc: dict[str, Any]) -> str:
-    """The distribution table of ``doc`` as markdown."""
+    """Return the distribution table of ``doc`` as markdown."""
     lines = [
         f"# Monte Carlo: {doc['runs']} missions, seeds {doc['seeds'][0]}..{doc['seeds'][1]}",
         '',
@@ -157,7 +157,8 @@ def markdown(doc: dict[str, Any]) -> str:
 
 def histogram_bins(values: np.ndarray, name: str, period: float
                    ) -> tuple[np.ndarray, int]:
-    """Bin edges for ``values`` and how many values lie beyond the last edge (not drawn).
+    """
+    Bin edges for ``values`` and how many values lie beyond the last edge (not drawn).
 
     Times of ticks get one bin per tick. A long tail (the worst mission more than 20 spreads
     of the middle 90 % above the 95th percentile) is cut at 2 spreads above it, so the bulk
@@ -198,7 +199,7 @@ def histograms(doc: dict[str, Any], results: dict[str, np.ndarray], out_dir: Pat
             finite = values[np.isfinite(values)]
             d = doc['metrics'][member]
             label = _label(member)
-            title = f'{label}: {d["n"]} of {doc["runs"]} missions'
+            title = f"{label}: {d['n']} of {doc['runs']} missions"
             if finite.size:
                 edges, beyond = histogram_bins(finite, member, doc['sampling_time_s'])
                 ax.hist(finite[finite <= edges[-1]], bins=edges, color='tab:blue', alpha=0.8)
@@ -210,7 +211,7 @@ def histograms(doc: dict[str, Any], results: dict[str, np.ndarray], out_dir: Pat
                     shown = value <= edges[-1]
                     ax.axvline(value if shown else edges[-1], color=color, linestyle=style,
                                label=f'{what} {value:.4g}' + ('' if shown else ' (off scale)'))
-                ax.legend(fontsize=8)
+                ax.legend(fontsize=8, loc='best')   # named: a default 'best' warns past 1 s
                 if beyond:
                     title += f'; {beyond} beyond the axis'
             else:
@@ -237,7 +238,7 @@ def _label(name: str) -> str:
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('--runs', type=int, required=True, help='number of missions N')
     parser.add_argument('--seed', type=int, default=0, help='first wind seed S (default 0)')
     parser.add_argument('--workers', type=int, default=None,

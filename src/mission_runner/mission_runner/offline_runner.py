@@ -1,4 +1,5 @@
-"""Fly a mission in one process (the fast path): ``offline_runner [--config F] [--seed N] ...``.
+"""
+Fly a mission in one process (the fast path): ``offline_runner [--config F] [--seed N] ...``.
 
 Writes ``history.npz`` (the time history, names in
 :class:`mission_runner.closed_loop.FlightHistory`) and ``summary.json`` (waypoint detection
@@ -10,23 +11,22 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 import sys
 import time
-from pathlib import Path
 
+from mission_runner.closed_loop import ClosedLoop
+from mission_runner.mission_config import (add_max_duration_option, check_max_duration_option,
+                                           config_max_duration_s, MissionConfig)
 import numpy as np
-
 from quad_common.params import ConfigError
 from quad_common.run_output import run_output_dir
-from mission_runner.closed_loop import ClosedLoop
-from mission_runner.mission_config import (
-    MissionConfig, add_max_duration_option, check_max_duration_option, config_max_duration_s)
 
 PROG = 'offline_runner'
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('--config', type=Path, required=True,
                         help='ROS 2 parameter file of the mission, e.g. config/paper_mission.yaml')
     parser.add_argument('--seed', type=int, default=None,
@@ -44,7 +44,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def summarize(loop: ClosedLoop, completed: bool, config_path: Path) -> dict:
-    """The flight's summary: what a user checks first, all from sim time."""
+    """Return the flight's summary: what a user checks first, all from sim time."""
     mission, seq = loop.mission, loop.sequencer
     period = mission.guidance.sampling_time
     waypoints = []

@@ -1,17 +1,19 @@
-"""``offline_runner --check``, run_mission.sh's gate before any node starts: each rule of the
-parameter validation refuses a bad config file with one line naming the parameter; and
-quad_sim_node's run parameters (:class:`SimRunConfig`), which the nodes judge at start."""
+"""
+``offline_runner --check``, run_mission.sh's gate before any node starts.
+
+Each rule of the parameter validation refuses a bad config file with one line naming the parameter;
+and quad_sim_node's run parameters (:class:`SimRunConfig`), which the nodes judge at start.
+"""
 
 import copy
 import math
 import re
 
-import pytest
-import yaml
-
-from quad_common.params import ConfigError
 from mission_runner import offline_runner
+import pytest
+from quad_common.params import ConfigError
 from quad_sim.sim_run_params import SimRunConfig
+import yaml
 
 PAPER_WAYPOINTS = [0.0, 0.0, 3.0, 3.0, 0.0, 3.0, 3.0, 3.0, 3.0, 6.0, 3.0, 3.0, 6.0, 3.0, 0.0]
 

@@ -4,16 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import subprocess
 from pathlib import Path
+import subprocess
 
-import numpy as np
-import pytest
 from ament_index_python.packages import get_package_prefix
-
 from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
 from mission_runner.mission_stats import SMALLER_IS_WORSE
+import numpy as np
+import pytest
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
 SEEDS = list(range(6))
@@ -31,7 +30,7 @@ def run(*args: str, cwd: Path) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope='module')
 def short_mission(tmp_path_factory) -> Path:
-    """The paper config with a short mission: climb to 1 m, 0.5 m sideways (about 5 s)."""
+    """Return the paper config with a short mission: climb to 1 m, 0.5 m sideways (about 5 s)."""
     text = PAPER_MISSION.read_text()
     paper_waypoints = ('waypoints: [0.0, 0.0, 3.0,  3.0, 0.0, 3.0,  3.0, 3.0, 3.0,  '
                        '6.0, 3.0, 3.0,  6.0, 3.0, 0.0]')
@@ -88,7 +87,7 @@ def test_writes_json_markdown_and_readable_pngs(study):
     table = (out / 'monte_carlo.md').read_text()
     assert '**Success rate:' in table
     for name, d in doc['metrics'].items():
-        assert f'| `{name}` | {d["unit"]} | {d["n"]} |' in table
+        assert f"| `{name}` | {d['unit']} | {d['n']} |" in table
     pngs = sorted(out.glob('hist_*.png'))
     assert {p.name for p in pngs} >= {'hist_mission_time_s.png', 'hist_band_fraction.png',
                                       'hist_cross_track_max_m.png'}
@@ -194,5 +193,5 @@ def test_bad_config_value_is_named(short_mission, tmp_path):
     bad.write_text(short_mission.read_text().replace('wind_model: gaussian', 'wind_model: storm'))
     result = run('--runs', '2', '--config', str(bad), '--out', str(tmp_path / 'o'), cwd=tmp_path)
     assert result.returncode == 2
-    assert result.stderr.strip() == ("monte_carlo: error: quad_sim_node.wind_model: expected one "
+    assert result.stderr.strip() == ('monte_carlo: error: quad_sim_node.wind_model: expected one '
                                      "of 'gaussian', 'gust', 'slow', got 'storm'")

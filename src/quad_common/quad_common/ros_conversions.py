@@ -8,16 +8,15 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Quaternion, Vector3, WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rclpy.serialization import deserialize_message
-
 from quad_common import topics
 from quad_common.cdr import decode_flat, encode_flat, stamp_ns_from_cdr
+from rclpy.serialization import deserialize_message
 
 NS_PER_S = 1_000_000_000
 
 
 def stamp_ns(stamp: Time) -> int:
-    """A ``builtin_interfaces/Time`` as integer nanoseconds."""
+    """Return a ``builtin_interfaces/Time`` as integer nanoseconds."""
     return stamp.sec * NS_PER_S + stamp.nanosec
 
 
@@ -28,13 +27,14 @@ def ros_time(ns: int) -> Time:
 
 
 def type_name(msg_type: type) -> str:
-    """The graph's name ``pkg/msg/Type`` of a generated message class."""
+    """Return the graph's name ``pkg/msg/Type`` of a generated message class."""
     return f"{msg_type.__module__.split('.')[0]}/msg/{msg_type.__name__}"
 
 
 def at_ticks(msg_type: type, period_ns: Callable[[], int],
              callback: Callable[[int, Any], None]) -> Callable[[bytes], None]:
-    """A ``raw=True`` subscription callback that deserializes only messages stamped on a tick.
+    """
+    Return a ``raw=True`` subscription callback that deserializes only messages stamped on a tick.
 
     The stamp is read from the serialized bytes, so the nine states in ten that are not
     guidance ticks cost no deserialization; ``callback(stamp_ns, message)`` gets the others.
@@ -58,24 +58,33 @@ _COVARIANCE = (0.0,) * 36
 
 def odometry_bytes(t_ns: int, position: Any, orientation: Any, linear: Any,
                    angular: Any) -> bytes:
-    """``/quad/odometry`` serialized: ``world`` -> ``base_link``, covariances zero (unknown:
-    the true state), ``linear`` and ``angular`` in ``base_link`` as REP-105 has it."""
+    """
+    Serialize a ``/quad/odometry`` message.
+
+    Frames ``world`` -> ``base_link``, covariances zero (unknown: the true state), ``linear``
+    and ``angular`` in ``base_link`` as REP-105 has it.
+    """
     return encode_flat(t_ns, (topics.WORLD_FRAME, topics.BODY_FRAME),
                        (*position, *orientation, *_COVARIANCE, *linear, *angular, *_COVARIANCE))
 
 
 def wrench_bytes(t_ns: int, thrust: float, torque: Any) -> bytes:
-    """``/attitude/wrench_command`` serialized: force (0, 0, thrust) N, torque N m, frame
-    ``base_link``."""
+    """
+    ``/attitude/wrench_command`` serialized: force (0, 0, thrust) N, torque N m.
+
+    Frame ``base_link``.
+    """
     x, y, z = (float(v) for v in torque)
     return encode_flat(t_ns, (topics.BODY_FRAME,), (0.0, 0.0, float(thrust), x, y, z))
 
 
 def read_flat(data: bytes, msg_type: type) -> tuple[int, tuple[str, ...], tuple[float, ...]]:
-    """(stamp ns, frame ids, float64s) of a serialized message of :data:`FLAT_LAYOUTS`.
+    """
+    (stamp ns, frame ids, float64s) of a serialized message of :data:`FLAT_LAYOUTS`.
 
     Plain CDR is read in place; any other encoding is deserialized and flattened in the same
-    field order, so a publisher of either kind is understood."""
+    field order, so a publisher of either kind is understood.
+    """
     flat = decode_flat(data, *FLAT_LAYOUTS[msg_type])
     if flat is not None:
         return flat
@@ -119,10 +128,10 @@ def quaternion(values: np.ndarray) -> Quaternion:
 
 
 def xyz(msg: Vector3 | Point) -> np.ndarray:
-    """A ``Vector3`` or ``Point`` as a numpy array."""
+    """Return a ``Vector3`` or ``Point`` as a numpy array."""
     return np.array([msg.x, msg.y, msg.z])
 
 
 def xyzw(msg: Quaternion) -> np.ndarray:
-    """A ``Quaternion`` as ``[x, y, z, w]``."""
+    """Return a ``Quaternion`` as ``[x, y, z, w]``."""
     return np.array([msg.x, msg.y, msg.z, msg.w])

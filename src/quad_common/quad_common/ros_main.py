@@ -1,4 +1,5 @@
-"""The Jazzy-safe ``main()`` shared by every node executable.
+"""
+The Jazzy-safe ``main()`` shared by every node executable.
 
 ``rclpy.init`` then spin; SIGINT (Ctrl-C) and SIGTERM end the spin quietly (exit 0),
 ``ExternalShutdownException`` exits 1, and ``finally`` flushes the publishers, destroys the
@@ -18,6 +19,10 @@ import sys
 import time
 from typing import Any, Callable, Iterable
 
+from quad_common.input_gate import InputGate
+from quad_common.params import ConfigError
+from quad_common.ros_conversions import at_ticks, type_name
+from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, serves
 import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
@@ -28,11 +33,6 @@ from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.qos_overriding_options import InvalidQosOverridesError
 from rclpy.signals import SignalHandlerOptions
-
-from quad_common.input_gate import InputGate
-from quad_common.params import ConfigError
-from quad_common.ros_conversions import at_ticks, type_name
-from quad_common.ros_qos import CATCH_UP_QOS, INPUT_QOS, OVERRIDES, serves
 
 try:  # the C++ events executor (rclpy >= 7.1 backport): several times less overhead
     from rclpy.experimental import EventsExecutor as _Executor
@@ -63,7 +63,8 @@ class StopRequest:
 
 
 class CatchUp:
-    """What a loop input's catch-up subscription holds (GraphNode.subscription).
+    """
+    What a loop input's catch-up subscription holds (GraphNode.subscription).
 
     It keeps the latest message from a TRANSIENT_LOCAL publisher's history and hands it to
     the consumer only if the input's own subscription has delivered nothing CATCH_UP_DELAY_S
@@ -97,7 +98,8 @@ class CatchUp:
 
 
 class GraphNode(Node):
-    """A node that can end its own spin (``finish``) and flush its publishers on the way out.
+    """
+    A node that can end its own spin (``finish``) and flush its publishers on the way out.
 
     Subclasses may override :meth:`wind_down` (work after the spin ends, while the context is
     alive, e.g. draining a queue) and :meth:`close` (always called before destruction).
@@ -116,8 +118,11 @@ class GraphNode(Node):
         self.create_timer(0.1, self._end_catch_up, clock=STEADY_CLOCK)
 
     def admit(self, gate: InputGate, stamp_ns: int, frame_id: str, values: Any) -> Any:
-        """``values`` if the message is valid input, the last valid input in place of bad
-        content, or None to drop it; a throttled warning says what was rejected."""
+        """
+        ``values`` if the message is valid input, the last valid input in place of bad content.
+
+        Or None to drop it; a throttled warning says what was rejected.
+        """
         admission = gate.admit(stamp_ns, frame_id, values, time.monotonic())
         if admission.warning is not None:
             self.get_logger().warn(admission.warning)
@@ -129,14 +134,15 @@ class GraphNode(Node):
             self.exit_code = code
 
     def publish_acked(self, publisher: Any, message: Any) -> None:
-        """Publish ``message`` on ``publisher``; each time that makes its KEEP_LAST history
-        full (every ``depth`` messages on it), wait until its reliable subscribers acknowledged
-        all it published (at most ``ACK_TIMEOUT_S``), so the next message overwrites nothing
-        unacknowledged. Lockstep flow control for the inner loop's streams: a reader starved
-        of CPU (the recorder on a busy machine) then slows the loop instead of losing messages
-        (measured at a history of 100: 50 of 16 401 odometry messages and wrenches of a 500 Hz
-        flight lost at a load average of 26 without it). Wall-clock pacing only: the results
-        do not change.
+        """
+        Publish ``message`` on ``publisher``; each time that makes its KEEP_LAST history full.
+
+        (every ``depth`` messages on it), wait until its reliable subscribers acknowledged all it
+        published (at most ``ACK_TIMEOUT_S``), so the next message overwrites nothing
+        unacknowledged. Lockstep flow control for the inner loop's streams: a reader starved of CPU
+        (the recorder on a busy machine) then slows the loop instead of losing messages (measured
+        at a history of 100: 50 of 16 401 odometry messages and wrenches of a 500 Hz flight lost at
+        a load average of 26 without it). Wall-clock pacing only: the results do not change.
 
         At a full history and not before: a Fast DDS reliable writer asks its readers for
         acknowledgements with every sample only once its history is full; before that, only
@@ -145,7 +151,8 @@ class GraphNode(Node):
         after 500 or 1000 messages 0.04-5.7 ms. Waiting at 90 % of the history, as this did
         before, timed out (2 s) on both lockstep streams in each of 3 runs checked, and cost 2 s
         of a 13 s flight.
-        A KEEP_ALL writer blocks by itself when its resources are full: no wait here."""
+        A KEEP_ALL writer blocks by itself when its resources are full: no wait here.
+        """
         publisher.publish(message)
         qos = publisher.qos_profile
         if qos.history != HistoryPolicy.KEEP_LAST or qos.depth < 1:
@@ -161,15 +168,19 @@ class GraphNode(Node):
             publisher.wait_for_all_acked(Duration(nanoseconds=int(timeout_s * 1e9)))
 
     def publisher(self, msg_type: type, topic: str, qos: QoSProfile) -> Any:
-        """A publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters may change."""
+        """Create a publisher whose QoS ``qos_overrides.<topic>.publisher.*`` parameters set."""
         publisher = self._overridable('publisher', topic, lambda profile: self.create_publisher(
             msg_type, topic, profile, qos_overriding_options=OVERRIDES), qos)
         self._outputs.append(publisher)
         return publisher
 
     def outputs_matched(self) -> bool:
-        """Whether every publisher has matched each subscription the graph shows that its
-        type and QoS can serve (a subscription of another type never matches)."""
+        """
+        Return whether every publisher has matched the subscriptions it can serve.
+
+        Those are the subscriptions the graph shows whose type and QoS the publisher can
+        serve (a subscription of another type never matches).
+        """
         return all(publisher.get_subscription_count() >= sum(
             info.topic_type == type_name(publisher.msg_type)
             and serves(publisher.qos_profile, info.qos_profile)
@@ -177,10 +188,12 @@ class GraphNode(Node):
             for publisher in self._outputs)
 
     def audience_heard(self, nodes: Iterable[str], publishers: Iterable[Any], what: str) -> bool:
-        """Whether the node's first reply may go out: every node of ``nodes`` subscribes to
-        the topic of each of ``publishers`` and every publisher of this node has matched each
-        subscription the graph shows. Once true it stays true; while false, one line says
-        what is awaited (``what``: the topics, in words).
+        """
+        Whether the node's first reply may go out.
+
+        Every node of ``nodes`` subscribes to the topic of each of ``publishers`` and every
+        publisher of this node has matched each subscription the graph shows. Once true it stays
+        true; while false, one line says what is awaited (``what``: the topics, in words).
 
         The first reply of a lockstep node waits for it: a plant that publishes its first
         state once it has matched our publishers may still be unknown to them, and what we
@@ -201,8 +214,11 @@ class GraphNode(Node):
         return self._audience_heard
 
     def serve_until_heard(self, serve: Callable[[], None], period_s: float) -> None:
-        """Call ``serve`` every ``period_s`` of wall time until :meth:`audience_heard` holds
-        (a first tick that waited for its audience is served then)."""
+        """
+        Call ``serve`` every ``period_s`` of wall time until :meth:`audience_heard` holds.
+
+        (a first tick that waited for its audience is served then).
+        """
         def retry() -> None:
             serve()
             if self._audience_heard:
@@ -211,7 +227,8 @@ class GraphNode(Node):
 
     def subscription(self, msg_type: type, topic: str, callback: Callable[[Any], None],
                      qos: QoSProfile = INPUT_QOS, catch_up: bool = True, **kwargs: Any) -> Any:
-        """A subscription whose QoS ``qos_overrides.<topic>.subscription.*`` may change.
+        """
+        Return a subscription whose QoS ``qos_overrides.<topic>.subscription.*`` may change.
 
         ``catch_up`` (loop inputs): until this subscription delivers its first message, a
         second one (CATCH_UP_QOS) takes the latest message a TRANSIENT_LOCAL publisher holds,
@@ -247,7 +264,7 @@ class GraphNode(Node):
         self._catch_of[index] = catch
 
     def catch_up_again(self) -> None:
-        """A catch-up subscription for every input that has none running."""
+        """Start a catch-up subscription for every input that has none running."""
         for index in range(len(self._inputs)):
             if index not in self._catch_of:
                 self._start_catch_up(index)
@@ -265,8 +282,11 @@ class GraphNode(Node):
 
     def _overridable(self, role: str, topic: str, create: Callable[[QoSProfile], Any],
                      qos: QoSProfile) -> Any:
-        """``create(a copy of qos)`` (rclpy overrides the profile in place); a bad override
-        is a user mistake: one line naming the parameter."""
+        """
+        ``create(a copy of qos)`` (rclpy overrides the profile in place).
+
+        A bad override is a user mistake: one line naming the parameter.
+        """
         try:
             return create(copy.copy(qos))
         except (RuntimeError, ValueError, InvalidParameterTypeException,
@@ -278,7 +298,8 @@ class GraphNode(Node):
 
     def report_silent_peers(self, timeout_s: Callable[[], float],
                             awaited: Callable[[], tuple[float, str] | None]) -> None:
-        """Name what the node waits for, once every ``timeout_s()`` of wall time it stays missing.
+        """
+        Name what the node waits for, once every ``timeout_s()`` of wall time it stays missing.
 
         ``awaited()`` returns None when nothing is awaited, else (since when, on
         ``time.monotonic``; what is missing and from whom). Wall time, not sim time: in
@@ -301,7 +322,8 @@ class GraphNode(Node):
 
     def subscribe_at_ticks(self, msg_type: type, topic: str,
                            callback: Callable[[int, Any], None]) -> None:
-        """Subscribe ``callback(stamp_ns, message)`` to the messages stamped on a guidance tick.
+        """
+        Subscribe ``callback(stamp_ns, message)`` to the messages stamped on a guidance tick.
 
         Raw subscription: the stamp is read from the bytes and only tick messages are
         deserialized (``ros_conversions.at_ticks``); ticks follow ``self.period_ns`` (ns).
@@ -310,10 +332,10 @@ class GraphNode(Node):
                           INPUT_QOS, raw=True)
 
     def wind_down(self, executor: Executor, stop: StopRequest) -> None:
-        """Called once the spin has ended normally; the default does nothing."""
+        """Act once the spin has ended normally; the default does nothing."""
 
     def close(self) -> None:
-        """Called before the node is destroyed, however the run ended; the default does nothing."""
+        """Act before the node is destroyed, however the run ended; the default does nothing."""
 
 
 def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None = None) -> int:
@@ -323,9 +345,11 @@ def run_node(name: str, factory: Callable[[], GraphNode], argv: list[str] | None
 
 def run_nodes(name: str, factories: Iterable[Callable[[], GraphNode]],
               argv: list[str] | None = None) -> int:
-    """Build a node with each factory, in order, and spin them all on one executor (one
-    process: a composition) until Ctrl-C, SIGTERM or the first ``finish``; exit with the
-    first non-zero exit code of a node, else 0. ``name`` names the process in error lines.
+    """
+    Build a node with each factory, in order, and spin them all on one executor.
+
+    One process: a composition, spun until Ctrl-C, SIGTERM or the first ``finish``; exit with
+    the first non-zero exit code of a node, else 0. ``name`` names the process in error lines.
 
     Nodes of one process share its DDS participant, so Fast DDS hands a message from one to
     the other within the process (intraprocess delivery, no transport) and the executor runs

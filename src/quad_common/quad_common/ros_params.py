@@ -1,4 +1,5 @@
-"""Declare a node's parameters from its :class:`ParamSpec` schema and keep them valid.
+"""
+Declare a node's parameters from its :class:`ParamSpec` schema and keep them valid.
 
 Every parameter gets a descriptor with its description, unit, source and range, so
 ``ros2 param describe`` documents it. The node's config is built once from the declared
@@ -12,14 +13,13 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Generic, Mapping, Sequence, TypeVar
 
+from quad_common.params import ConfigError, ParamSpec
+from quad_common.shared_params import (
+    ATTITUDE_RATE, GRAVITY, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME)
 from rcl_interfaces.msg import (
     FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType, SetParametersResult)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-
-from quad_common.params import ConfigError, ParamSpec
-from quad_common.shared_params import (
-    ATTITUDE_RATE, GRAVITY, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME)
 
 Config = TypeVar('Config')
 
@@ -29,7 +29,8 @@ SHARED_NAMES = frozenset(spec.name for spec in (
 
 
 def undeclared_overrides(node: Node, declared: frozenset[str]) -> list[str]:
-    """Names the node was given (params file, ``-p``) that it does not declare.
+    """
+    Return the names the node was given (params file, ``-p``) that it does not declare.
 
     The shared names and rclpy's ``qos_overrides.*`` are left out: every node receives the
     ``/**`` section, whichever of them declares a key. rclpy keeps the overrides in
@@ -50,7 +51,7 @@ _TYPES = {(float, False): ParameterType.PARAMETER_DOUBLE,
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The ROS descriptor of ``spec``: description with unit and source, type, range."""
+    """Return the ROS descriptor of ``spec``: description with unit and source, type, range."""
     text = spec.description
     if spec.unit:
         text += f' [{spec.unit}]'
@@ -73,13 +74,18 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 def _value(spec: ParamSpec, value: Any) -> Any:
-    """A parameter's value for ``spec.check``: an empty YAML list (``[]``) reaches rclpy as a
-    parameter without a value, which is the empty list of a list that may be empty."""
+    """
+    Return a parameter's value for ``spec.check``: an empty YAML list.
+
+    (``[]``) reaches rclpy as a parameter without a value, which is the empty list of a list that
+    may be empty.
+    """
     return [] if value is None and spec.length == 0 else value
 
 
 class ParameterBinding(Generic[Config]):
-    """A node's declared parameters and the validated config built from them.
+    """
+    A node's declared parameters and the validated config built from them.
 
     ``build(values) -> Config`` validates (raising :class:`ConfigError`); ``on_change`` is
     called with a new config after an accepted ``ros2 param set``; ``fixed`` names the

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import platform
 from datetime import datetime
+import os
 from pathlib import Path
+import platform
 
 import numpy as np
-
 from quad_common.params import ConfigError
 
 
@@ -25,8 +24,11 @@ def writable_output_dir(path: Path, option: str = '--out') -> Path:
 
 
 def run_output_dir(out: Path | None, kind: str, suffix: str) -> Path:
-    """``out``, or ``runs/<kind>_<local date-time>_<suffix>``, created and proven writable
-    (:func:`writable_output_dir`: ConfigError, one line, if not)."""
+    """
+    ``out``, or ``runs/<kind>_<local date-time>_<suffix>``, created and proven writable.
+
+    (:func:`writable_output_dir`: ConfigError, one line, if not).
+    """
     stamp = datetime.now().strftime('%Y%m%d-%H%M%S')
     return writable_output_dir(out or Path('runs') / f'{kind}_{stamp}_{suffix}')
 

@@ -3,9 +3,8 @@
 import math
 
 import pytest
-
-from quad_common.params import (
-    ConfigError, ParamSpec, load_params_file, node_values, require_multiple, resolve)
+from quad_common.params import (ConfigError, load_params_file, node_values, ParamSpec,
+                                require_multiple, resolve)
 
 SPECS = (ParamSpec('gain', 1.0, 'N', 'a gain', minimum=0.0, exclusive_minimum=True),
          ParamSpec('steps', [1, 2], 'samples', 'steps', kind=int, length=2, minimum=1),
@@ -101,5 +100,5 @@ def test_a_list_that_may_be_empty_takes_none_or_any_number_of_elements():
     with pytest.raises(ConfigError) as err:
         names.check('a', 'n')
     assert str(err.value) == "n.names: expected a list of strings, possibly empty, got 'a'"
-    with pytest.raises(ConfigError, match=r"^n\.names: expected a list of strings, possibly "):
+    with pytest.raises(ConfigError, match=r'^n\.names: expected a list of strings, possibly '):
         names.check([1], 'n')

@@ -1,4 +1,5 @@
-"""The single-vehicle plant of the node graph and the offline runner, compiled: one call a step.
+"""
+The single-vehicle plant of the node graph and the offline runner, compiled: one call a step.
 
 The same physics as :mod:`quad_sim.quadrotor` (rigid body, eqs. 1-2, Euler, quaternion
 kinematics, first-order motors, ground contact at z = 0, classic RK4 at the physics step),
@@ -25,12 +26,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
-
+import numpy as np
 from quad_sim.plant_params import PlantConfig
-from quad_sim.quadrotor import (
-    QUATERNION, VELOCITY, VehicleState, checked_ideal_setpoint, initial_state)
+from quad_sim.quadrotor import (checked_ideal_setpoint, initial_state, QUATERNION, VehicleState,
+                                VELOCITY)
 from quad_sim.rotor_allocation import RotorAllocation
 
 # indices into the constants vector of _advance
@@ -59,9 +59,13 @@ def _row_sum(c, row, s1, s2, s3, s4):
 
 @njit(cache=True)
 def _derivative(s, cmd, wind, c, ideal, ideal_thrust):
-    """:func:`quad_sim.quadrotor.state_derivative` of ``s`` (a tuple of 17 floats), a tuple
-    of 17; ``ideal``: ``ideal_thrust`` (N) and no torque replace the rotors' wrench (the
-    ideal attitude response). On scalars, so that nothing is stored to memory in the steps."""
+    """
+    Return :func:`quad_sim.quadrotor.state_derivative` of ``s`` (a tuple of 17 floats).
+
+    The result is a tuple of 17; ``ideal``: ``ideal_thrust`` (N) and no torque replace the
+    rotors' wrench (the ideal attitude response). On scalars, so that nothing is stored to
+    memory in the steps.
+    """
     vx, vy, vz = s[3], s[4], s[5]
     qx, qy, qz, qw = s[6], s[7], s[8], s[9]
     wx, wy, wz = s[10], s[11], s[12]
@@ -156,11 +160,13 @@ def rotor_command(thrust, tx, ty, tz, c, cmd):
 
 @njit(cache=True)
 def physics_steps(state, cmd, thrust, wind, c, step, steps, ideal, ideal_q):
-    """``steps`` physics steps of ``step`` s of ``state`` (17) in place, rotor speed commands
-    ``cmd`` (4, rad/s) and ``wind`` (3, N) held: RK4, then the ground (module docstring).
+    """
+    Advance ``state`` (17) in place by ``steps`` physics steps of ``step`` s.
 
-    ``ideal``: the ideal attitude response, attitude ``ideal_q`` ([x, y, z, w]) and thrust
-    ``thrust`` (N)."""
+    The rotor speed commands ``cmd`` (4, rad/s) and ``wind`` (3, N) are held: RK4, then the
+    ground (module docstring). ``ideal``: the ideal attitude response, attitude ``ideal_q``
+    ([x, y, z, w]) and thrust ``thrust`` (N).
+    """
     x = (state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7],
          state[8], state[9], state[10], state[11], state[12], state[13], state[14], state[15],
          state[16])
@@ -203,7 +209,11 @@ def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
 
 
 def plant_constants(config: PlantConfig) -> np.ndarray:
-    """The constants vector of the compiled step: m, g, J, J^-1, 1/tau, w_max, w_max^2, M, M^-1."""
+    """
+    Return the constants vector of the compiled step.
+
+    Its entries: m, g, J, J^-1, 1/tau, w_max, w_max^2, M, M^-1.
+    """
     allocation = RotorAllocation(config)
     c = np.empty(_CONSTANTS)
     c[_MASS], c[_GRAVITY] = config.mass, config.gravity
@@ -236,7 +246,8 @@ class FastQuadrotor(VehicleState):
 
     def advance(self, thrust: float, torque: np.ndarray, wind_force: np.ndarray,
                 duration_ns: int, attitude_setpoint: np.ndarray | None = None) -> None:
-        """Integrate ``duration_ns`` (a whole number of physics steps) under a held wrench.
+        """
+        Integrate ``duration_ns`` (a whole number of physics steps) under a held wrench.
 
         ``thrust`` (N, body z) and ``torque`` (N m, 3, body) become rotor speed commands as
         :meth:`RotorAllocation.rotor_speeds` gives them (then clipped to ``[0, w_max]``);
@@ -263,13 +274,16 @@ class FastQuadrotor(VehicleState):
 
     @property
     def state(self) -> np.ndarray:
-        """The state (17; slices of :mod:`quad_sim.quadrotor`), a copy."""
+        """Return a copy of the 17 state values (slices of :mod:`quad_sim.quadrotor`)."""
         return self._state.copy()
 
     @property
     def body_velocity(self) -> tuple[float, float, float]:
-        """Velocity in the body frame (m/s), R(q)^T r_G dot: the twist REP-105 puts in
-        ``base_link``."""
+        """
+        Velocity in the body frame (m/s), R(q)^T r_G dot.
+
+        The twist REP-105 puts in ``base_link``.
+        """
         x, y, z, w = self._state[QUATERNION].tolist()
         vx, vy, vz = self._state[VELOCITY].tolist()
         return ((1.0 - 2.0 * (y * y + z * z)) * vx + 2.0 * (x * y + z * w) * vy

@@ -1,4 +1,5 @@
-"""Parameters of ``quad_sim_node``: the vehicle of Table 1, the wind of Section 4.1, our rates.
+"""
+Parameters of ``quad_sim_node``: the vehicle of Table 1, the wind of Section 4.1, our rates.
 
 ``PLANT_PARAMS`` is the schema (one :class:`ParamSpec` per parameter, defaults = the paper's
 values as in ``config/paper_mission.yaml``); :meth:`PlantConfig.from_params` validates a set of
@@ -15,8 +16,8 @@ everywhere, also below z = 0). ``wind_period`` sets how long each wind force is 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any, Mapping
 
 from quad_common.params import ConfigError, ParamSpec, require_multiple, resolve, seconds_to_ns
@@ -108,7 +109,8 @@ class PlantConfig:
 
     @classmethod
     def from_params(cls, values: Mapping[str, Any], owner: str = 'quad_sim_node') -> PlantConfig:
-        """Validate ``values`` (name -> value; defaults fill the gaps) into a config.
+        """
+        Validate ``values`` (name -> value; defaults fill the gaps) into a config.
 
         Raises :class:`ConfigError` with a one-line message naming the parameter.
         """
@@ -116,7 +118,7 @@ class PlantConfig:
         _check_wind_bounds(p['wind_force_min'], p['wind_force_max'], owner)
         if p['initial_position'][2] < 0.0:
             raise ConfigError(f'{owner}.initial_position: expected z >= 0 (the ground is at '
-                              f'z = 0), got {p["initial_position"]!r}')
+                              f"z = 0), got {p['initial_position']!r}")
         max_rotor_speed = p['max_rotor_speed'] * RPM_TO_RAD_PER_S
         # a product, not ** 2: a huge speed then gives inf instead of raising OverflowError
         max_thrust = 4.0 * p['thrust_coefficient'] * max_rotor_speed * max_rotor_speed
@@ -124,7 +126,7 @@ class PlantConfig:
         if max_thrust <= weight:
             raise ConfigError(f'{owner}.max_rotor_speed: expected 4 k_f omega_max^2 '
                               f'({max_thrust:g} N) > m g ({weight:g} N) so the vehicle can '
-                              f'hover, got {p["max_rotor_speed"]!r} rpm')
+                              f"hover, got {p['max_rotor_speed']!r} rpm")
         physics_step_ns = seconds_to_ns(1.0 / p['physics_rate'])
         tau = p['motor_time_constant']
         if tau > 0.0 and tau * 1e9 < physics_step_ns - 0.5:   # below the step, to the ns

@@ -1,4 +1,5 @@
-"""``quad_sim_node``: the plant, the wind and sim time (``/clock``).
+"""
+``quad_sim_node``: the plant, the wind and sim time (``/clock``).
 
 Lockstep (default): it publishes the state of step t (``/quad/odometry`` at every attitude
 step, the inner loop's input; ``/quad/pose`` and ``/quad/twist`` every ``observation_rate``
@@ -27,22 +28,21 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped, TwistStamped, Vector3Stamped, WrenchStamped
 from nav_msgs.msg import Odometry
 import numpy as np
-from rclpy.context import Context
-from rosgraph_msgs.msg import Clock as ClockMsg
-from std_msgs.msg import Bool, Header
-
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError
 from quad_common.ros_conversions import (
     odometry_bytes, point, quaternion, read_flat, ros_time, stamp_ns, vector3)
-from quad_common.ros_main import STEADY_CLOCK, GraphNode, run_node
+from quad_common.ros_main import GraphNode, run_node, STEADY_CLOCK
 from quad_common.ros_params import ParameterBinding
-from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS, serves
-from quad_sim.plant_params import PlantConfig
+from quad_common.ros_qos import LATCHED_QOS, serves, STREAM_QOS
 from quad_sim.fast_plant import FastQuadrotor
+from quad_sim.plant_params import PlantConfig
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from quad_sim.wind import plant_wind
+from rclpy.context import Context
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import Bool, Header
 
 NODE_NAME = 'quad_sim_node'
 EXIT_PEER_MISSING = 3
@@ -196,7 +196,7 @@ class QuadSimNode(GraphNode):
 
     # -- stepping -----------------------------------------------------------------------
     def awaiting(self) -> list[str]:
-        """What lockstep still waits for before it integrates step ``time_ns``."""
+        """Return what lockstep still waits for before it integrates step ``time_ns``."""
         t = self.time_ns
         missing = [] if t in self.wrenches else [topics.WRENCH_COMMAND]
         if (self.run.stop_on_mission_complete and t % self.run.sampling_period_ns == 0
@@ -231,7 +231,8 @@ class QuadSimNode(GraphNode):
         self.publish_state()
 
     def publish_state(self) -> None:
-        """Publish the state of step ``time_ns``: what a tick's chain waits for first.
+        """
+        Publish the state of step ``time_ns``: what a tick's chain waits for first.
 
         Order by who waits: at an observation step the pose and twist go out first (the
         waypoint manager and the guidance answer them, and the PD waits for the guidance at
@@ -308,11 +309,11 @@ class QuadSimNode(GraphNode):
         if overdue:
             gone = sorted(n for n in self.run.wait_for_nodes if n not in present)
             self.get_logger().error(f'giving up after {grace:g} s of wall time: '
-                                    f'{"; ".join(overdue)}; missing nodes: {gone or "none"}')
+                                    f"{'; '.join(overdue)}; missing nodes: {gone or 'none'}")
             self.finish(EXIT_PEER_MISSING)
 
     def awaited(self) -> tuple[float, str] | None:
-        """What the run waits for, since when (see GraphNode.report_silent_peers)."""
+        """Return what the run waits for, since when (see GraphNode.report_silent_peers)."""
         if not self.started:
             blocker = self.start_blocker()   # None: ready, step 0 goes out at the next try
             return None if blocker is None else (self.created_at, f'cannot start: {blocker}')

@@ -1,12 +1,13 @@
-"""How ``quad_sim_node`` runs the flight: lockstep or real time, when it stops, whom it waits for.
+"""
+How ``quad_sim_node`` runs the flight: lockstep or real time, when it stops, whom it waits for.
 
 These are the node's parameters beyond the vehicle and wind of :mod:`quad_sim.plant_params`.
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
+import re
 from typing import Any, Mapping
 
 from quad_common.params import ConfigError, ParamSpec, require_multiple, resolve, seconds_to_ns

@@ -1,4 +1,5 @@
-"""Saturated attitude PD inner loop (Section 4.1): torques from the quaternion error and rates.
+"""
+Saturated attitude PD inner loop (Section 4.1): torques from the quaternion error and rates.
 
 torque = sat(K_p e - K_d omega), with e the rotation (rad, body frame) that takes the
 measured attitude to the setpoint and omega the body rates (rad/s); each body axis is
@@ -13,10 +14,9 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
-
 from quad_common.params import ConfigError, ParamSpec, resolve, seconds_to_ns
-from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 from quad_common.rotations import quat_conjugate, quat_multiply, yaw_quaternion
+from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
 from smc_guidance.compiled_pd import pd_torque
 
 ATTITUDE_PARAMS: tuple[ParamSpec, ...] = (
@@ -47,7 +47,8 @@ class AttitudeConfig:
 
 
 def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
-    """Rotation vector (rad, body frame) from ``attitude`` to ``setpoint`` ([x, y, z, w]).
+    """
+    Rotation vector (rad, body frame) from ``attitude`` to ``setpoint`` ([x, y, z, w]).
 
     e = 2 sign(w_e) vec(q_e) with q_e = q^-1 * q_d: exact for small errors, and always
     the short way round.
@@ -57,7 +58,7 @@ def attitude_error(attitude: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
 
 
 def level_attitude(attitude: np.ndarray) -> np.ndarray:
-    """The level attitude ([x, y, z, w], zero roll and pitch) with the heading of ``attitude``."""
+    """Return the level attitude ([x, y, z, w]: zero roll, pitch) with ``attitude``'s heading."""
     x, y, z, w = attitude
     return yaw_quaternion(np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
 
@@ -71,7 +72,7 @@ FAILSAFE_PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec('hover_thrust', 9.81, 'N', 'thrust of the failsafe hold: m g of Table 1',
               'Table 1', minimum=0.0, maximum=1.0e3),
     ParamSpec('setpoint_latency_warning', 0.03, 's',
-              'sim time from a setpoint\'s stamp to the first state it is applied to above '
+              "sim time from a setpoint's stamp to the first state it is applied to above "
               'which the PD warns (real-time mode; offline the paper mission fails at 60 ms)',
               'ours, scripts/latency_margin.py', minimum=0.0, maximum=60.0),
 )
@@ -116,7 +117,10 @@ class AttitudePD:
 
     def torque(self, attitude: np.ndarray, body_rates: np.ndarray,
                setpoint: np.ndarray) -> np.ndarray:
-        """Body torque (N m) for measured attitude, body rates (rad/s) and attitude setpoint.
+        """
+        Return the body torque command, N m.
+
+        For measured attitude, body rates (rad/s) and attitude setpoint.
 
         One attitude (4,) or a batch (N, 4) with rates (N, 3) and setpoints (N, 4). One
         attitude runs the compiled law (:func:`smc_guidance.compiled_pd.pd_torque`), with

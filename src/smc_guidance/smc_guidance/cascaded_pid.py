@@ -1,4 +1,5 @@
-"""Cascaded PID position controller of the kind PX4 flies: the baseline for the SMC.
+"""
+Cascaded PID position controller of the kind PX4 flies: the baseline for the SMC.
 
 PX4's multicopter position controller (``mc_pos_control``, ``PositionControl.cpp``) is a
 cascade: a P law on the position error gives a velocity setpoint, saturated at the speed
@@ -115,13 +116,12 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
-
 from quad_common.params import ConfigError, ParamSpec, resolve
 from smc_guidance.guidance_law import GuidanceCommand, ReachingPhase
 from smc_guidance.guidance_params import GuidanceConfig
 from smc_guidance.sliding_mode import reference_state, sliding_variable
-from smc_guidance.thrust_attitude import (
-    CommandLimits, LimitFlags, limit_command, thrust_and_attitude)
+from smc_guidance.thrust_attitude import (CommandLimits, limit_command, LimitFlags,
+                                          thrust_and_attitude)
 
 _TINY = 1e-12  # m/s: a horizontal velocity setpoint below this has no direction to keep
 
@@ -249,7 +249,8 @@ def integrator_step(integrator: np.ndarray, velocity_error: np.ndarray,
                     clipped_excess: np.ndarray, integral_gain: np.ndarray,
                     velocity_gain: np.ndarray, sampling_time: float,
                     limit: np.ndarray) -> np.ndarray:
-    """I_{k+1} = clip(I_k + K_i (e_v - (2 / K_v) (a_sp - u_app)) T, -I_max, I_max).
+    """
+    I_{k+1} = clip(I_k + K_i (e_v - (2 / K_v) (a_sp - u_app)) T, -I_max, I_max).
 
     ``clipped_excess`` is a_sp - u_app, what the command limits removed (0 when none acted).
     """

@@ -1,4 +1,5 @@
-"""``smc_guidance_node``: the SMC guidance law (eqs. 12-23, Section 3.5) at every tick.
+"""
+``smc_guidance_node``: the SMC guidance law (eqs. 12-23, Section 3.5) at every tick.
 
 At a guidance tick t it waits for ``/quad/pose``, ``/quad/twist`` and ``/waypoints/active``
 all stamped t, then publishes the attitude and thrust setpoints, s_k and u_k, stamped t.
@@ -20,20 +21,19 @@ import time
 from geometry_msgs.msg import (
     PointStamped, PoseStamped, QuaternionStamped, TwistStamped, Vector3Stamped)
 import numpy as np
-from rclpy.context import Context
-from std_msgs.msg import Header
-
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import seconds_to_ns
 from quad_common.ros_conversions import quaternion, ros_time, vector3, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import STREAM_QOS
+from quad_common.shared_params import RUN_SHAPE
 from quad_common.stamp_sync import StampedInputs
+from rclpy.context import Context
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS, GuidanceSetup, make_guidance
 from smc_guidance.guidance_law import GuidanceCommand, SmcGuidance
+from std_msgs.msg import Header
 
 NODE_NAME = 'smc_guidance_node'
 
@@ -98,7 +98,8 @@ class SmcGuidanceNode(GraphNode):
         self.store('waypoint', t, msg.header.frame_id, xyz(msg.point))
 
     def store(self, name: str, t: int, frame_id: str, value: np.ndarray) -> None:
-        """Keep a tick's valid input; compute the tick once pose, twist and waypoint are in.
+        """
+        Keep a tick's valid input; compute the tick once pose, twist and waypoint are in.
 
         A tick already served is older than, or a repeat of, what each gate admitted last:
         the gate drops it (a repeat silently, an older stamp with a warning).
@@ -110,7 +111,8 @@ class SmcGuidanceNode(GraphNode):
         self.serve()
 
     def serve(self) -> None:
-        """Compute the newest complete tick, once the setpoints' consumers hear us.
+        """
+        Compute the newest complete tick, once the setpoints' consumers hear us.
 
         Until every node of ``setpoint_consumers`` has a matched subscription on both
         setpoint topics, complete ticks wait (a timer retries); then only the newest is
@@ -143,7 +145,7 @@ class SmcGuidanceNode(GraphNode):
                    if not self.inputs.has(name, t)]
         if not missing:
             return None
-        return self.last_tick_wall, (f'not publishing setpoints: no {", ".join(missing)} '
+        return self.last_tick_wall, (f"not publishing setpoints: no {', '.join(missing)} "
                                      f'stamped {t / 1e9:.2f} s')
 
     def publish(self, t: int, c: GuidanceCommand) -> None:
@@ -165,7 +167,7 @@ class SmcGuidanceNode(GraphNode):
             self.get_logger().info(
                 f'reaching phase towards {c.new_phase.waypoint.tolist()} from k = {c.k}, '
                 f's_0 = {np.round(c.new_phase.s_0, 4).tolist()} m; condition (22): {verdicts}')
-        if c.limits.any:
+        if c.limits.any_active:
             self.get_logger().warn(
                 f'command limited at t = {t / 1e9:.2f} s (u bound {c.limits.control_input}, '
                 f'tilt {c.limits.tilt}, thrust {c.limits.thrust})',

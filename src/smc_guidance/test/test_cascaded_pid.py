@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-
 from quad_common.params import ConfigError
-from smc_guidance.cascaded_pid import (
-    PID_PARAMS, BatchedCascadedPid, CascadedPid, PidConfig, velocity_setpoint)
+from smc_guidance.cascaded_pid import (BatchedCascadedPid, CascadedPid, PID_PARAMS, PidConfig,
+                                       velocity_setpoint)
 from smc_guidance.guidance_factory import (
     GUIDANCE_NODE_PARAMS, GuidanceSetup, make_batched_guidance, make_guidance)
 from smc_guidance.guidance_law import SmcGuidance, SmcGuidanceBatch
@@ -88,7 +87,7 @@ def test_hover_at_the_waypoint_gives_m_g_up(mass):
     np.testing.assert_allclose(c.attitude, [0.0, 0.0, 0.0, 1.0], atol=1e-15)
     np.testing.assert_array_equal(c.sliding_surface, ORIGIN)
     np.testing.assert_array_equal(c.reaching_reference, ORIGIN)
-    assert not c.limits.any
+    assert not c.limits.any_active
 
 
 def test_integrator_accumulates_ki_e_t():
@@ -312,6 +311,6 @@ def test_batched_factory_matches_the_single_choice():
     assert isinstance(make_batched_guidance({}, 3), SmcGuidanceBatch)
     batch = make_batched_guidance({'controller': 'pid'}, 3)
     assert isinstance(batch, BatchedCascadedPid) and batch.n == 3
-    with pytest.raises(ConfigError, match=r"^smc_guidance_node\.controller: expected one of "
+    with pytest.raises(ConfigError, match=r'^smc_guidance_node\.controller: expected one of '
                                           r"'smc', 'pid', got 'mpc'$"):
         make_batched_guidance({'controller': 'mpc'}, 3)

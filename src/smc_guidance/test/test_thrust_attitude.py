@@ -5,13 +5,12 @@ import warnings
 
 import numpy as np
 import pytest
-
 from quad_common.rotations import quat_to_matrix
-from smc_guidance.guidance_law import SmcGuidance, _shepperd, guidance_step_floats
+from smc_guidance.guidance_law import _shepperd, guidance_step_floats, SmcGuidance
 from smc_guidance.guidance_params import GuidanceConfig
 from smc_guidance.sliding_mode import reference_state, sliding_variable
-from smc_guidance.thrust_attitude import (
-    CommandLimits, LimitFlags, limit_command, thrust_and_attitude)
+from smc_guidance.thrust_attitude import (CommandLimits, limit_command, LimitFlags,
+                                          thrust_and_attitude)
 
 FORCES = [[0.0, 0.0, 9.81], [0.5, -0.2, 9.0], [3.0, 4.0, 1.0], [-2.0, 0.0, 0.5],
           [1.0, 0.0, 0.0], [0.0, 0.0, -4.0], [0.3, 0.3, -9.0]]
@@ -55,7 +54,7 @@ def test_limits_off_change_nothing():
     u_applied, force, flags = off_limits().apply(u, 1.5, 9.81)
     np.testing.assert_allclose(u_applied, u, atol=1e-14)
     np.testing.assert_allclose(force, 1.5 * (u + [0, 0, 9.81]), atol=1e-14)
-    assert not flags.any
+    assert not flags.any_active
 
 
 def test_control_input_limit_clips_each_axis():
@@ -171,9 +170,9 @@ def test_shepperd_of_half_turns_by_hand(axis):
 
 
 def test_limit_flags_default_to_no_limit_and_any_is_any_single_flag():
-    assert LimitFlags() == LimitFlags(False, False, False) and not LimitFlags().any
+    assert LimitFlags() == LimitFlags(False, False, False) and not LimitFlags().any_active
     for flags in ([True, False, False], [False, True, False], [False, False, True]):
-        assert LimitFlags(*flags).any
+        assert LimitFlags(*flags).any_active
 
 
 def test_limit_records_are_frozen():
@@ -207,7 +206,7 @@ def test_tilt_inside_or_exactly_at_the_limit_is_not_changed(u_x):
     limits = CommandLimits(np.zeros(3), 0.3, 0.0, 0.0)
     _, force, flags = limits.apply(np.array([u_x, 0.0, 0.0]), 1.0, 10.0)
     np.testing.assert_array_equal(force, [u_x, 0.0, 10.0])
-    assert not flags.any
+    assert not flags.any_active
 
 
 def test_tilt_limit_on_a_downward_force_leaves_no_force():

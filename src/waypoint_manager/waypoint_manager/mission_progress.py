@@ -1,4 +1,5 @@
-"""Mission progress that outlives the waypoint manager: which waypoints were detected, when.
+"""
+Mission progress that outlives the waypoint manager: which waypoints were detected, when.
 
 A DDS history (TRANSIENT_LOCAL) dies with the process that published it, so a restarted
 waypoint manager could not learn from the graph how far the mission got. With the parameter
@@ -10,17 +11,16 @@ of another mission is refused. No rclpy import.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 import os
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import yaml
 
 from quad_common.params import ConfigError, ParamSpec
 from waypoint_manager.waypoint_sequence import (
     WAYPOINT_PARAMS, WaypointConfig, WaypointSequencer)
+import yaml
 
 PROGRESS_FILE = ParamSpec(
     'progress_file', '', '',
@@ -55,7 +55,7 @@ class MissionProgress:
 
     @property
     def judged_through(self) -> int:
-        """The last tick whose judgement this progress holds (-1: none yet)."""
+        """Return the last tick whose judgement this progress holds (-1: none yet)."""
         done = [] if self.complete_tick is None else [self.complete_tick]
         ticks = self.detection_ticks + done
         return max(ticks, default=-1)
@@ -86,7 +86,8 @@ class MissionProgress:
 
 
 def load_progress(path: Path, config: WaypointConfig) -> MissionProgress | None:
-    """The progress kept in ``path`` for this mission, None if there is no file yet.
+    """
+    Return the progress kept in ``path`` for this mission, None if there is no file yet.
 
     Raises :class:`ConfigError` (one line naming the file) for an unreadable or malformed
     file, or one that belongs to another mission.

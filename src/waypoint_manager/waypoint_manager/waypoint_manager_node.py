@@ -1,4 +1,5 @@
-"""``waypoint_manager_node``: judges the state of every guidance tick against eq. 19.
+"""
+``waypoint_manager_node``: judges the state of every guidance tick against eq. 19.
 
 Subscribes ``/quad/pose`` and ``/quad/twist``; at each tick (stamp a whole multiple of T) it
 judges that state, then publishes the active waypoint ``/waypoints/active`` and the mission
@@ -24,21 +25,20 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, PoseStamped, TwistStamped
 from nav_msgs.msg import Path
 import numpy as np
-from rclpy.context import Context
-from std_msgs.msg import Header
-from visualization_msgs.msg import MarkerArray
-
 from quad_common import topics
 from quad_common.input_gate import InputGate
 from quad_common.params import ConfigError, resolve, seconds_to_ns
 from quad_common.ros_conversions import point, ros_time, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
-from quad_common.shared_params import RUN_SHAPE
 from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
+from quad_common.shared_params import RUN_SHAPE
 from quad_common.stamp_sync import StampedInputs
-from waypoint_manager.mission_progress import (
-    PROGRESS_FILE, STATUS_CONSUMERS, WAYPOINT_NODE_PARAMS, MissionProgress, load_progress)
+from rclpy.context import Context
+from std_msgs.msg import Header
+from visualization_msgs.msg import MarkerArray
+from waypoint_manager.mission_progress import (load_progress, MissionProgress, PROGRESS_FILE,
+                                               STATUS_CONSUMERS, WAYPOINT_NODE_PARAMS)
 from waypoint_manager.waypoint_markers import waypoint_markers
 from waypoint_manager.waypoint_sequence import WaypointConfig, WaypointSequencer
 
@@ -55,7 +55,7 @@ class WaypointNodeSetup(NamedTuple):
 
 
 def build_config(values) -> WaypointNodeSetup:
-    """The node's parameters, validated (one-line ConfigError)."""
+    """Return the node's parameters, validated (one-line ConfigError)."""
     node = resolve((PROGRESS_FILE, STATUS_CONSUMERS), values, NODE_NAME)
     progress_file = node['progress_file']
     if progress_file and not pathlib.Path(progress_file).parent.is_dir():
@@ -142,7 +142,7 @@ class WaypointManagerNode(GraphNode):
         self.publish_markers(0)
 
     def publish_markers(self, t: int) -> None:
-        """The detection spheres as they stand after judging the state stamped ``t`` (ns)."""
+        """Publish the detection spheres as they stand after judging the state at ``t`` (ns)."""
         seq = self.sequencer
         self.markers_pub.publish(waypoint_markers(
             seq.config.waypoints, seq.config.detection_radius, seq.active_index,
@@ -165,7 +165,8 @@ class WaypointManagerNode(GraphNode):
         self.serve()
 
     def serve(self) -> None:
-        """Judge every complete tick in order, once the first tick's audience hears us.
+        """
+        Judge every complete tick in order, once the first tick's audience hears us.
 
         Before the first tick, the nodes of ``status_consumers`` must subscribe to the active
         waypoint and the status, and every output must have matched the subscriptions the
