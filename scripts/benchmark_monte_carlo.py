@@ -109,7 +109,7 @@ def main() -> int:
         single.run(Study(CONFIG).duration_s())
         speeds.append(single.time_ns / 1e9 / (time.perf_counter() - started))
     print(f'  offline runner ClosedLoop, seed 0 ({single.time_ns / 1e9:.1f} s sim): '
-          f'{", ".join(f"{s:.0f}x" for s in speeds)} real time (median {np.median(speeds):.0f}x)')
+          f"{', '.join(f'{s:.0f}x' for s in speeds)} real time (median {np.median(speeds):.0f}x)")
     if args.profile:
         profile(Study(CONFIG))
     print(f'  load average {os.getloadavg()[0]:.2f} at the end')
@@ -144,13 +144,13 @@ def cpu_seconds() -> float:
 
 
 def peak_memory_mb() -> float:
-    """The largest resident set so far of this process or a finished worker (MB)."""
+    """Return the largest resident set so far of this process or a finished worker (MB)."""
     return max(resource.getrusage(who).ru_maxrss
                for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)) / 1024.0
 
 
 def max_difference(a: dict, b: dict) -> float:
-    """The largest absolute difference between two runs' metric columns (NaN = NaN)."""
+    """Return the largest absolute difference between two runs' metric columns (NaN = NaN)."""
     worst = 0.0
     for name, (values, _) in a.items():
         other = b[name][0]

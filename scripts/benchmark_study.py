@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Benchmark the study runner: missions/s by workers, and its overhead (a benchmark).
+"""
+Benchmark the study runner: missions/s by workers, and its overhead (a benchmark).
 
     flock -x /work/cpu.lock python scripts/benchmark_study.py [--study FILE] [--seeds N]
         [--workers 1 2 ...]
@@ -20,11 +21,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+from pathlib import Path
 import subprocess
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import yaml
 
@@ -33,7 +34,7 @@ DEFAULT_STUDY = ROOT / 'config' / 'studies' / 'plant_mass_error.yaml'
 
 
 def cut_study(study: Path, seeds: int, folder: Path) -> Path:
-    """The study with ``seeds`` seeds a cell and its first axis cut to two values."""
+    """Return the study with ``seeds`` seeds a cell and its first axis cut to two values."""
     data = yaml.safe_load(study.read_text())
     data['config'] = str((study.parent / data['config']).resolve())
     data['seeds'] = {'start': data['seeds']['start'], 'count': seeds}
@@ -66,7 +67,7 @@ def direct_wall_s(study: Path, chunk: int) -> tuple[float, int]:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--study', type=Path, default=DEFAULT_STUDY)
     parser.add_argument('--seeds', type=int, default=200)
     parser.add_argument('--workers', type=int, nargs='+',

@@ -221,7 +221,7 @@ def ablate(args: argparse.Namespace) -> int:
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     sub = parser.add_subparsers(dest='command', required=True)
     for name in ('find', 'record', 'ablate'):
         p = sub.add_parser(name)

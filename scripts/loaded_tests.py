@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""Run the system tests N times with every core kept busy; sum up every failure by test name.
+"""
+Run the system tests N times with every core kept busy; sum up every failure by test name.
 
     scripts/loaded_tests.py [--runs N] [--busy K] [--log-dir DIR] [-- PYTEST_ARGS...]
 
@@ -62,15 +63,15 @@ def non_negative_int(text: str) -> int:
 def parse_args(argv: list[str]) -> argparse.Namespace:
     """Return the command line's options; exit 2 with one line on bad input."""
     parser = argparse.ArgumentParser(
-        prog='loaded_tests.py', description=__doc__.splitlines()[0],
-        epilog='Arguments after -- go to the system tests\' pytest (e.g. -- -k restarts).')
+        prog='loaded_tests.py', description=__doc__.strip().splitlines()[0],
+        epilog="Arguments after -- go to the system tests' pytest (e.g. -- -k restarts).")
     parser.add_argument('--runs', type=positive_int, default=3,
                         help='how many times to run the system tests (default 3)')
     parser.add_argument('--busy', type=non_negative_int, default=len(os.sched_getaffinity(0)),
                         help='busy processes kept running (default: one per core, '
                              f'{len(os.sched_getaffinity(0))} here; 0: an idle run)')
     parser.add_argument('--log-dir', type=Path, default=None,
-                        help='where each run\'s log and JUnit XML go (default: a new '
+                        help="where each run's log and JUnit XML go (default: a new "
                              'directory under the system temporary directory)')
     parser.add_argument('pytest_args', nargs='*', help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -155,7 +156,7 @@ def failures(xml: Path) -> list[str]:
     for case in root.iter('testcase'):
         if case.find('failure') is not None or case.find('error') is not None:
             path = case.get('classname', '').replace('.', '/')
-            failed.append(f'{path}.py::{case.get("name")}')
+            failed.append(f"{path}.py::{case.get('name')}")
     return failed
 
 
@@ -215,7 +216,7 @@ def summarize(results: list[tuple[int, int, float, Path]]) -> None:
         for test in failures(xml):
             failed_in[test].append(index)
     for test, runs in sorted(failed_in.items()):
-        print(f'  failed in run(s) {", ".join(map(str, runs))}: {test}')
+        print(f"  failed in run(s) {', '.join(map(str, runs))}: {test}")
     if not results:
         print('  no run completed')
     elif not failed_in:

@@ -160,8 +160,11 @@ _EXIT_TIMEOUT_S = 10.0
 
 
 def _kill_leftovers(variable: str, mark: str, what: str) -> None:
-    """SIGKILL every process marked ``mark`` still there after ``_EXIT_TIMEOUT_S``; fail
-    naming them if there were any."""
+    """
+    SIGKILL every process marked ``mark`` still there after ``_EXIT_TIMEOUT_S``.
+
+    Fail naming them if there were any.
+    """
     marked = wait_until(lambda: _marked_processes(variable, mark), lambda pids: not pids,
                         _EXIT_TIMEOUT_S)
     leftovers = {pid: _command_line(pid) for pid in marked}

@@ -1,4 +1,5 @@
-"""The README, the documents and the package READMEs stay true to the code.
+"""
+The README, the documents and the package READMEs stay true to the code.
 
 - every generated block (``<!-- name:begin -->`` ... ``<!-- name:end -->``) matches its
   generator: the parameter tables exactly; the study tables (1000 missions a row, far too long
@@ -27,24 +28,23 @@ import subprocess
 import sys
 
 from matplotlib.image import imread
+from mission_runner.mission_config import MissionConfig
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
-from rclpy.parameter import Parameter
-import yaml
-
-from mission_runner.mission_config import MissionConfig
 from quad_common.params import load_params_file, node_values, resolve
 from quad_common.topics import TOPIC_TYPES
 from quad_sim.quad_sim_node import QuadSimNode
 from quad_sim.sim_run_params import SIM_NODE_PARAMS
+import rclpy
+from rclpy.context import Context
+from rclpy.parameter import Parameter
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS
 from smc_guidance.attitude_pd_node import AttitudePdNode
 from smc_guidance.guidance_factory import GUIDANCE_NODE_PARAMS
 from smc_guidance.smc_guidance_node import SmcGuidanceNode
 from waypoint_manager.mission_progress import WAYPOINT_NODE_PARAMS
 from waypoint_manager.waypoint_manager_node import WaypointManagerNode
+import yaml
 
 REPO = Path(__file__).resolve().parent.parent
 README = REPO / 'README.md'
@@ -257,7 +257,7 @@ def test_the_flight_figures_are_what_todays_code_draws(tmp_path, ros_executable,
 
 # ---------------------------------------------------------------- the README's how-tos
 
-SHIMS = r'''
+SHIMS = r"""
 set -eo pipefail
 scripts/run_mission.sh() {   # a long flight: as far as the flags and the config are checked
     local said rc=0
@@ -269,7 +269,7 @@ scripts/run_mission.sh() {   # a long flight: as far as the flags and the config
 }
 ros2() { printf '%q ' ros2 "$@" >>"$QUAD_DOCS_CALLS"; echo >>"$QUAD_DOCS_CALLS"; }
 rviz2() { printf '%q ' rviz2 "$@" >>"$QUAD_DOCS_CALLS"; echo >>"$QUAD_DOCS_CALLS"; }
-'''
+"""
 
 
 def howto_blocks() -> list[tuple[str, str]]:

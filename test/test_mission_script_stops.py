@@ -1,4 +1,5 @@
-"""Every way run_mission.sh can end stops what it started.
+"""
+Every way run_mission.sh can end stops what it started.
 
 Ctrl-C (SIGINT), SIGTERM, SIGHUP, SIGPIPE sent mid-flight, its output read by ``head -3``, the
 reader of its output gone while SIGPIPE is ignored, and its terminal closed: each time the
@@ -52,7 +53,8 @@ def processes_left() -> dict[int, str]:
 
 
 def assert_bag_closed_and_readable(bag: Path) -> None:
-    """Assert that the recorder finished the bag.
+    """
+    Assert that the recorder finished the bag.
 
     metadata.yaml counts what rosbags reads, and the MCAP file ends with its summary (a
     recorder killed before closing leaves neither).
@@ -109,7 +111,8 @@ def test_a_signal_mid_flight_stops_every_node(repo_root, tmp_path, sig, why):
 
 
 def test_output_read_by_head_stops_the_run(repo_root, tmp_path):
-    """Stop the run when ``run_mission.sh | head -3`` closes the pipe.
+    """
+    Stop the run when ``run_mission.sh | head -3`` closes the pipe.
 
     head exits after three lines; the script's next line meets a closed pipe (SIGPIPE), as
     soon as the nodes start.
@@ -128,7 +131,8 @@ def test_output_read_by_head_stops_the_run(repo_root, tmp_path):
 
 
 def test_output_gone_with_sigpipe_ignored_stops_the_run(repo_root, tmp_path):
-    """Stop the run when the reader of its stdout exits, SIGPIPE ignored.
+    """
+    Stop the run when the reader of its stdout exits, SIGPIPE ignored.
 
     The reader exits mid-flight, and SIGPIPE is ignored (as some supervisors start their
     children): no signal comes, and the script writes nothing until the mission ends, yet it
@@ -156,7 +160,8 @@ def test_output_gone_with_sigpipe_ignored_stops_the_run(repo_root, tmp_path):
 
 
 def test_closed_terminal_stops_the_run(repo_root, tmp_path):
-    """Stop the run when its terminal closes.
+    """
+    Stop the run when its terminal closes.
 
     The script runs in a terminal (a pty it has as controlling terminal) that closes, as when
     a terminal window is closed or an ssh session drops: the kernel hangs the terminal up and

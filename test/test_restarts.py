@@ -69,8 +69,11 @@ def start_again(launch, mission: LoggedProcess, node: str) -> LoggedProcess:
 
 
 def kill_node(mission: LoggedProcess, node: str) -> None:
-    """SIGKILL the node's process group, by the number the script printed for it (waited
-    for: the script's line can reach us after what its nodes wrote)."""
+    """
+    SIGKILL the node's process group, by the number the script printed for it (waited for.
+
+    The script's line can reach us after what its nodes wrote).
+    """
     assert mission.wait_for_line(f'started {node}, pid ', LINE_TIMEOUT_S), logs(mission)
     [group] = re.findall(rf'started {node}, pid \d+ \(process group (\d+)', mission.log)
     os.killpg(int(group), signal.SIGKILL)
@@ -149,7 +152,8 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
 
 def test_real_time_guidance_killed_the_pd_holds_and_its_restart_completes_the_mission(
         launch, repo_root, ros_env, tmp_path):
-    """Kill the guidance in real time as the docs say, restart it: the mission completes.
+    """
+    Kill the guidance in real time as the docs say, restart it: the mission completes.
 
     What a user watching live does (docs/failure_behaviour.md): in real time x1, the default
     composition, SIGKILL the guidance's process group; the PD holds the vehicle; start the

@@ -1,4 +1,5 @@
-"""The study runner on real Dask processes: a scheduler and two workers, kills, resumes.
+"""
+The study runner on real Dask processes: a scheduler and two workers, kills, resumes.
 
 Each test starts what it needs as separate processes (``dask scheduler``, ``dask worker``,
 the installed ``study``) on 127.0.0.1 with ports of its own, and stops them; the conftest's
@@ -9,18 +10,17 @@ run; every other way of running the study must give the same table, row for row.
 
 from __future__ import annotations
 
+from pathlib import Path
 import shutil
 import signal
 import socket
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-
 from support.processes import descendants, LoggedProcess, logs
 
 PAPER_WAYPOINTS = ('waypoints: [0.0, 0.0, 3.0,  3.0, 0.0, 3.0,  3.0, 3.0, 3.0,  '
@@ -39,7 +39,7 @@ START_TIMEOUT_S = 120   # a Dask process up and listening on a loaded machine
 
 @pytest.fixture(scope='module')
 def study_dir(repo_root, tmp_path_factory) -> Path:
-    """A folder with the short mission's config and the study file naming it."""
+    """Return a folder with the short mission's config and the study file naming it."""
     folder = tmp_path_factory.mktemp('study')
     text = (repo_root / 'config' / 'paper_mission.yaml').read_text()
     assert PAPER_WAYPOINTS in text
@@ -55,7 +55,7 @@ def study_command(ros_executable, study_dir: Path, out: Path, *args: str) -> lis
 
 
 def run_study(ros_executable, env, study_dir: Path, out: Path, *args: str) -> LoggedProcess:
-    """The study run to its end; fails the test (with its output) unless it exits 0."""
+    """Return the study run to its end; fails the test (with its output) unless it exits 0."""
     proc = LoggedProcess('study', study_command(ros_executable, study_dir, out, *args), env)
     status = proc.wait(RUN_TIMEOUT_S)
     if status is None:
@@ -66,7 +66,7 @@ def run_study(ros_executable, env, study_dir: Path, out: Path, *args: str) -> Lo
 
 @pytest.fixture(scope='module')
 def reference(ros_executable, new_ros_env, study_dir, tmp_path_factory) -> Path:
-    """The uninterrupted local run (default workers and chunks): its study.parquet."""
+    """Return the uninterrupted local run (default workers and chunks): its study.parquet."""
     out = tmp_path_factory.mktemp('reference') / 'out'
     run_study(ros_executable, new_ros_env(), study_dir, out)
     return out / 'study.parquet'
@@ -96,8 +96,11 @@ def dask_cli() -> str:
 
 @pytest.fixture
 def cluster(ros_env):
-    """``dask scheduler`` and two ``dask worker`` processes (no nanny, one thread each) on
-    127.0.0.1; yields (address, workers) once both workers have registered."""
+    """
+    ``dask scheduler`` and two ``dask worker`` processes (no nanny, one thread each) on 127.0.0.1.
+
+    Yields (address, workers) once both workers have registered.
+    """
     from distributed import Client
     port, dashboard = free_port(), free_port()
     address = f'tcp://127.0.0.1:{port}'
@@ -198,7 +201,7 @@ def test_an_interrupted_study_resumes_to_the_same_table(ros_executable, ros_env,
 def test_resume_refuses_another_study(ros_executable, ros_env, study_dir, reference, tmp_path):
     other = tmp_path / 'study.yaml'
     other.write_text(STUDY.replace('count: 6', 'count: 7').replace(
-        'config: short.yaml', f'config: {study_dir / "short.yaml"}'))
+        'config: short.yaml', f"config: {study_dir / 'short.yaml'}"))
     out = reference.parent
     before = sorted(p.name for p in out.rglob('*'))
     proc = LoggedProcess('study', [str(ros_executable('mission_runner', 'study')), str(other),

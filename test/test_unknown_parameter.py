@@ -1,4 +1,5 @@
-"""A node given a params file with a key it does not declare logs an error naming it.
+"""
+A node given a params file with a key it does not declare logs an error naming it.
 
 Each of the four mission nodes is started with the paper mission plus a section holding a
 typo of one of its parameters, as a user would write it; the node must say so (an error

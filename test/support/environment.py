@@ -1,4 +1,5 @@
-"""The environment a system test gives what it starts: the caller's, less our run choices.
+"""
+The environment a system test gives what it starts: the caller's, less our run choices.
 
 Our variables that change what a script does must not leak from whoever ran the tests into a
 test: ``QUAD_PACKAGE_TESTS=0`` (``scripts/run_tests.sh`` skips the package tests) made a test

@@ -1,4 +1,5 @@
-"""Wait on the thing a test reads: poll a reading until it shows what the test expects.
+"""
+Wait on the thing a test reads: poll a reading until it shows what the test expects.
 
 A test that waited for one event (matched endpoints, a log line, a process exit) and then reads
 another thing once (the graph's node names, a file, the next log line) races: on a loaded

@@ -158,8 +158,11 @@ class McapRecorder(GraphNode):
 
     def _subscribe(self, name: str, type_name: str, msg_class: type,
                    offered: list[QoSProfile]) -> None:
-        """Subscribe to ``name`` (remapping applies) with the QoS that serves ``offered``
-        (its publishers' profiles); the bag names it as resolved."""
+        """
+        Subscribe to ``name`` (remapping applies) with the QoS that serves ``offered``.
+
+        ``offered``: its publishers' profiles. The bag names it as resolved.
+        """
         resolved = self.resolve_topic_name(name)
         qos = offered_profile(offered)
         # Only the incompatible-QoS event (rclpy's defaults add an incompatible-type handler

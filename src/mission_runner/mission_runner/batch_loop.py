@@ -202,8 +202,11 @@ class MissionMetrics:
 
     @property
     def step_sums(self) -> tuple[np.ndarray, ...]:
-        """The per-step accumulators that the compiled kernel updates in place (the arrays
-        themselves, in :func:`mission_runner.flight_kernel.fly_steps`' order)."""
+        """
+        Return the per-step accumulators that the compiled kernel updates in place.
+
+        The arrays themselves, in :func:`mission_runner.flight_kernel.fly_steps`' order.
+        """
         return (self.cross_track_max, self.cross_track_sum2, self.path_deviation_max,
                 self.path_deviation_sum2, self.max_tilt, self.steps, self.overshoot,
                 self.final_position)
@@ -333,7 +336,7 @@ class BatchClosedLoop:
         if not seeds or any(s < 0 for s in seeds):
             raise ValueError(f'seeds: expected a non-empty list of integers >= 0, got {seeds}')
         if kernel not in KERNELS:
-            raise ValueError(f'kernel: expected one of {", ".join(KERNELS)}, got {kernel!r}')
+            raise ValueError(f"kernel: expected one of {', '.join(KERNELS)}, got {kernel!r}")
         self.mission = mission
         self.kernel = kernel
         self.seeds = np.array(seeds, dtype=np.int64)
@@ -368,7 +371,7 @@ class BatchClosedLoop:
 
     @property
     def state(self) -> np.ndarray:
-        """The rows' plant states now (rows, 17), a copy."""
+        """Return the rows' plant states now (rows, 17), a copy."""
         return self.quads.state if self.kernel == 'numpy' else self._states.copy()
 
     @property
@@ -383,8 +386,12 @@ class BatchClosedLoop:
         self._fly(1)
 
     def _fly(self, steps: int) -> None:
-        """``steps`` attitude steps from now, the first at a tick or wind time or not, none
-        of the others (:meth:`run` cuts there): the tick's work, then the steps."""
+        """
+        Fly ``steps`` attitude steps from now.
+
+        The first at a tick or wind time or not, none of the others (:meth:`run` cuts there):
+        the tick's work, then the steps.
+        """
         plant, mission = self.mission.plant, self.mission
         t_ns = self.time_ns
         live = ~self.finished

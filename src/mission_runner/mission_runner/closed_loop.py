@@ -51,7 +51,8 @@ class _Block:
 
 @dataclass
 class FlightHistory:
-    """Time history of a flight: per attitude step (``step_*``) and per guidance tick.
+    """
+    Time history of a flight: per attitude step (``step_*``) and per guidance tick.
 
     Entries are appended one at a time (:meth:`add`) or as a run of consecutive steps at
     once (:meth:`extend`); :meth:`arrays` joins them.
@@ -71,7 +72,7 @@ class FlightHistory:
             table.setdefault(name, []).append(_Block(np.asarray(block)))
 
     def last(self, table: dict[str, list], name: str) -> np.ndarray:
-        """The latest entry of ``name`` in ``table``."""
+        """Return the latest entry of ``name`` in ``table``."""
         entry = table[name][-1]
         return entry.values[-1] if isinstance(entry, _Block) else entry
 
@@ -110,9 +111,13 @@ class ClosedLoop:
         self._fly(1)
 
     def _fly(self, steps: int) -> None:
-        """``steps`` attitude steps from now, only the first at a tick, wind time or setpoint
-        arrival (:meth:`run` cuts there): measure, judge and guide, then the compiled steps
-        (PD, allocation, plant) with each step's state recorded."""
+        """
+        Fly ``steps`` attitude steps from now.
+
+        Only the first at a tick, wind time or setpoint arrival (:meth:`run` cuts there).
+        Measure, judge and guide, then the compiled steps (PD, allocation, plant) with each step's
+        state recorded.
+        """
         plant = self.mission.plant
         t_ns = self.time_ns
         state = self.state[0]

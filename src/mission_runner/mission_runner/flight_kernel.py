@@ -1,4 +1,5 @@
-"""The attitude steps between two guidance ticks, compiled: PD, allocation, plant, metrics.
+"""
+The attitude steps between two guidance ticks, compiled: PD, allocation, plant, metrics.
 
 One call of :func:`fly_steps` flies every row (mission) of a batch through its attitude
 steps with the tick's setpoints and the wind held: at each step the measured state is
@@ -23,10 +24,9 @@ import hashlib
 import math
 from pathlib import Path
 
-import numpy as np
-from numba import njit
-
 from mission_runner.mission_config import MissionConfig
+from numba import njit
+import numpy as np
 import quad_sim.fast_plant
 from quad_sim.fast_plant import physics_steps, plant_constants, rotor_command
 import smc_guidance.compiled_pd
@@ -35,8 +35,11 @@ from smc_guidance.compiled_pd import pd_torque
 
 @njit(cache=True)
 def _segment_distance2(p, start, segment, length2):
-    """The square of :func:`mission_runner.batch_loop.segment_distance` of one position
-    (m^2), before its square root."""
+    """
+    Return the square of :func:`mission_runner.batch_loop.segment_distance` (m^2).
+
+    Of one position, before its square root.
+    """
     rx, ry, rz = p[0] - start[0], p[1] - start[1], p[2] - start[2]
     along = ((rx * segment[0] + ry * segment[1]) + rz * segment[2]) / length2
     along = min(max(along, 0.0), 1.0)
@@ -46,11 +49,15 @@ def _segment_distance2(p, start, segment, length2):
 
 @njit(cache=True)
 def _account_step(i, p, q, active, detected, geometry, sums):
-    """One step's per-step metrics of row ``i`` (``batch_loop`` docstring): cross-track and
-    distance to the polyline (max and sum of squares), overshoot, tilt, last position.
+    """
+    One step's per-step metrics of row ``i`` (``batch_loop`` docstring).
+
+    Cross-track and distance to the polyline (max and sum of squares), overshoot, tilt, last
+    position.
 
     The nearest segment is found on the squared distances: the square root is monotonic
-    and correctly rounded, so the root of the least square is the least root."""
+    and correctly rounded, so the root of the least square is the least root.
+    """
     starts, segments, length2, directions, waypoints = geometry
     cross_max, cross_sum2, path_max, path_sum2, max_tilt, steps, overshoot, final = sums
     j = active[i]
@@ -80,7 +87,8 @@ def _account_step(i, p, q, active, detected, geometry, sums):
 @njit(cache=True)
 def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_metrics,
               geometry, active, detected, sums, record, torques):
-    """Fly row i of ``states`` (N, 17) ``steps[i]`` attitude steps, in place.
+    """
+    Fly row i of ``states`` (N, 17) ``steps[i]`` attitude steps, in place.
 
     ``thrust`` (N,) and ``setpoints`` (N, 4) are the tick's setpoints, ``winds`` (N, 3) the
     held F_G^d; ``pd_on`` False: no setpoints yet (no thrust, no torque, the attitude held
@@ -138,9 +146,12 @@ class FlightKernel:
     def fly(self, states: np.ndarray, steps: np.ndarray, thrust: np.ndarray,
             setpoints: np.ndarray, winds: np.ndarray, metrics=None,
             sequencer=None, pd_on: bool = True, record=NO_RECORD) -> None:
-        """:func:`fly_steps` of ``states`` (N, 17, C order) in place; ``metrics`` a
-        :class:`MissionMetrics` and ``sequencer`` the rows' waypoint sequencer (both None:
-        no metrics)."""
+        """
+        :func:`fly_steps` of ``states`` (N, 17, C order) in place.
+
+        ``metrics`` a :class:`MissionMetrics` and ``sequencer`` the rows' waypoint sequencer (both
+        None: no metrics).
+        """
         if metrics is None:
             geometry, sums, active, detected = _NO_METRICS
         else:
@@ -165,7 +176,8 @@ _NO_METRICS = _no_metrics()
 
 
 def _refresh_stale_cache() -> None:
-    """Drop :func:`fly_steps`' cached machine code when a file it composes has changed.
+    """
+    Drop :func:`fly_steps`' cached machine code when a file it composes has changed.
 
     numba keys a cache entry on the file of the function alone, so an edited plant or PD
     would otherwise keep flying in the batch in its old, cached form. The digest of the

@@ -41,7 +41,7 @@ ROS_PARAMETERS = frozenset({'use_sim_time', 'qos_overrides'})
 
 def unknown_key_error(path: str | Path, section: str, key: str, known: frozenset[str]
                       ) -> ConfigError:
-    """The one-line error for ``key`` of ``section``, naming the nearest known name."""
+    """Return the one-line error for ``key`` of ``section``, naming the nearest known name."""
     nearest = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.6)
     hint = f' (did you mean {nearest[0]!r}?)' if nearest else ''
     shown = key if key.isprintable() else repr(key)   # the message stays one line
@@ -49,7 +49,8 @@ def unknown_key_error(path: str | Path, section: str, key: str, known: frozenset
 
 
 def check_known_keys(nodes: Mapping[str, Mapping[str, Any]], path: str | Path) -> None:
-    """Raise :class:`ConfigError` for the first key no node of the mission declares.
+    """
+    Raise :class:`ConfigError` for the first key no node of the mission declares.
 
     A node's section may hold its own parameters and the ROS ones (``use_sim_time``,
     ``qos_overrides``); the shared ``/**`` section those of any of the four nodes. Sections

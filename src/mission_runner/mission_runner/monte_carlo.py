@@ -274,13 +274,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def default_config() -> Path:
-    """The installed paper_mission.yaml (LookupError: mission_runner not installed)."""
+    """Return the installed paper_mission.yaml (LookupError: mission_runner not installed)."""
     from ament_index_python.packages import get_package_share_directory
     return Path(get_package_share_directory('mission_runner')) / 'config' / 'paper_mission.yaml'
 
 
 def one_cell_plan(args: argparse.Namespace, config: Path) -> StudyPlan:
-    """The Monte Carlo as a study of one cell: the switches given are its axes."""
+    """Return the Monte Carlo as a study of one cell: the switches given are its axes."""
     axes: dict[str, list[Any]] = {'wind_scale': [args.wind_scale]}
     if args.wind_model is not None:
         axes['wind_model'] = [args.wind_model]
@@ -293,7 +293,7 @@ def one_cell_plan(args: argparse.Namespace, config: Path) -> StudyPlan:
 
 
 def table_results(path: Path, q: int) -> dict[str, np.ndarray]:
-    """A study table's rows as the batch loop's results (per-axis, per-waypoint arrays)."""
+    """Return a study table's rows as the batch loop's results (per-axis, per-waypoint arrays)."""
     table = pq.read_table(path)
     column = {name: table.column(name).to_numpy(zero_copy_only=False)
               for name in table.column_names}

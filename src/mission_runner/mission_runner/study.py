@@ -1,5 +1,7 @@
-"""Run a study on Dask: ``study FILE.yaml [--scheduler ADDRESS] [--workers N] [--out DIR]
-[--resume]``.
+"""
+Run a study on Dask.
+
+    study FILE.yaml [--scheduler ADDRESS] [--workers N] [--out DIR] [--resume]
 
 The study file (:mod:`mission_runner.study_file`) names a base config, the seeds and the
 axes; every cell is validated before anything flies. Without ``--scheduler`` the command
@@ -16,14 +18,14 @@ Bad input: one line on stderr and exit 2; interrupted: exit 130.
 from __future__ import annotations
 
 import argparse
+from contextlib import contextmanager
 import json
 import logging
 import os
+from pathlib import Path
 import signal
 import sys
 import time
-from contextlib import contextmanager
-from pathlib import Path
 from typing import Any, Iterator
 
 from mission_runner.study_file import load_study, StudyPlan
@@ -44,7 +46,7 @@ class OneLineParser(argparse.ArgumentParser):
 
 
 def add_runner_options(parser: argparse.ArgumentParser) -> None:
-    """The options every study-runner command shares (study, monte_carlo)."""
+    """Return the options every study-runner command shares (study, monte_carlo)."""
     parser.add_argument('--scheduler', default=None, metavar='ADDRESS',
                         help='address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786 '
                              '(default: start a local cluster)')
@@ -67,7 +69,7 @@ def check_runner_options(parser: argparse.ArgumentParser, args: argparse.Namespa
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
-    parser = OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog=PROG, description=__doc__.strip().splitlines()[0])
     parser.add_argument('study_file', type=Path, help='the study, YAML (config/studies/*.yaml)')
     parser.add_argument('--workers', type=int, default=None,
                         help='local worker processes (default: the number of CPU cores)')
@@ -83,7 +85,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str,
                    suffix: str) -> Path:
-    """The output folder, new or (``resume``) the same study's; ConfigError if not."""
+    """Return the output folder, new or (``resume``) the same study's; ConfigError if not."""
     if resume:
         record = out / INPUT_NAME
         try:
@@ -92,7 +94,7 @@ def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str,
             raise ConfigError(f'--resume: {out} holds no study to continue (no readable '
                               f'{INPUT_NAME})') from None
         if held.get('digest') != plan.digest:
-            raise ConfigError(f'--resume: {out} holds another study ({held.get("study_file")}'
+            raise ConfigError(f"--resume: {out} holds another study ({held.get('study_file')}"
                               f' or its base config differ from {plan.path}); use another '
                               f'--out')
         return out
@@ -109,15 +111,19 @@ def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str,
 
 @contextmanager
 def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
-    """A client of ``scheduler``, or of a local cluster of ``workers`` processes (stopped
-    on exit); ConfigError (one line) if the scheduler cannot be reached."""
+    """
+    Yield a client of ``scheduler``, or of a local cluster of ``workers`` processes.
+
+    The local cluster is stopped on exit. ConfigError (one line) if the scheduler cannot be
+    reached.
+    """
     from distributed import Client, LocalCluster
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout='20s')
         except (OSError, TimeoutError, ValueError) as err:
             raise ConfigError(f'--scheduler {scheduler}: cannot reach a Dask scheduler '
-                              f'({" ".join(str(err).split()) or type(err).__name__})') from None
+                              f"({' '.join(str(err).split()) or type(err).__name__})") from None
         try:
             yield client
         finally:
@@ -172,8 +178,11 @@ def execute(plan: StudyPlan, out_dir: Path, scheduler: str | None, workers: int 
 
 def run_study(plan: StudyPlan, args: argparse.Namespace, kind: str, suffix: str,
               workers: int | None, prog: str = PROG) -> tuple[int, Path | None, dict[str, Any]]:
-    """Prepare the folder (``runs/<kind>_<time>_<suffix>`` by default) and fly every chunk:
-    (exit status, folder, run record); errors and interruptions print one line."""
+    """
+    Prepare the folder (``runs/<kind>_<time>_<suffix>`` by default) and fly every chunk.
+
+    Return (exit status, folder, run record); errors and interruptions print one line.
+    """
     out_dir = None
     try:
         out_dir = prepare_output(plan, args.out, args.resume, kind, suffix)

@@ -1,4 +1,5 @@
-"""One cell of a study: a mission config plus the study switches, and the chunk it flies.
+"""
+One cell of a study: a mission config plus the study switches, and the chunk it flies.
 
 A :class:`Study` is what one set of seeds flies: a parameter file (already loaded, so a task
 sent to a remote Dask worker carries it whole and needs no file there) and the switches of
@@ -19,11 +20,10 @@ import dataclasses
 from pathlib import Path
 from typing import Any, Mapping
 
-import numpy as np
-
 from mission_runner.batch_loop import (
     AXIS_METRICS, BatchClosedLoop, SCALAR_METRICS, WAYPOINT_METRICS)
 from mission_runner.mission_config import GUIDANCE_NODE, MissionConfig, PLANT_NODE
+import numpy as np
 from quad_common.params import load_params_file, node_values
 from quad_sim.sim_run_params import SimRunConfig
 
@@ -44,7 +44,7 @@ class Study:
     kernel: str = 'compiled'         # how the batch flies its steps (batch_loop.KERNELS)
 
     def nodes(self) -> Mapping[str, Mapping[str, Any]]:
-        """The parameter file's sections (``{node: {parameter: value}}``)."""
+        """Return the parameter file's sections (``{node: {parameter: value}}``)."""
         return self.parameters if self.parameters is not None else load_params_file(self.config)
 
     def duration_s(self) -> float:
@@ -55,7 +55,11 @@ class Study:
         return SimRunConfig.from_params(values, PLANT_NODE).max_duration_ns / 1e9
 
     def mission(self) -> MissionConfig:
-        """The mission with the plant's wind model and scale applied (raises ConfigError)."""
+        """
+        Return the mission with the plant's wind model and scale applied.
+
+        Raises ConfigError.
+        """
         mission = MissionConfig.from_nodes(self.nodes(), self.config)
         plant = mission.plant
         x = self.wind_scale
@@ -72,12 +76,12 @@ class Study:
         return mission
 
     def controller_name(self, mission: MissionConfig) -> str:
-        """The controller flown: the option, else the config's choice."""
+        """Return the controller flown: the option, else the config's choice."""
         setup = getattr(mission, 'guidance_setup', None)
         return setup.controller if setup is not None else (self.controller or 'smc')
 
     def guidance(self, mission: MissionConfig, n: int) -> Any | None:
-        """The batched law for ``n`` missions; None: the mission's own choice."""
+        """Return the batched law for ``n`` missions; None: the mission's own choice."""
         if getattr(mission, 'guidance_setup', None) is not None or self.controller in (
                 None, 'smc'):
             return None
@@ -95,7 +99,8 @@ def fly(study: Study, seeds: list[int]) -> dict[str, np.ndarray]:
 
 
 def metric_columns(results: dict[str, np.ndarray]) -> dict[str, tuple[np.ndarray, str]]:
-    """Every per-mission metric as one column (name -> (values (N,), unit)).
+    """
+    Every per-mission metric as one column (name -> (values (N,), unit)).
 
     Per-axis metrics become ``<name>_x`` .. ``_z``, per-waypoint ones ``<name>_w1`` ...
     """

@@ -1,4 +1,5 @@
-"""The study file: a base config, the seeds and the axes, expanded into validated cells.
+"""
+The study file: a base config, the seeds and the axes, expanded into validated cells.
 
 A study file is YAML::
 
@@ -35,13 +36,12 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
 from mission_runner.batch_loop import KERNELS
 from mission_runner.mission_config import NODE_PARAMETERS
 from mission_runner.study_cell import CONTROLLERS, Study
 from quad_common.params import ConfigError, load_params_file, WILDCARD_NODE
 from quad_sim.wind import WIND_MODELS
+import yaml
 
 SWITCHES = ('wind_scale', 'wind_model', 'controller')
 TOP_KEYS = ('config', 'seeds', 'max_duration', 'kernel', 'axes', 'zip')
@@ -61,7 +61,7 @@ class Cell:
 
     @property
     def key(self) -> str:
-        """A name from the cell's values, the same for the same values (chunk files)."""
+        """Return a name from the cell's values, the same for the same values (chunk files)."""
         text = json.dumps(self.values, sort_keys=True)
         return f'cell{self.index:04d}-{hashlib.sha256(text.encode()).hexdigest()[:10]}'
 
@@ -91,7 +91,11 @@ class StudyPlan:
 
 
 def shipped_config_dir() -> Path | None:
-    """The installed ``share/mission_runner/config`` (None: mission_runner not installed)."""
+    """
+    Return the installed ``share/mission_runner/config``.
+
+    None: mission_runner is not installed.
+    """
     try:
         from ament_index_python.packages import get_package_share_directory
         return Path(get_package_share_directory('mission_runner')) / 'config'
@@ -100,7 +104,11 @@ def shipped_config_dir() -> Path | None:
 
 
 def resolve_config(name: str, study_path: Path) -> Path:
-    """The base config: relative to the study file, else a config shipped with the package."""
+    """
+    Return the base config named ``name``.
+
+    Relative to the study file, else a config shipped with the package.
+    """
     candidate = Path(name).expanduser()
     if not candidate.is_absolute():
         candidate = study_path.parent / candidate
@@ -114,7 +122,7 @@ def resolve_config(name: str, study_path: Path) -> Path:
 
 
 def read_yaml(path: Path) -> dict[str, Any]:
-    """The study file's mapping; StudyError (one line) if unreadable or not a mapping."""
+    """Return the study file's mapping; StudyError (one line) if unreadable or not a mapping."""
     try:
         data = yaml.safe_load(path.read_text(encoding='utf-8'))
     except OSError as err:
@@ -127,7 +135,7 @@ def read_yaml(path: Path) -> dict[str, Any]:
         if key not in TOP_KEYS:
             near = difflib.get_close_matches(str(key), TOP_KEYS, n=1)
             hint = f' (did you mean {near[0]!r}?)' if near else ''
-            raise StudyError(f'{path}: {key}: unknown key{hint}; expected {", ".join(TOP_KEYS)}')
+            raise StudyError(f"{path}: {key}: unknown key{hint}; expected {', '.join(TOP_KEYS)}")
     return data
 
 
@@ -166,7 +174,11 @@ def split_axis(path: Path, axis: str) -> tuple[str, str]:
 
 def override(nodes: Mapping[str, Mapping[str, Any]], node: str, param: str, value: Any
              ) -> dict[str, dict[str, Any]]:
-    """A copy of ``nodes`` with ``node.param = value`` (shared: every node's copy removed)."""
+    """
+    Return a copy of ``nodes`` with ``node.param = value``.
+
+    A shared parameter: every node's copy removed.
+    """
     out = {name: dict(values) for name, values in copy.deepcopy(dict(nodes)).items()}
     if node == WILDCARD_NODE:
         for values in out.values():
@@ -176,7 +188,7 @@ def override(nodes: Mapping[str, Mapping[str, Any]], node: str, param: str, valu
 
 
 def parse_axes(path: Path, data: dict[str, Any]) -> tuple[dict[str, list[Any]], list[list[str]]]:
-    """The axes and zip groups, each axis a non-empty list; StudyError naming the axis."""
+    """Return the axes and zip groups, each axis a non-empty list; StudyError naming the axis."""
     axes = data.get('axes')
     if not isinstance(axes, dict):
         raise StudyError(f'{path}: axes: expected a mapping of axis -> list of values, '
@@ -200,8 +212,8 @@ def parse_axes(path: Path, data: dict[str, Any]) -> tuple[dict[str, list[Any]], 
             seen.add(axis)
         lengths = {len(axes[a]) for a in group}
         if len(lengths) > 1:
-            raise StudyError(f'{path}: zip: axes {", ".join(group)} have different numbers of '
-                             f'values ({", ".join(str(len(axes[a])) for a in group)})')
+            raise StudyError(f"{path}: zip: axes {', '.join(group)} have different numbers of "
+                             f"values ({', '.join(str(len(axes[a])) for a in group)})")
     return {str(a): v for a, v in axes.items()}, zipped
 
 
@@ -223,7 +235,7 @@ def grid(axes: dict[str, list[Any]], zipped: list[list[str]]) -> list[dict[str, 
 
 
 def check_switch(path: Path, axis: str, value: Any) -> None:
-    """StudyError unless ``value`` is a valid value of the switch ``axis``."""
+    """Raise StudyError unless ``value`` is a valid value of the switch ``axis``."""
     if axis == 'wind_scale':
         ok = (not isinstance(value, bool) and isinstance(value, (int, float))
               and math.isfinite(value) and value > 0)
@@ -237,7 +249,8 @@ def check_switch(path: Path, axis: str, value: Any) -> None:
 
 def make_cell(path: Path, config: Path, base: Mapping[str, Mapping[str, Any]], index: int,
               values: dict[str, Any], max_duration: float | None, kernel: str) -> Cell:
-    """The cell of ``values``, validated as the nodes would (StudyError naming axis, value).
+    """
+    Return the cell of ``values``, validated as the nodes would (StudyError naming axis, value).
 
     The overrides are applied together, then checked once (zipped axes may need each other);
     the error names the axes whose parameter the config's rule names, else the whole cell.
@@ -269,7 +282,7 @@ def load_study(path: Path) -> StudyPlan:
     data = read_yaml(path)
     if not isinstance(data.get('config'), str):
         raise StudyError(f'{path}: config: expected the name of a parameter file, '
-                         f'got {data.get("config")!r}')
+                         f"got {data.get('config')!r}")
     return make_plan(path, path.read_text(encoding='utf-8'),
                      resolve_config(data['config'], path), data)
 
@@ -287,7 +300,7 @@ def make_plan(path: Path, text: str, config: Path, data: Mapping[str, Any]) -> S
                          f'got {max_duration!r}')
     kernel = data.get('kernel', 'compiled')
     if kernel not in KERNELS:
-        raise StudyError(f'{path}: kernel: expected one of {", ".join(KERNELS)}, '
+        raise StudyError(f"{path}: kernel: expected one of {', '.join(KERNELS)}, "
                          f'got {kernel!r}')
     axes, zipped = parse_axes(path, dict(data))
     cells = [make_cell(path, config, base, i, values,

@@ -1,4 +1,5 @@
-"""Plots of a finished study, from its table.
+"""
+Plots of a finished study, from its table.
 
 One grid dimension (an axis, or a zip group): each main metric and the success rate
 against it, the median of the cell with its 5-95 % range shaded (``metrics_vs_<axis>.png``,
@@ -15,10 +16,9 @@ import math
 from pathlib import Path
 from typing import Any
 
+from mission_runner.study_file import StudyPlan
 import numpy as np
 import pyarrow as pa
-
-from mission_runner.study_file import StudyPlan
 
 MAX_LABELS = 16
 ANNOTATE_UP_TO = 15
@@ -27,7 +27,7 @@ PLOTTED = ('success_rate', 'mission_time_s', 'cross_track_max_m', 'band_fraction
 
 
 def dimensions(plan: StudyPlan) -> list[list[str]]:
-    """The grid's dimensions in order: each a zip group or a single axis."""
+    """Return the grid's dimensions in order: each a zip group or a single axis."""
     out: list[list[str]] = []
     for axis in plan.axes:
         group = next((g for g in plan.zipped if axis in g), [axis])
@@ -44,7 +44,7 @@ def labels(plan: StudyPlan, group: list[str]) -> list[str]:
 
 
 def numeric(plan: StudyPlan, group: list[str]) -> np.ndarray | None:
-    """The first axis's values as numbers (a plain number line), or None (categories)."""
+    """Return the first axis's values as numbers (a plain number line), or None (categories)."""
     values = plan.axes[group[0]]
     if len(group) == 1 and all(isinstance(v, (int, float)) and not isinstance(v, bool)
                                for v in values):
@@ -78,8 +78,11 @@ def labels_overlap(ax: Any, which: str, renderer: Any) -> bool:
 
 
 def fit_ticks(fig: Any, ticks: list[tuple[Any, str, np.ndarray, list[str]]]) -> None:
-    """Label at most MAX_LABELS ticks per axis, fewer until no two labels overlap as drawn
-    (call after the layout is final)."""
+    """
+    Label at most MAX_LABELS ticks per axis, fewer until no two labels overlap as drawn.
+
+    Call it after the layout is final.
+    """
     steps = [first_step(texts) for _, _, _, texts in ticks]
     pending = list(range(len(ticks)))
     while pending:
@@ -136,7 +139,7 @@ def plot_one_axis(plan: StudyPlan, table: pa.Table, group: list[str], out_dir: P
 
 def plot_heatmap(plan: StudyPlan, table: pa.Table, rows: list[str], columns: list[str],
                  name: str, out_dir: Path) -> Path:
-    """A heatmap of ``name`` (success rate in %, else the median) over two dimensions."""
+    """Return a heatmap of ``name`` (success rate in %, else the median) over two dimensions."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -181,8 +184,11 @@ def save(fig: Any, ticks: list[tuple[Any, str, np.ndarray, list[str]]], path: Pa
 
 
 def plot_study(plan: StudyPlan, table: pa.Table, out_dir: Path) -> list[Path]:
-    """The plots the study's number of dimensions calls for (module docstring); a dimension
-    of one value does not count (monte_carlo's one cell gets none)."""
+    """
+    Return the plots the study's number of dimensions calls for (module docstring).
+
+    A dimension of one value does not count (monte_carlo's one cell gets none).
+    """
     dims = [group for group in dimensions(plan) if len(plan.axes[group[0]]) > 1]
     if len(dims) == 1:
         return [plot_one_axis(plan, table, dims[0], out_dir)]

@@ -1,4 +1,5 @@
-"""A finished study's outputs: the Parquet table, study.json, cells.md and the plots.
+"""
+A finished study's outputs: the Parquet table, study.json, cells.md and the plots.
 
 ``study.parquet`` holds one row per (cell, seed), sorted by cell then seed: ``cell`` (the
 cell's index in the study's order), one column per axis with the cell's value (a list
@@ -11,21 +12,20 @@ whatever the workers, chunk size, scheduler or interruptions.
 
 from __future__ import annotations
 
+from importlib import metadata
 import json
 import math
-import platform
-from importlib import metadata
 from pathlib import Path
+import platform
 from typing import Any
-
-import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from mission_runner.batch_loop import AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS
 from mission_runner.mission_stats import distribution
-from mission_runner.study_file import StudyPlan, StudyError
+from mission_runner.study_file import StudyError, StudyPlan
 from mission_runner.study_runner import CHUNK_DIR, CHUNK_NAME
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 from quad_common.run_output import describe_machine
 
 TABLE_NAME, JSON_NAME, CELLS_NAME = 'study.parquet', 'study.json', 'cells.md'
@@ -36,7 +36,7 @@ LIBRARIES = ('numpy', 'dask', 'distributed', 'pyarrow', 'PyYAML')
 
 
 def units() -> dict[str, str]:
-    """Unit of every metric column (per-axis and per-waypoint names by their prefix)."""
+    """Return the unit of every metric column (per-axis and per-waypoint names by their prefix)."""
     out = dict(SCALAR_METRICS)
     out.update({f'{n}_{a}': u for n, u in AXIS_METRICS.items() for a in 'xyz'})
     out.update({f'{n}_w*': u for n, u in WAYPOINT_METRICS.items()})
@@ -97,7 +97,7 @@ def study_doc(plan: StudyPlan, rows: list[dict[str, Any]], run: dict[str, Any]
 
 
 def text_value(value: Any) -> str:
-    """A cell value for a table or a tick label: ``0.5``, ``[20, 20, 20]``, ``gust``."""
+    """Return a cell value for a table or a tick label: ``0.5``, ``[20, 20, 20]``, ``gust``."""
     if isinstance(value, float):
         return f'{value:g}'
     if isinstance(value, list):
@@ -112,8 +112,8 @@ def markdown(plan: StudyPlan, rows: list[dict[str, Any]], run: dict[str, Any]) -
 
     lines = [f'# Study {plan.path.name}: {len(plan.cells)} cells x {len(plan.seeds)} seeds',
              '', f'Base config `{plan.config}`, seeds {plan.seeds.start}..'
-             f'{plan.seeds.stop - 1}; {run["wall_time_s"]:.1f} s wall time on '
-             f'{run["workers"]} worker(s) ({run["missions_per_s"]:.1f} missions/s), '
+             f"{plan.seeds.stop - 1}; {run['wall_time_s']:.1f} s wall time on "
+             f"{run['workers']} worker(s) ({run['missions_per_s']:.1f} missions/s), "
              f'{describe_machine()}.', '',
              'Each metric: median / p95 / worst over the missions where it is defined (p95: '
              'the value 95 % of them do no worse than).', '']

@@ -1,4 +1,5 @@
-"""Fly a study's chunks on Dask and write each finished chunk as a Parquet file at once.
+"""
+Fly a study's chunks on Dask and write each finished chunk as a Parquet file at once.
 
 A task is one chunk of seeds of one cell, flown by the batch loop in one call
 (:func:`fly_chunk`, a pure function of the cell and the seeds). Its Dask key and its file,
@@ -19,18 +20,17 @@ from __future__ import annotations
 
 import math
 import os
+from pathlib import Path
 import re
 import sys
 import time
-from pathlib import Path
 from typing import Any, Callable, Iterator
-
-import numpy as np
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from mission_runner.study_cell import fly, metric_columns, Study
 from mission_runner.study_file import Cell, StudyPlan
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 MAX_CHUNK = 500
 CHUNK_DIR = 'chunks'
@@ -73,7 +73,7 @@ def runs(seeds: list[int]) -> Iterator[list[int]]:
 
 def missing_chunks(plan: StudyPlan, done: dict[str, set[int]], size: int
                    ) -> list[tuple[Cell, list[int]]]:
-    """The chunks still to fly: each cell's missing seeds, in runs cut into equal chunks."""
+    """Return the chunks still to fly: each cell's missing seeds, in runs cut into equal chunks."""
     chunks = []
     for cell in plan.cells:
         have = done.get(cell.key, set())
@@ -91,12 +91,12 @@ def chunk_path(out_dir: Path, cell: Cell, seeds: list[int]) -> Path:
 
 
 def axis_types(plan: StudyPlan) -> dict[str, pa.DataType]:
-    """The Arrow type of each axis column, from all its values (1 and 1.5 make a double)."""
+    """Return the Arrow type of each axis column, from all its values (1 and 1.5 make a double)."""
     return {axis: pa.array(values).type for axis, values in plan.axes.items()}
 
 
 def chunk_table(plan: StudyPlan, cell: Cell, columns: dict[str, np.ndarray]) -> pa.Table:
-    """The chunk's rows: cell index, the cell's axis values, seed, completed, metrics."""
+    """Return the chunk's rows: cell index, the cell's axis values, seed, completed, metrics."""
     n = len(columns['seed'])
     types = axis_types(plan)
     data: dict[str, Any] = {'cell': pa.array(np.full(n, cell.index, dtype=np.int32))}

@@ -1,4 +1,5 @@
-"""The compiled batch kernel against the numpy reference, and flights in stretches.
+"""
+The compiled batch kernel against the numpy reference, and flights in stretches.
 
 ``BatchClosedLoop(kernel='compiled')`` (the default: the attitude steps between two ticks in
 one call of ``mission_runner.flight_kernel``) must fly every row as ``kernel='numpy'`` (every
@@ -13,19 +14,18 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-import numpy as np
-import pytest
-
 from mission_runner.batch_loop import BatchClosedLoop
 from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
+import numpy as np
+import pytest
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
 SEEDS = [5, 6, 11]
 
 
 def mission_with(controller: str = 'smc', **plant) -> MissionConfig:
-    """The paper mission; ``plant`` overrides PlantConfig fields."""
+    """Return the paper mission; ``plant`` overrides PlantConfig fields."""
     mission = MissionConfig.from_file(PAPER_MISSION)
     setup = dataclasses.replace(mission.guidance_setup, controller=controller)
     return dataclasses.replace(mission, plant=dataclasses.replace(mission.plant, **plant),
@@ -34,7 +34,7 @@ def mission_with(controller: str = 'smc', **plant) -> MissionConfig:
 
 def fly_stepwise(mission: MissionConfig, seeds: list[int], max_duration: float,
                  kernel: str) -> tuple[BatchClosedLoop, np.ndarray]:
-    """The batch flown one attitude step at a time, and every step's measured states."""
+    """Return the batch flown one attitude step at a time, and every step's measured states."""
     loop = BatchClosedLoop(mission, seeds, kernel=kernel)
     end_ns = int(round(max_duration * 1e9))
     states = []

@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
+import subprocess
 
-import numpy as np
-import pytest
 from ament_index_python.packages import get_package_prefix
-
 from mission_runner.study_file import load_study, StudyError
 from mission_runner.study_runner import fly_chunk, missing_chunks
+import numpy as np
+import pytest
 
 CONFIG_DIR = Path(__file__).resolve().parents[3] / 'config'
 PAPER_MISSION = CONFIG_DIR / 'paper_mission.yaml'
@@ -60,7 +59,7 @@ def test_a_shared_axis_governs_every_node(tmp_path):
 
 BAD_STUDIES = [
     ('  smc_guidance_node.convergence_step: [[1, 1, 1]]\n', '',
-     "axis smc_guidance_node.convergence_step: unknown parameter (did you mean "
+     'axis smc_guidance_node.convergence_step: unknown parameter (did you mean '
      "'convergence_steps'?)"),
     ('  smc_guidance_node.convergence_steps: [[60, 60, 60], [0, 60, 60]]\n', '',
      'axis smc_guidance_node.convergence_steps = [0, 60, 60]: smc_guidance_node.'
@@ -97,7 +96,7 @@ def test_a_bad_study_is_one_line_exit_2_and_nothing_written(axes, seeds, message
 
 @pytest.fixture
 def typo_config(tmp_path) -> Path:
-    """The paper config with ``detection_radus: 0.3``, a typo of ``detection_radius``."""
+    """Return the paper config with ``detection_radus: 0.3``, a typo of ``detection_radius``."""
     text = PAPER_MISSION.read_text()
     assert 'detection_radius: 0.5' in text
     path = tmp_path / 'typo.yaml'
@@ -105,7 +104,7 @@ def typo_config(tmp_path) -> Path:
     return path
 
 
-TYPO = "waypoint_manager_node.detection_radus: unknown parameter (did you mean " \
+TYPO = 'waypoint_manager_node.detection_radus: unknown parameter (did you mean ' \
        "'detection_radius'?)"
 
 

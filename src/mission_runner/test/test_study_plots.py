@@ -4,16 +4,15 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mission_runner import study_plots
+from mission_runner.study_file import StudyPlan
 import numpy as np
 import pyarrow as pa
 import pytest
 
-from mission_runner import study_plots
-from mission_runner.study_file import StudyPlan
-
 
 def fake_plan(axes: dict, seeds: int) -> StudyPlan:
-    """A plan of ``axes`` whose cells are only counted (the plots read the table)."""
+    """Return a plan of ``axes`` whose cells are only counted (the plots read the table)."""
     cells = int(np.prod([len(v) for v in axes.values()]))
     return StudyPlan(Path('fake.yaml'), '', Path('base.yaml'), '', range(seeds), axes, [],
                      [None] * cells)

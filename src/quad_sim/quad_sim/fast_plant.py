@@ -104,7 +104,7 @@ def _derivative(s, cmd, wind, c, ideal, ideal_thrust):
 
 @njit(cache=True)
 def _stage(x, h, k):
-    """The RK4 stage state x + h k (tuples of 17)."""
+    """Return the RK4 stage state x + h k (tuples of 17)."""
     return (
         x[0] + h * k[0], x[1] + h * k[1], x[2] + h * k[2], x[3] + h * k[3],
         x[4] + h * k[4], x[5] + h * k[5], x[6] + h * k[6], x[7] + h * k[7],
@@ -121,7 +121,7 @@ def _rk4(x, k1, k2, k3, k4, sixth):
 
 @njit(cache=True)
 def _combine(x, k1, k2, k3, k4, sixth):
-    """The RK4 step from the four slopes (tuples of 17), the quaternion renormalised."""
+    """Return the RK4 step from the four slopes (tuples of 17), the quaternion renormalised."""
     y = (
         _rk4(x[0], k1[0], k2[0], k3[0], k4[0], sixth),
         _rk4(x[1], k1[1], k2[1], k3[1], k4[1], sixth),
@@ -147,8 +147,12 @@ def _combine(x, k1, k2, k3, k4, sixth):
 
 @njit(cache=True)
 def rotor_command(thrust, tx, ty, tz, c, cmd):
-    """Rotor speed commands (rad/s) into ``cmd`` (4) of the wrench ``thrust`` (N) and body
-    torque ``tx, ty, tz`` (N m): :meth:`RotorAllocation.rotor_speeds`, clipped to [0, w_max]."""
+    """
+    Store in ``cmd`` (4) the rotor speed commands (rad/s) of a wrench.
+
+    The wrench: ``thrust`` (N) and body torque ``tx, ty, tz`` (N m).
+    :meth:`RotorAllocation.rotor_speeds`, clipped to [0, w_max].
+    """
     wrench = (thrust, tx, ty, tz)
     for i in range(4):
         total = c[_INVERSE + 4 * i] * wrench[0]
@@ -201,8 +205,11 @@ def physics_steps(state, cmd, thrust, wind, c, step, steps, ideal, ideal_q):
 
 @njit(cache=True)
 def _advance(state, thrust, torque, wind, c, step, steps, ideal_q):
-    """``steps`` physics steps of ``step`` s under the wrench (held), ``state`` in place;
-    ``ideal_q`` (4, [x, y, z, w]) is the ideal attitude response's setpoint, or empty."""
+    """
+    Advance ``state`` in place by ``steps`` physics steps of ``step`` s under the held wrench.
+
+    ``ideal_q`` (4, [x, y, z, w]) is the ideal attitude response's setpoint, or empty.
+    """
     cmd = np.empty(4)
     rotor_command(thrust, torque[0], torque[1], torque[2], c, cmd)
     physics_steps(state, cmd, thrust, wind, c, step, steps, ideal_q.size == 4, ideal_q)

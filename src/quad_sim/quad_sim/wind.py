@@ -38,8 +38,8 @@ from __future__ import annotations
 import math
 from typing import Protocol, TYPE_CHECKING
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 if TYPE_CHECKING:
     from quad_sim.plant_params import PlantConfig
@@ -59,12 +59,13 @@ class WindModel(Protocol):
         ...
 
     def sample_many(self, count: int) -> np.ndarray:
-        """The next ``count`` forces (count, 3): the same as ``count`` calls of sample()."""
+        """Return the next ``count`` forces (count, 3): the same as ``count`` calls of sample()."""
         ...
 
 
 class TruncatedGaussianWind:
-    """Draws of the wind force (N, world ENU) from a seeded ``numpy.random.Generator``.
+    """
+    Draws of the wind force (N, world ENU) from a seeded ``numpy.random.Generator``.
 
     :meth:`sample_many` gives the next ``count`` draws exactly as ``count`` calls of
     :meth:`sample` would: the generator's proposals are drawn in blocks (a block of numpy's
@@ -97,7 +98,7 @@ class TruncatedGaussianWind:
         return self.sample_many(1)[0]
 
     def sample_many(self, count: int) -> np.ndarray:
-        """The next ``count`` draws (count, 3), as ``count`` calls of :meth:`sample`."""
+        """Return the next ``count`` draws (count, 3), as ``count`` calls of :meth:`sample`."""
         if self._kind is None:
             return np.array([[self._sample_axis(a, b, s) for a, b, s in self._axes]
                              for _ in range(count)]).reshape(count, 3)
@@ -114,8 +115,12 @@ class TruncatedGaussianWind:
         return out
 
     def _draw(self, size: int) -> np.ndarray:
-        """A block of proposals in the generator's order: standard normals, or pairs of
-        doubles in [0, 1) (``normal(0, 1)`` and ``uniform(0, 1)`` give them exactly)."""
+        """
+        Return a block of proposals in the generator's order.
+
+        Standard normals, or pairs of doubles in [0, 1) (``normal(0, 1)`` and ``uniform(0, 1)``
+        give them exactly).
+        """
         if self._kind == _NORMAL:
             return self._rng.normal(0.0, 1.0, size)
         return self._rng.uniform(0.0, 1.0, 2 * size)
@@ -148,13 +153,16 @@ def _proposal(low: float, high: float, sigma: float) -> float:
 
 @njit(cache=True)
 def _scan_proposals(pending, table, out, done):
-    """Accept or reject ``pending`` proposals in order into ``out`` rows ``done``.. (3 axes
-    each); returns (proposals used, rows complete). ``table`` rows: low, high, sigma, kind.
+    """
+    Accept or reject ``pending`` proposals in order into ``out`` rows ``done``.. (3 axes each).
+
+    Return (proposals used, rows complete). ``table`` rows: low, high, sigma, kind.
 
     A normal proposal z gives x = 0 + sigma z (numpy's ``normal(0, sigma)``), kept when
     low <= x <= high; a uniform one, two doubles d1, d2, gives x = low + (high - low) d1
     (numpy's ``uniform``), kept when d2 < exp(-x^2 / (2 sigma^2)). A row left incomplete
-    when the proposals run out is redone from its first axis with the next block."""
+    when the proposals run out is redone from its first axis with the next block.
+    """
     used = 0
     rows = out.shape[0]
     while done < rows:
@@ -219,7 +227,7 @@ class GustWind:
         return self._level.copy()
 
     def sample_many(self, count: int) -> np.ndarray:
-        """The next ``count`` forces (count, 3), as ``count`` calls of :meth:`sample`."""
+        """Return the next ``count`` forces (count, 3), as ``count`` calls of :meth:`sample`."""
         return np.array([self.sample() for _ in range(count)]).reshape(count, 3)
 
 
@@ -253,7 +261,7 @@ class SlowWind:
         return force
 
     def sample_many(self, count: int) -> np.ndarray:
-        """The next ``count`` forces (count, 3), as ``count`` calls of :meth:`sample`."""
+        """Return the next ``count`` forces (count, 3), as ``count`` calls of :meth:`sample`."""
         return np.array([self.sample() for _ in range(count)]).reshape(count, 3)
 
 
@@ -283,7 +291,8 @@ def plant_wind(config: 'PlantConfig', rng: np.random.Generator | None = None) ->
 
 
 class WindBatch:
-    """The winds of N missions, mission i drawing from ``np.random.default_rng(seeds[i])``.
+    """
+    The winds of N missions, mission i drawing from ``np.random.default_rng(seeds[i])``.
 
     Each mission's forces are drawn ``chunk`` at a time (:meth:`WindModel.sample_many`) and
     handed out in order, so mission i gets exactly the forces its single run draws, at a
@@ -297,7 +306,7 @@ class WindBatch:
         self._next = np.full(len(self._models), self._chunk, dtype=np.int64)  # chunk: empty
 
     def sample(self, rows: np.ndarray) -> np.ndarray:
-        """The next force of each mission in ``rows`` (indices), (len(rows), 3)."""
+        """Return the next force of each mission in ``rows`` (indices), (len(rows), 3)."""
         rows = np.asarray(rows, dtype=np.intp)
         for i in rows[self._next[rows] == self._chunk]:
             self._forces[i] = self._models[i].sample_many(self._chunk)

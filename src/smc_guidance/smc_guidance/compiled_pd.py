@@ -1,4 +1,5 @@
-"""The saturated attitude PD of Section 4.1 on scalars, compiled by numba: one law for all paths.
+"""
+The saturated attitude PD of Section 4.1 on scalars, compiled by numba: one law for all paths.
 
 :func:`pd_torque` is :meth:`smc_guidance.attitude_pd.AttitudePD.torque` of one attitude
 written on scalars in the float operations of the batched numpy form (the quaternion error
@@ -16,9 +17,12 @@ from numba import njit
 
 @njit(cache=True)
 def pd_torque(q, rates, setpoint, kp, kd, limits, out):
-    """Body torque (N m) into ``out`` (3) from the attitude ``q`` and ``setpoint`` ([x, y, z,
-    w]), the body rates (rad/s, 3), the gains K_p (N m/rad) and K_d (N m s/rad) and the
-    per-axis saturation ``limits`` (N m, 3)."""
+    """
+    Store in ``out`` (3) the body torque (N m) of the attitude PD (Section 4.1).
+
+    From the attitude ``q`` and ``setpoint`` ([x, y, z, w]), the body rates (rad/s, 3), the
+    gains K_p (N m/rad) and K_d (N m s/rad) and the per-axis saturation ``limits`` (N m, 3).
+    """
     px, py, pz, pw = -q[0], -q[1], -q[2], q[3]
     qx, qy, qz, qw = setpoint[0], setpoint[1], setpoint[2], setpoint[3]
     ex = pw * qx + px * qw + py * qz - pz * qy
