@@ -25,8 +25,13 @@ from support.processes import descendants, LoggedProcess, logs
 
 PAPER_WAYPOINTS = ('waypoints: [0.0, 0.0, 3.0,  3.0, 0.0, 3.0,  3.0, 3.0, 3.0,  '
                    '6.0, 3.0, 3.0,  6.0, 3.0, 0.0]')
+# The numpy kernel (the reference path, the same flights): a one-mission chunk then takes
+# seconds, so a study of 12 chunks is still flying when the tests below kill a worker or
+# interrupt it after its first chunk; with the compiled kernel the whole study ends within
+# about a second of that chunk, before the signal (both failed so in a fresh-clone run).
 STUDY = """config: short.yaml
 seeds: {start: 2, count: 6}
+kernel: numpy
 axes:
   smc_guidance_node.convergence_steps: [[10, 10, 10], [15, 15, 15]]
   wind_scale: [1.0, 2.0]
