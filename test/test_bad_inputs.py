@@ -7,7 +7,8 @@ NaN/inf or a wrong ``frame_id`` is rejected with a warning and the last valid in
 for it (the tick is still served), a stamp going backwards is dropped with a warning; the
 attitude PD in real-time mode holds a level attitude at hover thrust once setpoints stop for
 ``setpoint_timeout`` and reports setpoints that come late; the guidance says it is not
-publishing once the state stops. Expected
+publishing once the state stops; the PD and the waypoint manager name a state missed in
+flight and catch up on it from the publisher's history. Expected
 numbers are derived by hand in the comments: the PD torque is sat(K_p e - K_d omega) with
 K_p = 40 N m/rad, K_d = 2 N m s/rad, limits [1, 1, 0.1] N m (config/paper_mission.yaml);
 a rotation by a about the body x axis from the measured attitude gives e = [2 sin(a/2), 0, 0].
@@ -35,6 +36,10 @@ TICK_NS = 100_000_000    # guidance period T = 0.1 s (Table 2)
 STEP_NS = 10_000_000     # state stream and PD at 100 Hz
 START_TIMEOUT_S = 60.0   # process start + discovery: a few s idle; generous for 2 busy cores
 REPLY_TIMEOUT_S = 10.0   # one message through the node under test
+# A state missed in flight: the node catches up 1 s after its wait began (CATCH_UP_AGAIN_S),
+# its catch-up subscription must discover the new publisher (a few s on 2 busy cores) and
+# hands the message over 0.5 s later (CATCH_UP_DELAY_S): a generous bound on that chain.
+CATCH_UP_TIMEOUT_S = 30.0
 KP, KD = 40.0, 2.0       # PD gains (Section 4.1)
 HOVER_THRUST = 9.81      # N, the PD's hover_thrust parameter (m g of Table 1)
 NAN, INF = float('nan'), float('inf')
@@ -408,3 +413,74 @@ def test_waypoint_manager_judges_a_nan_pose_with_the_last_valid_one(start_node):
     assert_logged(manager, 'w2 detected at t = 0.10 s (k = 1)')
     assert_logged(manager, 'rejected /quad/pose: non-finite values [nan, nan, nan] stamped '
                            '0.100 s: keeping the last valid input')
+
+
+def restarted_plant(ros_env, feeds: dict, sends) -> TopicDriver:
+    """
+    Return a new plant driver that has run ``sends(driver)`` at once, before any match.
+
+    What a state lost in flight looks like to the node under test, made on purpose: the
+    plant's publisher is new and publishes before the node's volatile subscription has
+    matched it, so that subscription never delivers the state; only the new publisher's
+    transient-local history holds it. (Without the catch-up on a missing state the lockstep
+    loop waited for it for good: CI once, 120 s at 18.1 s of the bag-fault mission.)
+    """
+    plant = TopicDriver(ros_env, feeds, {}, name='plant')
+    sends(plant)
+    return plant
+
+
+def test_pd_names_a_state_missed_in_flight_and_catches_up_on_it(start_node, ros_env):
+    pd, driver = start_node('smc_guidance', 'attitude_pd_node', (
+        'attitude_pd_node:peer_timeout:=1.0',),
+        {topics.ATTITUDE_SETPOINT: QuaternionStamped, topics.THRUST_SETPOINT: Vector3Stamped},
+        PD_OUT)
+    plant = TopicDriver(ros_env, {topics.ODOMETRY: Odometry}, {}, name='plant')
+    try:
+        assert not plant.wait_matched(START_TIMEOUT_S), logs(pd)
+        feed_pd_state(plant, 0)
+        feed_pd_setpoints(driver, 0, LEVEL, 7.5)
+        assert_wrench(reply(pd, driver, topics.WRENCH_COMMAND, 0), 7.5, [0.0, 0.0, 0.0])
+    finally:
+        plant.close()
+    plant = restarted_plant(ros_env, {topics.ODOMETRY: Odometry},
+                            lambda p: feed_pd_state(p, STEP_NS, roll(0.01)))
+    try:
+        wrench = driver.wait_for(topics.WRENCH_COMMAND, STEP_NS, CATCH_UP_TIMEOUT_S)
+        assert wrench is not None, logs(pd)
+        assert_logged(pd, 'no /quad/odometry after the one stamped 0.000 s (is quad_sim_node '
+                          'running?)')
+        # Between ticks: the level setpoint of tick 0 held, the vehicle rolled by 0.01 rad:
+        # e = [-2 sin 0.005, 0, 0], torque K_p e.
+        assert_wrench(wrench, 7.5, [-KP * 2 * math.sin(0.005), 0.0, 0.0])
+    finally:
+        plant.close()
+
+
+def test_waypoint_manager_names_a_state_missed_in_flight_and_catches_up_on_it(
+        start_node, ros_env):
+    manager, driver = start_node('waypoint_manager', 'waypoint_manager_node', (
+        STATUS_TO_DRIVER, 'waypoint_manager_node:peer_timeout:=1.0'), {},
+        {topics.ACTIVE_WAYPOINT: PointStamped, topics.MISSION_STATUS: DiagnosticArray})
+    state = {topics.POSE: PoseStamped, topics.TWIST: TwistStamped}
+
+    def tick(plant: TopicDriver, k: int) -> None:
+        plant.publish(topics.POSE, pose(k * TICK_NS, (5.0, 5.0, 3.0)))   # far from every w
+        plant.publish(topics.TWIST, twist(k * TICK_NS))
+    plant = TopicDriver(ros_env, state, {}, name='plant')
+    try:
+        assert not plant.wait_matched(START_TIMEOUT_S), logs(manager)
+        tick(plant, 0)
+        assert status_message(reply(manager, driver, topics.MISSION_STATUS, 0)) == \
+            'pursuing w1 of 5'
+    finally:
+        plant.close()
+    plant = restarted_plant(ros_env, state, lambda p: tick(p, 1))
+    try:
+        status = driver.wait_for(topics.MISSION_STATUS, TICK_NS, CATCH_UP_TIMEOUT_S)
+        assert status is not None, logs(manager)
+        assert_logged(manager, 'not judging the tick: no /quad/pose, /quad/twist stamped '
+                               '0.10 s (is quad_sim_node running?)')
+        assert status_message(status) == 'pursuing w1 of 5'
+    finally:
+        plant.close()

@@ -74,6 +74,7 @@ class AttitudePdNode(GraphNode):
             'attitude': InputGate(topics.ATTITUDE_SETPOINT, topics.WORLD_FRAME, quaternion=True),
             'thrust': InputGate(topics.THRUST_SETPOINT, topics.BODY_FRAME)}
         self.waiting: tuple[float, int] | None = None  # (since, stamp) while setpoints are due
+        self.served: tuple[float, int] | None = None   # (when, stamp) of the last lockstep wrench
         self.wrench_pub = self.publisher(WrenchStamped, topics.WRENCH_COMMAND, STREAM_QOS)
         self.subscription(Odometry, topics.ODOMETRY, self.on_odometry, raw=True)
         self.subscription(QuaternionStamped, topics.ATTITUDE_SETPOINT, self.on_attitude)
@@ -137,6 +138,7 @@ class AttitudePdNode(GraphNode):
             wrench = wrench_bytes(t, thrust, torque)
             if config.lockstep:
                 self.publish_acked(self.wrench_pub, wrench)
+                self.served = (time.monotonic(), t)
             else:
                 self.wrench_pub.publish(wrench)
 
@@ -159,12 +161,23 @@ class AttitudePdNode(GraphNode):
         return self.held.thrust, self.held.attitude
 
     def awaited(self) -> tuple[float, str] | None:
-        """Return the setpoints the PD waits for, since when (GraphNode.report_silent_peers)."""
-        if self.waiting is None:
+        """
+        Return what the PD waits for in lockstep, since when (GraphNode.report_silent_peers).
+
+        The setpoints of a state held at a tick, or, with no state held, the next state
+        after the last wrench: naming it also makes the PD catch up on it (``CatchUp``), so
+        a state the transport lost in flight comes from the simulator's history instead of
+        stalling the loop for good.
+        """
+        if self.waiting is not None:
+            since, t = self.waiting
+            return since, (f'no {topics.ATTITUDE_SETPOINT} and {topics.THRUST_SETPOINT} stamped '
+                           f'{t / 1e9:.2f} s (is smc_guidance_node running?)')
+        if self.served is None or self.states.stamps('orientation'):
             return None
-        since, t = self.waiting
-        return since, (f'no {topics.ATTITUDE_SETPOINT} and {topics.THRUST_SETPOINT} stamped '
-                       f'{t / 1e9:.2f} s (is smc_guidance_node running?)')
+        since, t = self.served
+        return since, (f'no {topics.ODOMETRY} after the one stamped {t / 1e9:.3f} s '
+                       f'(is quad_sim_node running?)')
 
     def take_setpoints(self, t: int) -> None:
         """

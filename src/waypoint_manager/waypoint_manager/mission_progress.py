@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from quad_common.params import ConfigError, ParamSpec
+from quad_common.shared_params import PEER_TIMEOUT
 from waypoint_manager.waypoint_sequence import (
     WAYPOINT_PARAMS, WaypointConfig, WaypointSequencer)
 import yaml
@@ -33,9 +34,9 @@ STATUS_CONSUMERS = ParamSpec(
     'before the first tick is judged (an external plant that waits for them in lockstep)',
     'ours', kind=str, length=0)
 
-WAYPOINT_NODE_PARAMS = WAYPOINT_PARAMS + (PROGRESS_FILE, STATUS_CONSUMERS)
-"""Every parameter of ``waypoint_manager_node``: the mission's, then where progress is kept
-and who must hear the first tick."""
+WAYPOINT_NODE_PARAMS = WAYPOINT_PARAMS + (PROGRESS_FILE, STATUS_CONSUMERS, PEER_TIMEOUT)
+"""Every parameter of ``waypoint_manager_node``: the mission's, then where progress is kept,
+who must hear the first tick, and when a missing state is named."""
 
 
 @dataclass(frozen=True)

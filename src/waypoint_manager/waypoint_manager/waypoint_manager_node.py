@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import pathlib
 import sys
+import time
 from typing import NamedTuple
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -32,7 +33,7 @@ from quad_common.ros_conversions import point, ros_time, xyz
 from quad_common.ros_main import GraphNode, run_node
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import LATCHED_QOS, STREAM_QOS
-from quad_common.shared_params import RUN_SHAPE
+from quad_common.shared_params import PEER_TIMEOUT, RUN_SHAPE
 from quad_common.stamp_sync import StampedInputs
 from rclpy.context import Context
 from std_msgs.msg import Header
@@ -52,18 +53,19 @@ class WaypointNodeSetup(NamedTuple):
     mission: WaypointConfig
     progress_file: pathlib.Path | None       # None: progress not kept
     status_consumers: tuple[str, ...]        # node names the first tick waits for
+    peer_timeout: float                      # wall s a tick's state may be missing
 
 
 def build_config(values) -> WaypointNodeSetup:
     """Return the node's parameters, validated (one-line ConfigError)."""
-    node = resolve((PROGRESS_FILE, STATUS_CONSUMERS), values, NODE_NAME)
+    node = resolve((PROGRESS_FILE, STATUS_CONSUMERS, PEER_TIMEOUT), values, NODE_NAME)
     progress_file = node['progress_file']
     if progress_file and not pathlib.Path(progress_file).parent.is_dir():
         raise ConfigError(f'{NODE_NAME}.progress_file: expected a file in an existing folder, '
                           f'got {progress_file!r}')
     return WaypointNodeSetup(WaypointConfig.from_params(values, NODE_NAME),
                              pathlib.Path(progress_file) if progress_file else None,
-                             tuple(node['status_consumers']))
+                             tuple(node['status_consumers']), node['peer_timeout'])
 
 
 class WaypointManagerNode(GraphNode):
@@ -73,7 +75,7 @@ class WaypointManagerNode(GraphNode):
         super().__init__(NODE_NAME, context=context)
         self.params = ParameterBinding(self, WAYPOINT_NODE_PARAMS, build_config,
                                        on_change=self.on_new_parameters, fixed=RUN_SHAPE)
-        config, self.progress_file, _ = self.params.config
+        config, self.progress_file = self.params.config[:2]
         self.sequencer = WaypointSequencer(config)
         self.judged_through = -1   # ticks up to here were judged before a restart
         self.resume()
@@ -90,6 +92,8 @@ class WaypointManagerNode(GraphNode):
         self.serve_until_heard(self.serve, 0.01)
         self.subscribe_at_ticks(PoseStamped, topics.POSE, self.on_pose)
         self.subscribe_at_ticks(TwistStamped, topics.TWIST, self.on_twist)
+        self.judged: tuple[float, int] | None = None   # (when, stamp) of the last tick judged
+        self.report_silent_peers(lambda: self.params.config.peer_timeout, self.awaited)
         self.publish_path()
         self.get_logger().info(f'mission of {len(config.waypoints)} waypoints, '
                                f'detection radius {config.detection_radius:g} m')
@@ -118,7 +122,7 @@ class WaypointManagerNode(GraphNode):
                                     f'{self.progress_file}: {err.strerror}')
 
     def on_new_parameters(self, new: WaypointNodeSetup) -> None:
-        config, self.progress_file, _ = new
+        config, self.progress_file = new[:2]
         old = self.sequencer
         self.sequencer = WaypointSequencer(config)
         if np.array_equal(old.config.waypoints, config.waypoints):
@@ -186,6 +190,7 @@ class WaypointManagerNode(GraphNode):
         was_complete = self.sequencer.complete
         detected = self.sequencer.judge(k, self.inputs.get('pose', t), self.inputs.get('twist', t))
         self.inputs.drop_through(t)
+        self.judged = (time.monotonic(), t)
         if detected or (self.sequencer.complete and not was_complete):
             self.keep_progress()
         if detected:
@@ -203,6 +208,25 @@ class WaypointManagerNode(GraphNode):
                      f'{self.sequencer.active_waypoint.tolist()}')
         if self.sequencer.complete and not was_complete:
             log.info(f'mission complete at t = {t / 1e9:.2f} s')
+
+    def awaited(self) -> tuple[float, str] | None:
+        """
+        Return what the next tick lacks, since the last one was judged (report_silent_peers).
+
+        Naming it also makes the node catch up on it (``CatchUp``): a tick's state the
+        transport lost in flight comes from the simulator's history instead of stalling the
+        lockstep loop, which waits for this node's status, for good.
+        """
+        if self.judged is None:
+            return None
+        since, last = self.judged
+        t = last + self.period_ns
+        missing = [self.gates[name].topic for name in ('pose', 'twist')
+                   if not self.inputs.has(name, t)]
+        if not missing:
+            return None
+        return since, (f"not judging the tick: no {', '.join(missing)} stamped {t / 1e9:.2f} s "
+                       f'(is quad_sim_node running?)')
 
     def status(self, stamp) -> DiagnosticArray:
         seq = self.sequencer
