@@ -169,7 +169,8 @@ def plot_heatmap(plan: StudyPlan, table: pa.Table, rows: list[str], columns: lis
         set_ticks(*tick, first_step(tick[3]))
     ax.set_xlabel(' / '.join(columns))
     ax.set_ylabel(' / '.join(rows))
-    ax.set_title(f'{plan.path.name}: {what}, {len(plan.seeds)} seeds a cell', fontsize=10)
+    # two lines: the study's name alone can be as wide as a few-column heatmap
+    ax.set_title(f'{plan.path.name}\n{what}, {len(plan.seeds)} seeds a cell', fontsize=10)
     return save(fig, ticks, out_dir / f'heatmap_{name}.png')
 
 

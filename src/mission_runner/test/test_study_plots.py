@@ -11,10 +11,10 @@ import pyarrow as pa
 import pytest
 
 
-def fake_plan(axes: dict, seeds: int) -> StudyPlan:
+def fake_plan(axes: dict, seeds: int, name: str = 'fake.yaml') -> StudyPlan:
     """Return a plan of ``axes`` whose cells are only counted (the plots read the table)."""
     cells = int(np.prod([len(v) for v in axes.values()]))
-    return StudyPlan(Path('fake.yaml'), '', Path('base.yaml'), '', range(seeds), axes, [],
+    return StudyPlan(Path(name), '', Path('base.yaml'), '', range(seeds), axes, [],
                      [None] * cells)
 
 
@@ -68,6 +68,25 @@ def test_one_axis_and_heatmap_labels_do_not_overlap(count, tmp_path, monkeypatch
         for ax in figure.axes[:1]:
             assert 2 <= len([t for t in ax.get_xticklabels() if t.get_text()]) <= \
                 study_plots.MAX_LABELS
+
+
+def test_a_long_study_name_keeps_the_titles_inside_the_figure(tmp_path, monkeypatch):
+    """Regression: the 5 x 3 heatmap of attitude_rate_x_wind_scale.yaml lost its title's ends."""
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    figures = []
+    monkeypatch.setattr(plt, 'close', figures.append)   # keep them to measure the titles
+    plan = fake_plan({'attitude_rate': [100.0, 200.0, 250.0, 500.0, 1000.0],
+                      'wind_scale': [1.0, 2.0, 5.0]}, 3, 'attitude_rate_x_wind_scale.yaml')
+    study_plots.plot_study(plan, fake_table(15, 3), tmp_path)
+    assert len(figures) == 2
+    for figure in figures:
+        figure.canvas.draw()
+        renderer = figure.canvas.get_renderer()
+        for ax in figure.axes:
+            box = ax.title.get_window_extent(renderer)
+            assert figure.bbox.x0 <= box.x0 and box.x1 <= figure.bbox.x1, ax.get_title()
 
 
 def test_a_dimension_of_one_value_does_not_count(tmp_path):
