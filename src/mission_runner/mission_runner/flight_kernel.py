@@ -33,14 +33,24 @@ import smc_guidance.compiled_pd
 from smc_guidance.compiled_pd import pd_torque
 
 
+_SLACK_M = 1e-6
+"""Absolute margin (m) of the skip tests of :func:`_account_step`: far above the rounding error
+of a distance computed in float64 (about 1e-16 of the coordinates' size, 1e-13 m at 1 km)."""
+_SLACK = 1e-9
+"""Relative margin of the same tests, far above a few float64 ulps (1e-16 each)."""
+_TILT_FILTERED = 3.0
+"""Largest running tilt maximum (rad, about 172 deg) below which steps are filtered by the
+tilt threshold (:func:`_tilt_threshold`); above it, every step's tilt is computed."""
+
+
 @njit(cache=True)
-def _segment_distance2(p, start, segment, length2):
+def _segment_distance2(px, py, pz, start, segment, length2):
     """
     Return the square of :func:`mission_runner.batch_loop.segment_distance` (m^2).
 
-    Of one position, before its square root.
+    Of one position (m), before its square root.
     """
-    rx, ry, rz = p[0] - start[0], p[1] - start[1], p[2] - start[2]
+    rx, ry, rz = px - start[0], py - start[1], pz - start[2]
     along = ((rx * segment[0] + ry * segment[1]) + rz * segment[2]) / length2
     along = min(max(along, 0.0), 1.0)
     dx, dy, dz = rx - along * segment[0], ry - along * segment[1], rz - along * segment[2]
@@ -48,40 +58,108 @@ def _segment_distance2(p, start, segment, length2):
 
 
 @njit(cache=True)
-def _account_step(i, p, q, active, detected, geometry, sums):
+def _tilt_threshold(max_tilt):
     """
-    One step's per-step metrics of row ``i`` (``batch_loop`` docstring).
+    Return the ratio (q_x^2 + q_y^2) / (q_z^2 + q_w^2) under which no tilt exceeds ``max_tilt``.
 
-    Cross-track and distance to the polyline (max and sum of squares), overshoot, tilt, last
-    position.
-
-    The nearest segment is found on the squared distances: the square root is monotonic
-    and correctly rounded, so the root of the least square is the least root.
+    The tilt 2 atan2(sqrt(q_x^2 + q_y^2), sqrt(q_z^2 + q_w^2)) grows strictly with that ratio,
+    which is tan^2(tilt / 2); the threshold is 1e-6 (relative) below the maximum's ratio, so a
+    step under it is at least 5e-8 rad less tilted than ``max_tilt`` for any maximum up to
+    :data:`_TILT_FILTERED` (``1e-6 sqrt(r) / (1 + r)`` rad at ratio r, r <= tan^2(1.5)), some
+    1e7 times the rounding error of the computed tilt: its computed tilt cannot change the
+    maximum, and need not be computed. -1 (nothing filtered) above :data:`_TILT_FILTERED` or
+    for a NaN maximum.
     """
-    starts, segments, length2, directions, waypoints = geometry
+    if max_tilt < _TILT_FILTERED:
+        half = math.tan(0.5 * max_tilt)
+        return half * half * (1.0 - 1e-6)
+    return -1.0
+
+
+@njit(cache=True)
+def _open_row(i, sums, detected):
+    """
+    Return row ``i``'s running per-step metrics as a tuple of scalars (``_account_step``'s).
+
+    Its maxima, sums of squares, tilt threshold, step count, the overshoot of its latest
+    detected waypoint (0 if none) and its last position.
+    """
     cross_max, cross_sum2, path_max, path_sum2, max_tilt, steps, overshoot, final = sums
-    j = active[i]
-    distance2 = _segment_distance2(p, starts[j], segments[j], length2[j])
-    nearest2 = distance2
-    for m in range(starts.shape[0]):
-        if m != j:
-            nearest2 = min(nearest2, _segment_distance2(p, starts[m], segments[m], length2[m]))
-    distance = math.sqrt(distance2)
-    cross_max[i] = max(cross_max[i], distance)
-    cross_sum2[i] += distance * distance
-    nearest = math.sqrt(nearest2)
-    path_max[i] = max(path_max[i], nearest)
-    path_sum2[i] += nearest * nearest
+    last = detected[i] - 1
+    excess = overshoot[i, last] if last >= 0 else 0.0
+    return (cross_max[i], cross_sum2[i], path_max[i], path_sum2[i], max_tilt[i],
+            _tilt_threshold(max_tilt[i]), steps[i], excess, final[i, 0], final[i, 1],
+            final[i, 2])
+
+
+@njit(cache=True)
+def _close_row(i, tally, sums, detected):
+    """Store row ``i``'s running metrics ``tally`` (:func:`_open_row`) back in ``sums``."""
+    cross_max, cross_sum2, path_max, path_sum2, max_tilt, steps, overshoot, final = sums
+    cross_max[i], cross_sum2[i], path_max[i], path_sum2[i], max_tilt[i] = tally[:5]
+    steps[i] = tally[6]
     last = detected[i] - 1
     if last >= 0:
+        overshoot[i, last] = tally[7]
+    final[i, 0], final[i, 1], final[i, 2] = tally[8:]
+
+
+@njit(cache=True)
+def _account_step(state, first, j, last, geometry, reach, origin, tally):
+    """
+    Return ``tally`` (:func:`_open_row`) with one more step of ``state`` (17) accounted.
+
+    Per-step metrics (``batch_loop`` docstring): cross-track and distance to the polyline (max
+    and sum of squares), overshoot, tilt, last position; ``j`` the active segment, ``last``
+    the latest detected waypoint (-1: none), both fixed between two ticks.
+
+    The nearest segment is found on the squared distances: the square root is monotonic
+    and correctly rounded, so the root of the least square is the least root. At the row's
+    ``first`` step of a call every segment's distance is computed and kept (``reach``, with
+    the position in ``origin``); at a later step a segment other than the active one is
+    skipped when the triangle inequality proves it farther than the active one, its distance
+    now being at least its distance then less the distance moved since, with margins
+    (:data:`_SLACK`, :data:`_SLACK_M`) that cover the rounding of every term: a skipped
+    segment could not have been the least. The tilt is computed only when it could raise the
+    maximum (:func:`_tilt_threshold`). So every metric is the value of computing it all.
+    """
+    starts, segments, length2, directions, waypoints = geometry
+    (cross_max, cross_sum2, path_max, path_sum2, max_tilt, threshold, steps, overshoot,
+     _, _, _) = tally
+    px, py, pz = state[0], state[1], state[2]
+    distance2 = _segment_distance2(px, py, pz, starts[j], segments[j], length2[j])
+    distance = math.sqrt(distance2)
+    nearest2 = distance2
+    if first:
+        origin[0], origin[1], origin[2] = px, py, pz
+        bound = 0.0
+    else:
+        dx, dy, dz = px - origin[0], py - origin[1], pz - origin[2]
+        moved = math.sqrt((dx * dx + dy * dy) + dz * dz)
+        bound = (distance + moved) * (1.0 + _SLACK) + _SLACK_M
+    for m in range(starts.shape[0]):
+        if m != j and (first or not reach[m] * (1.0 - _SLACK) > bound):
+            other2 = _segment_distance2(px, py, pz, starts[m], segments[m], length2[m])
+            if first:
+                reach[m] = math.sqrt(other2)
+            nearest2 = min(nearest2, other2)
+    cross_max = max(cross_max, distance)
+    cross_sum2 += distance * distance
+    nearest = math.sqrt(nearest2)
+    path_max = max(path_max, nearest)
+    path_sum2 += nearest * nearest
+    if last >= 0:
         w, e = waypoints[last], directions[last]
-        excess = ((p[0] - w[0]) * e[0] + (p[1] - w[1]) * e[1]) + (p[2] - w[2]) * e[2]
-        overshoot[i, last] = max(overshoot[i, last], excess)
-    tilt = 2.0 * math.atan2(math.hypot(q[0], q[1]), math.hypot(q[2], q[3]))
-    max_tilt[i] = max(max_tilt[i], tilt)
-    steps[i] += 1
-    for axis in range(3):
-        final[i, axis] = p[axis]
+        excess = ((px - w[0]) * e[0] + (py - w[1]) * e[1]) + (pz - w[2]) * e[2]
+        overshoot = max(overshoot, excess)
+    qx, qy, qz, qw = state[6], state[7], state[8], state[9]
+    if not (qx * qx + qy * qy) < threshold * (qz * qz + qw * qw):
+        tilt = 2.0 * math.atan2(math.hypot(qx, qy), math.hypot(qz, qw))
+        raised = max(max_tilt, tilt)
+        if raised != max_tilt:
+            max_tilt, threshold = raised, _tilt_threshold(raised)
+    return (cross_max, cross_sum2, path_max, path_sum2, max_tilt, threshold, steps + 1,
+            overshoot, px, py, pz)
 
 
 @njit(cache=True)
@@ -96,20 +174,29 @@ def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_me
     physics steps per attitude step, ideal attitude), ``pd`` = (K_p, K_d, torque limits).
     ``with_metrics``: account each step in ``sums`` (the arrays of
     :attr:`MissionMetrics.step_sums`) from ``geometry`` (:attr:`MissionMetrics.geometry`)
-    and the rows' active waypoint index and detection count. ``record`` (S, N, 17) and
-    ``torques`` (S, N, 3), when not empty, receive each step's measured state and torque
-    command.
+    and the rows' active waypoint index and detection count (fixed during the call). A
+    row's running metrics live in scalars through its steps (:func:`_open_row`). ``record``
+    (S, N, 17) and ``torques`` (S, N, 3), when not empty, receive each step's measured state
+    and torque command.
     """
     constants, step_s, substeps, ideal = plant
     kp, kd, limits = pd
     torque = np.zeros(3)
     cmd = np.empty(4)
     held = np.empty(4)
+    reach = np.empty(geometry[0].shape[0])   # each segment's distance at a row's first step
+    origin = np.empty(3)                     # the position there
     for i in range(states.shape[0]):
         state = states[i]
+        accounted = with_metrics and steps[i] > 0
+        if accounted:
+            tally = _open_row(i, sums, detected)
+        else:
+            tally = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0)
         for n in range(steps[i]):
-            if with_metrics:
-                _account_step(i, state[0:3], state[6:10], active, detected, geometry, sums)
+            if accounted:
+                tally = _account_step(state, n == 0, active[i], detected[i] - 1, geometry,
+                                      reach, origin, tally)
             if pd_on:
                 setpoint = setpoints[i]
                 pd_torque(state[6:10], state[10:13], setpoint, kp, kd, limits, torque)
@@ -126,6 +213,8 @@ def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_me
             rotor_command(force, torque[0], torque[1], torque[2], constants, cmd)
             physics_steps(state, cmd, force, winds[i], constants, step_s, substeps, ideal,
                           setpoint)
+        if accounted:
+            _close_row(i, tally, sums, detected)
 
 
 NO_RECORD = (np.empty((0, 0, 17)), np.empty((0, 0, 3)))

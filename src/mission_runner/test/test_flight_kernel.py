@@ -105,6 +105,25 @@ def test_a_batch_in_stretches_equals_the_batch_step_by_step():
         np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
 
 
+def test_whole_paper_missions_in_stretches_equal_their_steps_one_by_one():
+    """
+    The kernel's skipped segments (flight_kernel._account_step) change no bit.
+
+    Flown one step per call, every row's every step computes its distance to every segment;
+    in stretches, the kernel skips the segments it proves farther than the active one. The
+    whole mission: every corner, detection and the landing. (Its skipped tilts are the same
+    in both; the numpy reference above computes every tilt.)
+    """
+    mission = MissionConfig.from_file(PAPER_MISSION)
+    stepwise, _ = fly_stepwise(mission, SEEDS, 120.0, 'compiled')
+    stretches = BatchClosedLoop(mission, SEEDS)
+    stretches.run(120.0)
+    got, expected = stretches.results(), stepwise.results()
+    assert expected['completed'].all()
+    for name in expected:   # the same kernel either way: tolerance 0
+        np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
+
+
 @pytest.mark.parametrize('delay', [0, 3, 70])
 def test_closed_loop_in_stretches_equals_step_by_step(delay):
     """``run`` cuts its stretches at ticks, wind times and delayed setpoints' arrivals."""
