@@ -21,12 +21,17 @@ a mutant of it, so leaving those out changes no outcome, only the time.
 - sliding_mode, guidance_law, thrust_attitude: test_batch_guidance, test_cascaded_pid,
   test_guidance_params, test_sliding_mode, test_thrust_attitude (smc_guidance; not
   test_attitude_pd, test_setpoint_latency, which import none of them).
-- attitude_pd: test_attitude_pd, test_batch_guidance, test_guidance_params.
+- attitude_pd: test_attitude_pd, test_batch_guidance, test_guidance_params; compiled_pd
+  (the PD's compiled law, which attitude_pd's one-attitude torque calls): the same files, run
+  uncompiled (MODULE_ENV).
 - quadrotor: test_batch_plant, test_ground_contact, test_plant_switches,
   test_quadrotor_dynamics (quad_sim); rotor_allocation: those and test_rotor_allocation;
   wind: all of quad_sim/test (plant_params imports wind, so every quad_sim test does);
   fast_plant: test_fast_plant, test_ground_contact (run uncompiled: MODULE_ENV).
 - cdr: test_cdr (quad_common).
+- flight_kernel (mission_runner's compiled batch kernel): test_flight_kernel, compiled (its
+  tests fly whole missions against the numpy reference: uncompiled they would take hours a
+  mutant; compiled, each mutant compiles anew, about 4 min a run here, so time it first).
 - waypoint_sequence: all of waypoint_manager/test.
 - path_metrics, metrics: test_metrics, test_path_metrics; control_metrics: those and
   test_control_metrics (mission_analysis). The other mission_analysis files that import them,
@@ -60,7 +65,8 @@ import time
 
 ROOT = Path(__file__).resolve().parent.parent
 REQUIREMENTS = ROOT / 'requirements-mutation.txt'
-PACKAGES = ('quad_common', 'quad_sim', 'smc_guidance', 'waypoint_manager', 'mission_analysis')
+PACKAGES = ('quad_common', 'quad_sim', 'smc_guidance', 'waypoint_manager', 'mission_analysis',
+            'mission_runner')
 _SMC = 'smc_guidance/test/'
 _GUIDANCE_TESTS = tuple(_SMC + f for f in (
     'test_batch_guidance.py', 'test_cascaded_pid.py', 'test_guidance_params.py',
@@ -77,6 +83,8 @@ MODULES = {
     'thrust_attitude': ('smc_guidance/smc_guidance/thrust_attitude.py', _GUIDANCE_TESTS),
     'attitude_pd': ('smc_guidance/smc_guidance/attitude_pd.py', tuple(_SMC + f for f in (
         'test_attitude_pd.py', 'test_batch_guidance.py', 'test_guidance_params.py'))),
+    'compiled_pd': ('smc_guidance/smc_guidance/compiled_pd.py', tuple(_SMC + f for f in (
+        'test_attitude_pd.py', 'test_batch_guidance.py', 'test_guidance_params.py'))),
     'quadrotor': ('quad_sim/quad_sim/quadrotor.py', _PLANT_TESTS),
     'fast_plant': ('quad_sim/quad_sim/fast_plant.py', tuple(_SIM + f for f in (
         'test_fast_plant.py', 'test_ground_contact.py'))),
@@ -90,19 +98,22 @@ MODULES = {
                         ('mission_analysis/test/test_control_metrics.py',) + _PATH_TESTS),
     'metrics': ('mission_analysis/mission_analysis/metrics.py', _PATH_TESTS),
     'cdr': ('quad_common/quad_common/cdr.py', ('quad_common/test/test_cdr.py',)),
+    'flight_kernel': ('mission_runner/mission_runner/flight_kernel.py',
+                      ('mission_runner/test/test_flight_kernel.py',)),
 }
 """Module name -> (path under src/, the unit-test files or folders under src/ that it runs).
 The first folder of the path is the package whose copy must be the one imported."""
 
-MODULE_ENV = {'fast_plant': {'NUMBA_DISABLE_JIT': '1'}}
-"""Environment variables set for a module's runs (the baseline and every mutant). fast_plant's
-@njit functions run as plain Python: numba compiles each mutant anew (its source changed), 3 s
-of an 11 s run here, so its 1188 mutants would take over 3 h; uncompiled, a killed mutant takes
-about 1 s. The same source runs. Compiled code differs in what it does not check: an index past
-an array's end reads or writes memory, ``math.sqrt`` of a negative number is NaN, where Python
-raises; a mutant killed by such an exception is counted killed (compiled, it is a fault just
-the same). The survivors are to be run compiled too (a removed @njit of a helper, say, does not
-compile); the README gives how they were."""
+MODULE_ENV = {'fast_plant': {'NUMBA_DISABLE_JIT': '1'},
+              'compiled_pd': {'NUMBA_DISABLE_JIT': '1'}}
+"""Environment variables set for a module's runs (the baseline and every mutant). fast_plant's and
+compiled_pd's @njit functions run as plain Python: numba compiles each mutant anew (its source
+changed), 3 s of an 11 s run here, so fast_plant's 1188 mutants would take over 3 h; uncompiled, a
+killed mutant takes about 1 s. The same source runs. Compiled code differs in what it does not
+check: an index past an array's end reads or writes memory, ``math.sqrt`` of a negative number is
+NaN, where Python raises; a mutant killed by such an exception is counted killed (compiled, it is a
+fault just the same). The survivors are to be run compiled too (a removed @njit of a helper, say,
+does not compile); the README gives how they were."""
 
 _ARITHMETIC = '(Add|Sub|Mul|Div|Pow|FloorDiv|Mod)'
 EXCLUDED_OPERATORS = (

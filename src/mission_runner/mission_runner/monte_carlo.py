@@ -79,12 +79,19 @@ TITLES = {
 
 
 def simulate(study: Study, seeds: list[int], workers: int) -> dict[str, np.ndarray]:
-    """Fly ``seeds`` split into ``workers`` contiguous chunks, one process each (1: here)."""
-    chunks = [list(c) for c in np.array_split(np.asarray(seeds), min(workers, len(seeds)))]
+    """
+    Fly ``seeds`` split into ``workers`` contiguous chunks, one process each.
+
+    The first chunk is flown here, while the others' processes start (a spawned process
+    pays about 1.5 s of CPU to import numpy and numba and load the compiled kernel).
+    """
+    chunks = [[int(s) for s in c]
+              for c in np.array_split(np.asarray(seeds), min(workers, len(seeds)))]
     if len(chunks) == 1:
         return fly(study, chunks[0])
-    with ProcessPoolExecutor(len(chunks), mp_context=get_context('spawn')) as pool:
-        parts = list(pool.map(fly, [study] * len(chunks), [[int(s) for s in c] for c in chunks]))
+    with ProcessPoolExecutor(len(chunks) - 1, mp_context=get_context('spawn')) as pool:
+        others = pool.map(fly, [study] * (len(chunks) - 1), chunks[1:])
+        parts = [fly(study, chunks[0])] + list(others)
     return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
 
 

@@ -11,6 +11,7 @@ from ament_index_python.packages import get_package_prefix
 from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
 from mission_runner.mission_stats import SMALLER_IS_WORSE
+from mission_runner.monte_carlo import simulate, Study
 import numpy as np
 import pytest
 
@@ -195,3 +196,14 @@ def test_bad_config_value_is_named(short_mission, tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip() == ('monte_carlo: error: quad_sim_node.wind_model: expected one '
                                      "of 'gaussian', 'gust', 'slow', got 'storm'")
+
+
+def test_simulate_in_three_processes_equals_one():
+    """``simulate`` flies its first chunk in this process and the others in spawned ones."""
+    seeds = [3, 4, 5, 6, 7]
+    one = simulate(Study(PAPER_MISSION), seeds, 1)
+    three = simulate(Study(PAPER_MISSION), seeds, 3)
+    assert one.keys() == three.keys()
+    assert one['seed'].tolist() == seeds
+    for name in one:   # rows are independent of the batch they fly in: tolerance 0
+        np.testing.assert_array_equal(three[name], one[name], err_msg=name)
