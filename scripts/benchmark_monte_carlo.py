@@ -19,7 +19,10 @@ CPU time is printed too, so a busy machine shows as wall >> CPU / workers). In o
    their metrics must agree (checked, printed);
 4. the offline runner's loop (``ClosedLoop``, one vehicle): three flights of seed 0, in x
    real time;
-5. ``--profile``: where the batch's time goes (cProfile of 500 missions in this process).
+5. ``--profile``: where the batch's time goes: cProfile of 500 missions in this process
+   (the compiled steps against the Python at the ticks), then inside the compiled steps: CPU
+   microseconds per attitude step of one kernel call of 50 steps on those 500 rows at 10 s
+   of flight, with the per-step metrics and without (median of 15 alternated calls).
 """
 
 from __future__ import annotations
@@ -180,6 +183,29 @@ def profile(study) -> None:
     rows = sorted(((row[2], key) for key, row in stats.stats.items()), reverse=True)
     for seconds, (file, line, name) in rows[1:9]:
         print(f'    {100.0 * seconds / total:5.1f} %  {Path(file).name}:{line} {name}')
+    with_metrics, without = kernel_split(study)
+    print(f'  inside the compiled steps: {with_metrics:.3f} us of CPU per attitude step with the '
+          f'per-step metrics, {without:.3f} us without (PD, allocation, two RK4 physics '
+          f'steps): the metrics {with_metrics - without:.3f} us')
+
+
+def kernel_split(study, rows: int = 500, steps: int = 50) -> tuple[float, float]:
+    """CPU us per attitude step of one kernel call, with the per-step metrics and without."""
+    from mission_runner.batch_loop import BatchClosedLoop
+    from mission_runner.flight_kernel import FlightKernel
+    loop = BatchClosedLoop(study.mission(), list(range(rows)))
+    loop.run(10.0)   # mid-flight: between w2 and w3
+    kernel = FlightKernel(study.mission())
+    counts = np.full(rows, steps, dtype=np.int64)
+    times = {True: [], False: []}
+    for _ in range(16):
+        for accounted in times:
+            states = loop.state
+            started = time.process_time()
+            kernel.fly(states, counts, loop.thrust, loop.attitude_setpoint, loop.wind_force,
+                       loop.metrics if accounted else None, loop.sequencer if accounted else None)
+            times[accounted].append(time.process_time() - started)
+    return tuple(1e6 * float(np.median(times[a][1:])) / (rows * steps) for a in (True, False))
 
 
 if __name__ == '__main__':
