@@ -6,12 +6,12 @@ import dataclasses
 import json
 from pathlib import Path
 import subprocess
+import sys
 
 from ament_index_python.packages import get_package_prefix
 from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
 from mission_runner.mission_stats import SMALLER_IS_WORSE
-from mission_runner.monte_carlo import simulate, Study
 import numpy as np
 import pytest
 
@@ -198,12 +198,27 @@ def test_bad_config_value_is_named(short_mission, tmp_path):
                                      "of 'gaussian', 'gust', 'slow', got 'storm'")
 
 
+SIMULATE_TWICE = """
+import sys
+from mission_runner.monte_carlo import simulate, Study
+import numpy as np
+seeds = [3, 4, 5, 6, 7]
+one = simulate(Study(sys.argv[1]), seeds, 1)
+three = simulate(Study(sys.argv[1]), seeds, 3)
+assert one.keys() == three.keys() and one['seed'].tolist() == seeds
+for name in one:   # rows are independent of the batch they fly in: tolerance 0
+    np.testing.assert_array_equal(three[name], one[name], err_msg=name)
+print('equal')
+"""
+
+
 def test_simulate_in_three_processes_equals_one():
-    """``simulate`` flies its first chunk in this process and the others in spawned ones."""
-    seeds = [3, 4, 5, 6, 7]
-    one = simulate(Study(PAPER_MISSION), seeds, 1)
-    three = simulate(Study(PAPER_MISSION), seeds, 3)
-    assert one.keys() == three.keys()
-    assert one['seed'].tolist() == seeds
-    for name in one:   # rows are independent of the batch they fly in: tolerance 0
-        np.testing.assert_array_equal(three[name], one[name], err_msg=name)
+    """
+    ``simulate`` flies its first chunk in its process and the others in spawned ones.
+
+    In a process of its own, whose multiprocessing resource tracker ends with it.
+    """
+    done = subprocess.run([sys.executable, '-c', SIMULATE_TWICE, str(PAPER_MISSION)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ['equal']
