@@ -173,7 +173,13 @@ export PATH="{prefix}/bin:$PATH"
 
 
 def copy_workspace(repo_root: Path, dest: Path, env: dict) -> None:
-    """Copy the workspace's files as a fresh clone has them (tracked and new, not ignored)."""
+    """
+    Copy the workspace's files as a fresh clone has them (tracked and new, not ignored).
+
+    The copy is a git repository of its own with those files added, as a clone is: the whole
+    test command run on the stand-in runs this module too, which copies that copy (without
+    it, the copy was no git checkout and every test here failed at set-up there).
+    """
     listed = checked(['git', 'ls-files', '-z', '--cached', '--others', '--exclude-standard'],
                      env, repo_root)
     for name in filter(None, listed.split('\0')):
@@ -181,6 +187,8 @@ def copy_workspace(repo_root: Path, dest: Path, env: dict) -> None:
         if source.is_file():
             (dest / name).parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(source, dest / name)
+    checked(['git', 'init', '-q'], env, dest)
+    checked(['git', 'add', '-A'], env, dest)
 
 
 def system_files(prefix: Path) -> dict[str, float]:
