@@ -151,13 +151,17 @@ class SmcGuidanceNode(GraphNode):
     def publish(self, t: int, c: GuidanceCommand) -> None:
         world = Header(stamp=ros_time(t), frame_id=topics.WORLD_FRAME)
         body = Header(stamp=world.stamp, frame_id=topics.BODY_FRAME)
-        # The setpoints first: the PD waits for them at a tick; s_k and u_k are for viewers.
+        # s_k and u_k first, the setpoints the PD waits for last: a guidance killed between two
+        # of these publishes then leaves the tick unserved in lockstep, and its restart serves
+        # it whole. With the setpoints first, a kill after them let the loop go on without
+        # that tick's s_k and u_k in the bag (seen once in a restart test: run_mission.sh
+        # exit 1, 'bag NOT whole'). The setpoints wait two publishes longer (microseconds).
+        self.surface_pub.publish(Vector3Stamped(header=world, vector=vector3(c.sliding_surface)))
+        self.input_pub.publish(Vector3Stamped(header=world, vector=vector3(c.control_input)))
         self.thrust_pub.publish(Vector3Stamped(header=body,
                                                vector=vector3([0.0, 0.0, c.thrust])))
         self.attitude_pub.publish(QuaternionStamped(header=world,
                                                     quaternion=quaternion(c.attitude)))
-        self.surface_pub.publish(Vector3Stamped(header=world, vector=vector3(c.sliding_surface)))
-        self.input_pub.publish(Vector3Stamped(header=world, vector=vector3(c.control_input)))
         if c.new_phase is not None and not c.new_phase.condition_22:  # the PID: no (22)
             self.get_logger().info(
                 f'pursuing {c.new_phase.waypoint.tolist()} from k = {c.k}, '
