@@ -32,6 +32,16 @@ quad_sim_node:
     initial_yaw: 0.0                        # rad
     ideal_attitude: false                   # -, true: body = attitude setpoint, thrust = command at once (Assumption 1; ablation, offline only)
     ground_contact: true                    # -, false: no ground at z = 0 (ablation)
+    # What the guidance and the PD read (quad_sim/measurement.py, ours): all off = the true state.
+    position_noise_std: [0.0, 0.0, 0.0]     # m, std per world axis of the white noise on /quad/pose's position
+    velocity_noise_std: [0.0, 0.0, 0.0]     # m/s, std per world axis of the white noise on /quad/twist's velocity
+    position_bias_std: [0.0, 0.0, 0.0]      # m, stationary std per axis of the Gauss-Markov position bias
+    position_bias_time_constant: 60.0       # s, its correlation time
+    velocity_bias_std: [0.0, 0.0, 0.0]      # m/s, stationary std per axis of the Gauss-Markov velocity bias
+    velocity_bias_time_constant: 60.0       # s, its correlation time
+    measurement_delay: 0                    # observation periods /quad/pose and /quad/twist lag (stamped when published)
+    attitude_noise_std: [0.0, 0.0, 0.0]     # rad, std per body axis of the small rotation on /quad/odometry's attitude
+    body_rate_noise_std: [0.0, 0.0, 0.0]    # rad/s, std per body axis of the white noise on /quad/odometry's body rates
     observation_rate: 10.0                  # Hz, /quad/pose and /quad/twist (ours: 1/T, what the guidance reads); /quad/odometry is at attitude_rate
     clock_rate: 10.0                        # Hz, /clock (ours: 1/T, every node on sim time wakes for it); each period a whole number of attitude steps
     realtime_factor: 1.0                    # sim s per wall s, pace of the real-time mode (lockstep false)

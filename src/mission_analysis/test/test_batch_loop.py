@@ -22,6 +22,7 @@ from mission_runner.mission_config import MissionConfig
 from mission_runner.offline_runner import summarize
 import numpy as np
 import pytest
+from quad_sim.measurement_params import MeasurementConfig
 from smc_guidance.guidance_law import SmcGuidanceBatch
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
@@ -107,6 +108,24 @@ def test_short_batches_with_the_plant_switches_equal_single_runs(switches):
     mission = mission_with(**switches)
     batch, states = fly_batch(mission, [5, 6], 8.0)   # take-off and the start of w2
     assert_rows_equal_single_runs(mission, [5, 6], batch, states, 8.0)
+
+
+def test_noisy_delayed_batch_rows_equal_single_runs_bit_for_bit():
+    """
+    Every measurement source on, 1 observation period late (20 ms at 50 Hz): whole missions.
+
+    Each row draws its noise from its own seed's generators as the single run does.
+    """
+    noisy = MeasurementConfig(
+        position_noise_std=(0.01, 0.01, 0.005), velocity_noise_std=(0.02, 0.02, 0.01),
+        position_bias_std=(0.01, 0.01, 0.02), position_bias_time_constant=20.0,
+        velocity_bias_std=(0.0, 0.0, 0.005), delay=1,
+        attitude_noise_std=(0.002, 0.002, 0.004), body_rate_noise_std=(0.01, 0.01, 0.01))
+    mission = dataclasses.replace(mission_with(), measurement=noisy,
+                                  observation_period_ns=20_000_000)
+    batch, states = fly_batch(mission, [3, 8], MAX_DURATION)
+    assert batch.results()['completed'].all()
+    assert_rows_equal_single_runs(mission, [3, 8], batch, states, MAX_DURATION)
 
 
 def test_a_different_seed_changes_the_flight(paper_batch):

@@ -10,12 +10,16 @@ in ClosedLoop's order and at its rates
 (1 kHz RK4 plant, attitude steps at ``attitude_rate``, guidance ticks every T). At attitude step n,
 t_n = n * attitude_step (integer ns):
 
-1. every mission's state at t_n is its measurement; when t_n is a whole multiple of the
-   wind period, each unfinished mission draws its next wind force from its own wind model;
-2. at a guidance tick (k = t_n / T) the waypoint sequencer judges every state (eq. 19) and
-   the guidance computes every mission's setpoints (eqs. 12-23, Section 3.5);
-3. the attitude PD turns the setpoints into thrust and torques, the allocation into rotor
-   speeds, and every plant integrates to t_{n+1}.
+1. at an observation time every mission's state is observed (the true state, or with the
+   plant's measurement noise, bias and delay: :class:`quad_sim.measurement.StateMeasurement`,
+   mission i from its own generators of seed ``seeds[i]``); when t_n is a whole multiple of
+   the wind period, each unfinished mission draws its next wind force from its own wind
+   model;
+2. at a guidance tick (k = t_n / T) the waypoint sequencer judges every observed state
+   (eq. 19) and the guidance computes every mission's setpoints (eqs. 12-23, Section 3.5);
+3. the attitude PD turns the setpoints and the attitude it reads (with the odometry noise
+   of :class:`quad_sim.measurement.OdometryNoise` when on) into thrust and torques, the
+   allocation into rotor speeds, and every plant integrates to t_{n+1}.
 
 Steps 1-2 run in Python at the ticks and wind times, on every row at once (numpy); step 3
 runs, with the default ``kernel='compiled'``, as one call of
@@ -77,10 +81,12 @@ the attitude steps t_n = 0 .. t_end (t_end = its completing tick, or the last st
 - band, per tick and axis i: a reaching phase starts at tick 0 and at each tick where the
   active waypoint changes (k_start, with s_0 = s there); the ticks where s_bar^i = 0 by
   eq. 21 (k >= k_start + tau^i, or s_0^i = 0) count; s_k = (r_k - w_j) + v_k (eq. 12,
-  computed from the state, so any guidance law can be judged by it; for the SMC it is its
-  own s_k, bit for bit); ``band_fraction`` (3) = the fraction of counted ticks with
-  |s_k^i| <= delta_d^i (eq. 18, from the guidance's design bounds) and ``band_ratio_max``
-  (3) = max |s_k^i| / delta_d^i over them (NaN: no tick counted).
+  computed from the observed state, what the guidance read, so any guidance law can be
+  judged by it; for the SMC it is its own s_k, bit for bit; with the measurement options on
+  it is the measured s_k, the path metrics above stay on the true path); ``band_fraction``
+  (3) = the fraction of counted ticks with |s_k^i| <= delta_d^i (eq. 18, from the
+  guidance's design bounds) and ``band_ratio_max`` (3) = max |s_k^i| / delta_d^i over them
+  (NaN: no tick counted).
 - ``max_tilt_deg``: max over steps of the vehicle's tilt, the angle between its body z axis
   and the world z axis, 2 atan2(sqrt(q_x^2 + q_y^2), sqrt(q_z^2 + q_w^2)), in degrees.
 - ``thrust_min_n``, ``thrust_max_n``: min and max over ticks of the thrust setpoint
@@ -98,6 +104,7 @@ from mission_runner.flight_kernel import FlightKernel
 from mission_runner.mission_config import MissionConfig
 import numpy as np
 from quad_common.vectors import dot_last, norm_last, split_last
+from quad_sim.measurement import OdometryNoise, read_odometry, StateMeasurement
 from quad_sim.quadrotor import (
     BODY_RATES, initial_state, POSITION, QuadrotorBatch, QUATERNION, VELOCITY)
 from quad_sim.rotor_allocation import RotorAllocation
@@ -350,6 +357,12 @@ class BatchClosedLoop:
             self._flight = FlightKernel(mission)
             self._states = np.tile(initial_state(plant), (n, 1))   # (N, 17), C order
         self.winds = WindBatch(plant, seeds)
+        measured = mission.measurement
+        self._observation_ns = mission.observation_ns
+        self.measurement = (StateMeasurement(measured, self._observation_ns, seeds)
+                            if measured.observation_on else None)
+        self.odometry_noise = OdometryNoise(measured, seeds) if measured.odometry_on else None
+        self._observed: tuple[np.ndarray, np.ndarray] | None = None  # rows' latest pose, twist
         self.sequencer = WaypointSequencerBatch(mission.waypoints, n)
         self.guidance = default_guidance(mission, n) if guidance is None else guidance
         self.attitude = AttitudePD(mission.attitude)
@@ -397,13 +410,15 @@ class BatchClosedLoop:
         live = ~self.finished
         state = self.state
         self._measured, self._measured_missions = state, self.missions
-        positions, velocities = state[:, POSITION], state[:, VELOCITY]
+        if t_ns % self._observation_ns == 0:
+            self._observed = self._observe(state)
         if t_ns % plant.wind_period_ns == 0:
             rows = np.flatnonzero(live)
             if rows.size:
                 self.wind_force[rows] = self.winds.sample(rows)
         if t_ns % mission.sampling_period_ns == 0:
             k = t_ns // mission.sampling_period_ns
+            positions, velocities = self._observed
             self.sequencer.judge(k, positions, velocities)
             command = self.guidance.update(k, positions, velocities,
                                            self.sequencer.active_waypoint)
@@ -421,7 +436,8 @@ class BatchClosedLoop:
             # a mission that completes at this tick flies this step only, as a single run
             row_steps = np.where(live, np.where(self.sequencer.complete, 1, steps), 0)
             self._flight.fly(self._states, row_steps, self.thrust, self.attitude_setpoint,
-                             self.wind_force, self.metrics, self.sequencer)
+                             self.wind_force, self.metrics, self.sequencer,
+                             odometry_noise=self._odometry_noise(row_steps))
         self.end_ns = np.where(live, t_ns + (row_steps - 1) * plant.attitude_step_ns,
                                self.end_ns)
         self.finished |= self.sequencer.complete
@@ -430,10 +446,26 @@ class BatchClosedLoop:
         if self._can_drop and 2 * done >= len(self.finished) and done < len(self.finished):
             self._drop_finished()
 
+    def _observe(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the rows' positions and velocities ``/quad/pose`` and ``/quad/twist`` carry."""
+        positions, velocities = state[:, POSITION], state[:, VELOCITY]
+        if self.measurement is None:
+            return positions, velocities
+        observed = self.measurement.observe(positions, velocities, state[:, QUATERNION],
+                                            state[:, BODY_RATES])
+        return observed[0], observed[1]
+
+    def _odometry_noise(self, row_steps: np.ndarray) -> np.ndarray | None:
+        """Return the rows' odometry noise for their next ``row_steps``, None when it is off."""
+        return None if self.odometry_noise is None else self.odometry_noise.draw(row_steps)
+
     def _numpy_step(self, live: np.ndarray, state: np.ndarray) -> None:
         """One attitude step in numpy calls on the whole batch (``kernel='numpy'``)."""
-        torque = self.attitude.torque(state[:, QUATERNION], state[:, BODY_RATES],
-                                      self.attitude_setpoint)
+        quaternions, rates = state[:, QUATERNION], state[:, BODY_RATES]
+        noise = self._odometry_noise(live.astype(np.int64))
+        if noise is not None and noise.shape[1]:
+            quaternions, rates = read_odometry(quaternions, rates, noise[:, 0])
+        torque = self.attitude.torque(quaternions, rates, self.attitude_setpoint)
         rotor_command = self.allocation.rotor_speeds(self.thrust, torque)
         self.metrics.step(live, state[:, POSITION], state[:, QUATERNION],
                           self.sequencer.active_index, self.sequencer.detected_count)
@@ -445,8 +477,11 @@ class BatchClosedLoop:
         dropped = np.flatnonzero(self.finished)
         self._store(dropped)
         rows = np.flatnonzero(~self.finished)
-        for part in (self.sequencer, self.guidance, self.metrics, self.winds):
-            part.keep(rows)
+        for part in (self.sequencer, self.guidance, self.metrics, self.winds, self.measurement,
+                     self.odometry_noise):
+            if part is not None:
+                part.keep(rows)
+        self._observed = tuple(values[rows] for values in self._observed)
         if self.kernel == 'numpy':
             self.quads.keep(rows)
         else:
@@ -486,8 +521,10 @@ class BatchClosedLoop:
                 self.step()
                 continue
             t_ns = self.time_ns
-            events = [(t_ns // p + 1) * p
-                      for p in (self.mission.sampling_period_ns, plant.wind_period_ns)]
+            periods = (self.mission.sampling_period_ns, plant.wind_period_ns)
+            if self.measurement is not None:
+                periods += (self._observation_ns,)
+            events = [(t_ns // p + 1) * p for p in periods]
             self._fly(min(-(-(min(events) - t_ns) // step_ns), (end_ns - t_ns) // step_ns + 1))
         self.finished[:] = True
         return self.results()['completed']

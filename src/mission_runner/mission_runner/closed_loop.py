@@ -4,14 +4,24 @@ The mission as one process: plant, waypoint manager, SMC guidance and attitude P
 This fixes the order of operations the ROS node graph reproduces across processes. At
 attitude step n, sim time t_n = n * attitude_step (integer ns):
 
-1. the plant's state at t_n is the measurement (``/quad/pose``, ``/quad/twist``); when t_n
-   is a whole multiple of the wind period, a new wind force F_G^d is drawn and held (the
-   plant's ``wind_model``, seeded by ``np.random.default_rng(seed)``);
+1. when t_n is an observation time (a whole multiple of the observation period), the
+   plant's state at t_n is observed (``/quad/pose``, ``/quad/twist``: the true state, or with
+   the noise, bias and delay of :class:`quad_sim.measurement.StateMeasurement` when the
+   plant's measurement options are on); when t_n is a whole multiple of the wind period, a
+   new wind force F_G^d is drawn and held (the plant's ``wind_model``, seeded by
+   ``np.random.default_rng(seed)``);
 2. when t_n is a guidance tick (a whole multiple of T, tick k = t_n / T), the waypoint
-   manager judges that state (eq. 19) and the guidance computes its setpoints from the same
-   state and the active waypoint (eqs. 12-23, Section 3.5);
-3. the attitude PD turns the latest setpoints and the state into thrust and torques;
+   manager judges the observed state (eq. 19) and the guidance computes its setpoints from
+   the same observation and the active waypoint (eqs. 12-23, Section 3.5);
+3. the attitude PD turns the latest setpoints and the state it reads (``/quad/odometry``:
+   the true attitude and body rates, or with :class:`quad_sim.measurement.OdometryNoise`)
+   into thrust and torques;
 4. the rotor allocation gives rotor speed commands and the plant integrates to t_{n+1}.
+
+The history (:class:`FlightHistory`) holds the true state of every step (``step_position``
+...) and what was read: ``step_measured_quaternion`` and ``step_measured_body_rates`` (the
+PD's input), ``tick_measured_position`` and ``tick_measured_velocity`` (the guidance's);
+with the measurement off they equal the true values.
 
 Steps 3-4 are the compiled kernel of :mod:`mission_runner.flight_kernel` (the node's PD and
 the simulator node's plant, composed), which :meth:`ClosedLoop.run` calls once per stretch
@@ -32,6 +42,7 @@ from dataclasses import dataclass, field
 from mission_runner.flight_kernel import FlightKernel
 from mission_runner.mission_config import MissionConfig
 import numpy as np
+from quad_sim.measurement import OdometryNoise, read_odometry, StateMeasurement
 from quad_sim.quadrotor import (
     BODY_RATES, initial_state, POSITION, QUATERNION, ROTOR_SPEEDS, VELOCITY)
 from quad_sim.wind import plant_wind
@@ -105,6 +116,13 @@ class ClosedLoop:
         self.wind_force = np.zeros(3)
         self.applied: GuidanceCommand | None = None   # the latest the PD holds
         self.in_flight: deque[tuple[int, GuidanceCommand]] = deque()  # (applied from, command)
+        measured = mission.measurement
+        self.observation_ns = mission.observation_ns
+        self.measurement = (StateMeasurement(measured, self.observation_ns, [plant.seed])
+                            if measured.observation_on else None)
+        self.odometry_noise = (OdometryNoise(measured, [plant.seed]) if measured.odometry_on
+                               else None)
+        self.observed: tuple[np.ndarray, np.ndarray] | None = None   # latest /quad/pose, twist
 
     def step(self) -> None:
         """One attitude step: measure, (tick: judge and guide), PD, allocate, integrate."""
@@ -114,18 +132,20 @@ class ClosedLoop:
         """
         Fly ``steps`` attitude steps from now.
 
-        Only the first at a tick, wind time or setpoint arrival (:meth:`run` cuts there).
-        Measure, judge and guide, then the compiled steps (PD, allocation, plant) with each step's
-        state recorded.
+        Only the first at a tick, wind time, observation or setpoint arrival (:meth:`run` cuts
+        there). Observe, judge and guide, then the compiled steps (PD, allocation, plant) with
+        each step's state recorded.
         """
         plant = self.mission.plant
         t_ns = self.time_ns
         state = self.state[0]
-        position, velocity = state[POSITION].copy(), state[VELOCITY].copy()
+        if t_ns % self.observation_ns == 0:
+            self.observed = self._observe(state)
         if t_ns % plant.wind_period_ns == 0:
             self.wind_force = self.wind.sample()
         if t_ns % self.mission.sampling_period_ns == 0:
             k = t_ns // self.mission.sampling_period_ns
+            position, velocity = self.observed
             self.sequencer.judge(k, position, velocity)
             command = self.guidance.update(k, position, velocity,
                                            self.sequencer.active_waypoint)
@@ -141,21 +161,38 @@ class ClosedLoop:
         applied = self.applied
         thrust = 0.0 if applied is None else applied.thrust
         setpoint = state[QUATERNION] if applied is None else applied.attitude
+        noise = (None if self.odometry_noise is None
+                 else self.odometry_noise.draw(np.array([steps])))
         self.flight.fly(self.state, np.array([steps]), np.array([thrust]), setpoint[None],
-                        self.wind_force[None], pd_on=applied is not None, record=record)
+                        self.wind_force[None], pd_on=applied is not None, record=record,
+                        odometry_noise=noise)
         states, torques = record[0][:, 0], record[1][:, 0]
+        read_q, read_rates = (states[:, QUATERNION], states[:, BODY_RATES]) if noise is None \
+            else read_odometry(states[:, QUATERNION], states[:, BODY_RATES], noise[0])
         self.history.extend(
             self.history.step,
             time_ns=t_ns + np.arange(steps, dtype=np.int64) * plant.attitude_step_ns,
             position=states[:, POSITION], velocity=states[:, VELOCITY],
             quaternion=states[:, QUATERNION], body_rates=states[:, BODY_RATES],
+            measured_quaternion=read_q, measured_body_rates=read_rates,
             rotor_speeds=states[:, ROTOR_SPEEDS],
             wind_force=np.tile(self.wind_force, (steps, 1)),
             thrust_command=np.full(steps, float(thrust)), torque_command=torques)
         self.time_ns = t_ns + steps * plant.attitude_step_ns
 
+    def _observe(self, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the position and velocity ``/quad/pose`` and ``/quad/twist`` carry now."""
+        position, velocity = state[POSITION].copy(), state[VELOCITY].copy()
+        if self.measurement is None:
+            return position, velocity
+        observed = self.measurement.observe(position[None], velocity[None],
+                                            state[QUATERNION][None], state[BODY_RATES][None])
+        return observed[0][0], observed[1][0]
+
     def _record_tick(self, t_ns: int, c: GuidanceCommand) -> None:
+        position, velocity = self.observed
         self.history.add(self.history.tick, time_ns=t_ns, k=c.k,
+                         measured_position=position, measured_velocity=velocity,
                          active_index=self.sequencer.active_index,
                          active_waypoint=self.sequencer.active_waypoint,
                          sliding_surface=c.sliding_surface,
@@ -165,20 +202,25 @@ class ClosedLoop:
                          thrust=c.thrust, attitude_setpoint=c.attitude,
                          limited=[c.limits.control_input, c.limits.tilt, c.limits.thrust])
 
+    def _event_periods(self) -> tuple[int, ...]:
+        """Return the periods (ns) at whose multiples a stretch ends: ticks, wind, observations."""
+        periods = (self.mission.sampling_period_ns, self.mission.plant.wind_period_ns)
+        return periods if self.measurement is None else periods + (self.observation_ns,)
+
     def run(self, max_duration: float) -> bool:
         """
         Fly until the mission completes or ``max_duration`` (s) of sim time; True if complete.
 
         The loop ends on the tick that completes the mission, after that tick's step. The
-        steps run in stretches from one event (tick, wind time, setpoint arrival) to the next.
+        steps run in stretches from one event (tick, wind time, observation, setpoint arrival)
+        to the next.
         """
         end_ns = int(round(max_duration * 1e9))
         plant = self.mission.plant
         step_ns = plant.attitude_step_ns
         while self.time_ns <= end_ns:
             t_ns = self.time_ns
-            events = [(t_ns // p + 1) * p
-                      for p in (self.mission.sampling_period_ns, plant.wind_period_ns)]
+            events = [(t_ns // p + 1) * p for p in self._event_periods()]
             steps = min(-(-(min(events) - t_ns) // step_ns), (end_ns - t_ns) // step_ns + 1)
             self._fly(steps)
             if self.sequencer.complete:

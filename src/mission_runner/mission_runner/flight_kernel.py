@@ -10,7 +10,9 @@ allocation the rotor speed commands and the plant integrates to the next step
 the simulator node's plant). The pieces stay in their packages (the plant in quad_sim, the
 PD in smc_guidance, neither importing the other); this module, above both, composes them.
 The batch loop calls it with N rows, the offline runner's :class:`ClosedLoop` with one, so
-both fly the same machine code and row i equals the single run of its seed bit for bit.
+both fly the same machine code and row i equals the single run of its seed bit for bit; with
+the plant's odometry noise on, both hand it the same per-step noise
+(:class:`quad_sim.measurement.OdometryNoise`).
 
 numba compiles it with ``cache=True``: the first run on a machine compiles (some seconds),
 every later process loads the machine code from numba's cache. numba does not see a change
@@ -29,6 +31,8 @@ from numba import njit
 import numpy as np
 import quad_sim.fast_plant
 from quad_sim.fast_plant import physics_steps, plant_constants, rotor_command
+import quad_sim.measurement
+from quad_sim.measurement import perturbed_attitude
 import smc_guidance.compiled_pd
 from smc_guidance.compiled_pd import pd_torque
 
@@ -164,7 +168,7 @@ def _account_step(state, first, j, last, geometry, reach, origin, tally):
 
 @njit(cache=True)
 def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_metrics,
-              geometry, active, detected, sums, record, torques):
+              geometry, active, detected, sums, record, torques, odometry_noise):
     """
     Fly row i of ``states`` (N, 17) ``steps[i]`` attitude steps, in place.
 
@@ -176,8 +180,12 @@ def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_me
     :attr:`MissionMetrics.step_sums`) from ``geometry`` (:attr:`MissionMetrics.geometry`)
     and the rows' active waypoint index and detection count (fixed during the call). A
     row's running metrics live in scalars through its steps (:func:`_open_row`). ``record``
-    (S, N, 17) and ``torques`` (S, N, 3), when not empty, receive each step's measured state
-    and torque command.
+    (S, N, 17) and ``torques`` (S, N, 3), when not empty, receive each step's true state
+    and torque command. ``odometry_noise`` (N, S, 6), when not empty, is what the PD's input
+    adds at row i's step n (:class:`quad_sim.measurement.OdometryNoise`): the attitude it
+    reads is turned by the rotation vector [:3] (:func:`quad_sim.measurement.perturbed_attitude`),
+    [3:] is added to the body rates; empty: the PD reads the true state. The metrics account
+    the true state.
     """
     constants, step_s, substeps, ideal = plant
     kp, kd, limits = pd
@@ -186,6 +194,9 @@ def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_me
     held = np.empty(4)
     reach = np.empty(geometry[0].shape[0])   # each segment's distance at a row's first step
     origin = np.empty(3)                     # the position there
+    noisy = odometry_noise.shape[0] > 0
+    read_q = np.empty(4)                     # the attitude and body rates the PD reads
+    read_rates = np.empty(3)
     for i in range(states.shape[0]):
         state = states[i]
         accounted = with_metrics and steps[i] > 0
@@ -199,7 +210,14 @@ def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_me
                                       reach, origin, tally)
             if pd_on:
                 setpoint = setpoints[i]
-                pd_torque(state[6:10], state[10:13], setpoint, kp, kd, limits, torque)
+                if noisy:
+                    noise = odometry_noise[i, n]
+                    perturbed_attitude(state[6:10], noise[:3], read_q)
+                    for axis in range(3):
+                        read_rates[axis] = state[10 + axis] + noise[3 + axis]
+                    pd_torque(read_q, read_rates, setpoint, kp, kd, limits, torque)
+                else:
+                    pd_torque(state[6:10], state[10:13], setpoint, kp, kd, limits, torque)
                 force = thrust[i]
             else:
                 for axis in range(4):
@@ -219,6 +237,8 @@ def fly_steps(states, steps, thrust, setpoints, winds, pd_on, plant, pd, with_me
 
 NO_RECORD = (np.empty((0, 0, 17)), np.empty((0, 0, 3)))
 """``fly_steps``' ``record`` and ``torques`` when nothing is recorded."""
+NO_ODOMETRY_NOISE = np.empty((0, 0, 6))
+"""``fly_steps``' ``odometry_noise`` when the PD reads the true state."""
 
 
 class FlightKernel:
@@ -234,12 +254,13 @@ class FlightKernel:
 
     def fly(self, states: np.ndarray, steps: np.ndarray, thrust: np.ndarray,
             setpoints: np.ndarray, winds: np.ndarray, metrics=None,
-            sequencer=None, pd_on: bool = True, record=NO_RECORD) -> None:
+            sequencer=None, pd_on: bool = True, record=NO_RECORD,
+            odometry_noise: np.ndarray | None = None) -> None:
         """
         :func:`fly_steps` of ``states`` (N, 17, C order) in place.
 
         ``metrics`` a :class:`MissionMetrics` and ``sequencer`` the rows' waypoint sequencer (both
-        None: no metrics).
+        None: no metrics); ``odometry_noise`` (N, S, 6) or None (the PD reads the true state).
         """
         if metrics is None:
             geometry, sums, active, detected = _NO_METRICS
@@ -250,7 +271,9 @@ class FlightKernel:
                   np.ascontiguousarray(thrust, dtype=float),
                   np.ascontiguousarray(setpoints, dtype=float),
                   np.ascontiguousarray(winds, dtype=float), bool(pd_on), self.plant, self.pd,
-                  metrics is not None, geometry, active, detected, sums, *record)
+                  metrics is not None, geometry, active, detected, sums, *record,
+                  NO_ODOMETRY_NOISE if odometry_noise is None
+                  else np.ascontiguousarray(odometry_noise, dtype=float))
 
 
 def _no_metrics() -> tuple:
@@ -273,7 +296,8 @@ def _refresh_stale_cache() -> None:
     composed files is kept next to the cache; when it differs, the cache index is flushed
     (``Cache.flush``) and the next call compiles.
     """
-    sources = (quad_sim.fast_plant.__file__, smc_guidance.compiled_pd.__file__)
+    sources = (quad_sim.fast_plant.__file__, smc_guidance.compiled_pd.__file__,
+               quad_sim.measurement.__file__)
     digest = hashlib.sha256(b''.join(Path(f).read_bytes() for f in sources)).hexdigest()
     cache = fly_steps._cache   # numba's per-function Cache (no public accessor)
     stamp = Path(cache.cache_path) / 'fly_steps.sources.sha256'

@@ -17,6 +17,7 @@ from typing import Any, Mapping
 from quad_common.params import (
     ConfigError, load_params_file, node_values, require_multiple, seconds_to_ns,
     WILDCARD_NODE)
+from quad_sim.measurement_params import MeasurementConfig
 from quad_sim.plant_params import PlantConfig
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS, AttitudeConfig, AttitudeNodeConfig
@@ -94,7 +95,13 @@ def check_max_duration_option(parser: argparse.ArgumentParser, value: float | No
 
 @dataclass(frozen=True)
 class MissionConfig:
-    """Validated configuration of the four nodes, plus the guidance period in ns."""
+    """
+    Validated configuration of the four nodes, plus the guidance period in ns.
+
+    ``measurement`` is what the simulator's ``/quad/pose``, ``/quad/twist`` and
+    ``/quad/odometry`` add to the true state, every ``observation_period_ns`` (None: T) for
+    the first two (:mod:`quad_sim.measurement`).
+    """
 
     plant: PlantConfig
     waypoints: WaypointConfig
@@ -102,6 +109,13 @@ class MissionConfig:
     attitude: AttitudeConfig
     sampling_period_ns: int
     guidance_setup: GuidanceSetup | None = None  # the controller choice (smc/pid) and both configs
+    measurement: MeasurementConfig = MeasurementConfig()   # default: the true state, all off
+    observation_period_ns: int | None = None     # /quad/pose and /quad/twist; None: T
+
+    @property
+    def observation_ns(self) -> int:
+        """Return the observation period (ns): ``observation_period_ns``, or T when None."""
+        return self.observation_period_ns or self.sampling_period_ns
 
     @classmethod
     def from_file(cls, path: str | Path, seed: int | None = None) -> 'MissionConfig':
@@ -124,7 +138,8 @@ class MissionConfig:
         # too, so that --check vouches for every node's file; only the PD's gains fly here.
         attitude = AttitudeNodeConfig.from_params(node_values(nodes, ATTITUDE_NODE),
                                                   ATTITUDE_NODE).pd
-        SimRunConfig.from_params(plant_values, PLANT_NODE)
+        measurement = MeasurementConfig.from_params(plant_values, PLANT_NODE)
+        run = SimRunConfig.from_params(plant_values, PLANT_NODE)
         period_ns = seconds_to_ns(guidance.sampling_time)
         if seconds_to_ns(waypoints.sampling_time) != period_ns:
             raise ConfigError(f'{WAYPOINT_NODE}.sampling_time: expected the guidance sampling '
@@ -136,4 +151,5 @@ class MissionConfig:
                               f'got {attitude.attitude_rate:g} Hz')
         require_multiple(f'{GUIDANCE_NODE}.sampling_time', period_ns,
                          'the attitude step', plant.attitude_step_ns)
-        return cls(plant, waypoints, guidance, attitude, period_ns, setup)
+        return cls(plant, waypoints, guidance, attitude, period_ns, setup, measurement,
+                   run.observation_period_ns)

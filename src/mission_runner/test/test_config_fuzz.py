@@ -27,6 +27,7 @@ import pytest
 from quad_common.params import ConfigError, load_params_file, node_values, ParamSpec
 from quad_common.shared_params import (
     ATTITUDE_RATE, GRAVITY, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME)
+from quad_sim.measurement_params import MeasurementConfig
 from quad_sim.plant_params import MAX_PHYSICS_RATE, MIN_PHYSICS_RATE, PlantConfig, RPM_TO_RAD_PER_S
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from smc_guidance.attitude_pd import ATTITUDE_NODE_PARAMS, AttitudeNodeConfig
@@ -38,7 +39,8 @@ FUZZ = settings(max_examples=200, deadline=None, derandomize=True, database=None
 WILDCARD = '/**'
 
 NODES: dict[str, tuple[tuple[ParamSpec, ...], tuple[Callable[..., Any], ...]]] = {
-    PLANT_NODE: (SIM_NODE_PARAMS, (PlantConfig.from_params, SimRunConfig.from_params)),
+    PLANT_NODE: (SIM_NODE_PARAMS, (PlantConfig.from_params, MeasurementConfig.from_params,
+                                   SimRunConfig.from_params)),
     WAYPOINT_NODE: (WAYPOINT_PARAMS, (WaypointConfig.from_params,)),
     GUIDANCE_NODE: (GUIDANCE_NODE_PARAMS, (GuidanceSetup.from_params,)),
     ATTITUDE_NODE: (ATTITUDE_NODE_PARAMS, (AttitudeNodeConfig.from_params,)),

@@ -5,8 +5,9 @@ The compiled batch kernel against the numpy reference, and flights in stretches.
 one call of ``mission_runner.flight_kernel``) must fly every row as ``kernel='numpy'`` (every
 step in numpy calls on the batch, the former path) does: the same floating-point operations
 in the same order, so the measured states are compared with tolerance 0 at every step, for
-both controllers, every wind model and every plant switch of the ablation. Flying in
-stretches (``run``) must equal flying step by step, for the batch and for ``ClosedLoop``.
+both controllers, every wind model and every plant switch of the ablation, and with the
+measurement noise, bias and delay on. Flying in stretches (``run``) must equal flying step by
+step, for the batch and for ``ClosedLoop``.
 """
 
 from __future__ import annotations
@@ -19,9 +20,21 @@ from mission_runner.closed_loop import ClosedLoop
 from mission_runner.mission_config import MissionConfig
 import numpy as np
 import pytest
+from quad_sim.measurement_params import MeasurementConfig
 
 PAPER_MISSION = Path(__file__).resolve().parents[3] / 'config' / 'paper_mission.yaml'
 SEEDS = [5, 6, 11]
+NOISY = MeasurementConfig(
+    position_noise_std=(0.01, 0.01, 0.005), velocity_noise_std=(0.02, 0.02, 0.01),
+    position_bias_std=(0.01, 0.01, 0.02), position_bias_time_constant=20.0,
+    velocity_bias_std=(0.0, 0.0, 0.005), delay=1, attitude_noise_std=(0.002, 0.002, 0.004),
+    body_rate_noise_std=(0.01, 0.01, 0.01))
+"""Every source of quad_sim.measurement on, at a few mm to cm; one observation period late."""
+
+
+def noisy(mission: MissionConfig) -> MissionConfig:
+    """Return ``mission`` measured with :data:`NOISY`, observed at 50 Hz (a 20 ms delay)."""
+    return dataclasses.replace(mission, measurement=NOISY, observation_period_ns=20_000_000)
 
 
 def mission_with(controller: str = 'smc', **plant) -> MissionConfig:
@@ -84,6 +97,28 @@ def test_compiled_rows_fly_as_the_numpy_reference(case):
     assert np.abs(expected[-1, 0, :3] - expected[-1, 1, :3]).max() > 1e-4   # winds differ
 
 
+def test_noisy_delayed_rows_fly_as_the_numpy_reference():
+    """The odometry noise reaches the compiled PD as the reference's: states equal, tolerance 0."""
+    mission = noisy(mission_with())
+    compiled, states = fly_stepwise(mission, SEEDS, 6.0, 'compiled')
+    reference, expected = fly_stepwise(mission, SEEDS, 6.0, 'numpy')
+    np.testing.assert_array_equal(states, expected)
+    assert_same_results(compiled.results(), reference.results())
+    clean, _ = fly_stepwise(mission_with(), SEEDS, 6.0, 'compiled')
+    assert np.abs(clean.state[:, :3] - compiled.state[:, :3]).max() > 1e-4   # noise flew
+
+
+def test_noisy_delayed_missions_in_stretches_equal_the_batch_step_by_step():
+    """Odometry noise drawn a stretch at a time is the noise drawn step by step."""
+    mission = noisy(mission_with())
+    stepwise, _ = fly_stepwise(mission, SEEDS, 9.0, 'compiled')
+    stretches = BatchClosedLoop(mission, SEEDS)
+    stretches.run(9.0)
+    got, expected = stretches.results(), stepwise.results()
+    for name in expected:
+        np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
+
+
 def test_whole_paper_missions_in_stretches_equal_the_numpy_reference():
     mission = MissionConfig.from_file(PAPER_MISSION)
     fast = BatchClosedLoop(mission, SEEDS)
@@ -124,10 +159,12 @@ def test_whole_paper_missions_in_stretches_equal_their_steps_one_by_one():
         np.testing.assert_array_equal(got[name], expected[name], err_msg=name)
 
 
-@pytest.mark.parametrize('delay', [0, 3, 70])
-def test_closed_loop_in_stretches_equals_step_by_step(delay):
-    """``run`` cuts its stretches at ticks, wind times and delayed setpoints' arrivals."""
+@pytest.mark.parametrize('delay, measured', [(0, False), (3, False), (70, False), (3, True)])
+def test_closed_loop_in_stretches_equals_step_by_step(delay, measured):
+    """``run`` cuts its stretches at ticks, wind times, observations and setpoint arrivals."""
     mission = mission_with(wind_period_ns=40_000_000, seed=2)
+    if measured:
+        mission = noisy(mission)
     stepwise = ClosedLoop(mission, setpoint_delay_steps=delay)
     while stepwise.time_ns <= 3 * 10**9:
         stepwise.step()

@@ -12,6 +12,7 @@ from typing import Any, Mapping
 
 from quad_common.params import ConfigError, ParamSpec, require_multiple, resolve, seconds_to_ns
 from quad_common.shared_params import ATTITUDE_RATE, LOCKSTEP, PEER_TIMEOUT, SAMPLING_TIME
+from quad_sim.measurement_params import MEASUREMENT_PARAMS
 from quad_sim.plant_params import PLANT_PARAMS
 
 NODE_NAME = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
@@ -54,8 +55,8 @@ SIM_RUN_PARAMS: tuple[ParamSpec, ...] = (
               '(/mcap_recorder/ready): no message before it is lost', 'ours', kind=bool),
 )
 
-SIM_NODE_PARAMS = PLANT_PARAMS + SIM_RUN_PARAMS
-"""Every parameter of quad_sim_node: the vehicle and wind, then how the run goes."""
+SIM_NODE_PARAMS = PLANT_PARAMS + MEASUREMENT_PARAMS + SIM_RUN_PARAMS
+"""Every parameter of quad_sim_node: the vehicle and wind, what is measured, how the run goes."""
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ import re
 
 import pytest
 from quad_common.params import ConfigError
+from quad_sim.measurement_params import MEASUREMENT_PARAMS
 from quad_sim.plant_params import PLANT_PARAMS, PlantConfig, RPM_TO_RAD_PER_S
 from quad_sim.sim_run_params import SIM_RUN_PARAMS
 
@@ -13,7 +14,7 @@ SHARED = {'attitude_rate', 'gravity'}
 
 def test_schema_covers_the_yaml_section_and_defaults_are_its_values(paper_values):
     names = {spec.name for spec in PLANT_PARAMS}
-    run_names = {spec.name for spec in SIM_RUN_PARAMS}  # how the node runs, not the plant
+    run_names = {spec.name for spec in SIM_RUN_PARAMS + MEASUREMENT_PARAMS}  # not the plant
     yaml_names = set(paper_values) - {'use_sim_time'} - run_names
     assert names == yaml_names
     assert SHARED <= names
