@@ -34,7 +34,7 @@ _SIM = node_values(load_params_file(Path(__file__).resolve().parents[1]
 STATE_STEP_NS = PlantConfig.from_params(_SIM).attitude_step_ns   # /quad/odometry, the PD
 RATES = SimRunConfig.from_params(_SIM)   # the periods of /quad/pose, /quad/twist, /clock
 EXPECTED_FRAMES = {
-    topics.ODOMETRY: topics.WORLD_FRAME,
+    topics.ODOMETRY: topics.WORLD_FRAME, topics.GROUND_TRUTH: topics.WORLD_FRAME,
     topics.POSE: topics.WORLD_FRAME, topics.TWIST: topics.WORLD_FRAME,
     topics.WIND: topics.WORLD_FRAME, topics.ACTIVE_WAYPOINT: topics.WORLD_FRAME,
     topics.PATH: topics.WORLD_FRAME, topics.MISSION_STATUS: topics.WORLD_FRAME,
@@ -112,8 +112,8 @@ def test_every_contract_topic_with_its_type_and_frame(first_bag):
             assert frames == {EXPECTED_FRAMES[topic]}, topic
     thrust = first_bag[topics.THRUST_SETPOINT]
     assert all(r.message.vector.x == 0.0 and r.message.vector.y == 0.0 for r in thrust)
-    assert {r.message.child_frame_id for r in first_bag[topics.ODOMETRY]} == {
-        topics.BODY_FRAME}   # REP-105: the twist is in base_link
+    for topic in (topics.ODOMETRY, topics.GROUND_TRUTH):   # REP-105: the twist in base_link
+        assert {r.message.child_frame_id for r in first_bag[topic]} == {topics.BODY_FRAME}
 
 
 def test_odometry_twist_is_the_body_frame_twist(first_bag):
@@ -148,7 +148,8 @@ def test_stamps_follow_the_contract(first_bag):
     np.testing.assert_array_equal(wrench, stamps)  # one command per state, same stamp
     for topic, period in ((topics.CLOCK, RATES.clock_period_ns),
                           (topics.POSE, RATES.observation_period_ns),
-                          (topics.TWIST, RATES.observation_period_ns)):
+                          (topics.TWIST, RATES.observation_period_ns),
+                          (topics.GROUND_TRUTH, RATES.observation_period_ns)):
         got = np.array([r.log_time_ns for r in first_bag[topic]])
         np.testing.assert_array_equal(got, stamps[stamps % period == 0], err_msg=topic)
     ticks = stamps[stamps % 100_000_000 == 0]
@@ -218,3 +219,57 @@ def test_other_observation_and_clock_rates_fly_the_same_mission(flights, repo_ro
                           (topics.TWIST, 50_000_000)):
         got = np.array([r.log_time_ns for r in recorded[topic]])
         np.testing.assert_array_equal(got, stamps[stamps % period == 0], err_msg=topic)
+
+
+def test_a_noisy_delayed_graph_flies_the_offline_runners_measurements(ros_executable, repo_root,
+                                                                      tmp_path):
+    """
+    Every measurement option on, /quad/pose and /quad/twist one 20 ms observation late.
+
+    The graph is the offline runner at every step to 1e-9 m (the true positions on
+    /quad/odometry and /quad/ground_truth), the guidance read the runner's measurements (the
+    pose at the ticks) and the PD its noisy odometry; the wind is the seed's. 50 Hz: a
+    delay of one observation (20 ms) is within the law's latency margin (docs/realtime.md),
+    so the mission completes.
+    """
+    sections = yaml.safe_load((repo_root / 'config/paper_mission.yaml').read_text())
+    sections['quad_sim_node']['ros__parameters'].update(
+        observation_rate=50.0, measurement_delay=1, position_noise_std=[0.01, 0.01, 0.005],
+        velocity_noise_std=[0.02, 0.02, 0.01], position_bias_std=[0.01, 0.01, 0.02],
+        position_bias_time_constant=20.0, velocity_bias_std=[0.0, 0.0, 0.005],
+        attitude_noise_std=[0.002, 0.002, 0.004], body_rate_noise_std=[0.01, 0.01, 0.01])
+    config = tmp_path / 'noisy.yaml'
+    config.write_text(yaml.safe_dump(sections))
+    fly(repo_root, tmp_path / 'run', '--config', str(config))
+    offline = subprocess.run(
+        [str(ros_executable('mission_runner', 'offline_runner')), '--config', str(config),
+         '--seed', SEED, '--out', str(tmp_path / 'offline')], capture_output=True, text=True,
+        timeout=300)
+    assert offline.returncode == 0, offline.stderr
+    history = np.load(tmp_path / 'offline' / 'history.npz')
+    recorded = read_topics(tmp_path / 'run' / 'bag')
+    stamps, positions = poses(recorded)
+    np.testing.assert_array_equal(stamps, history['step_time_ns'])
+    # 1e-9 m: the issue's bound, as for the noise-free graph above
+    np.testing.assert_allclose(positions, history['step_position'], rtol=0, atol=1e-9)
+    read = [[getattr(r.message.pose.pose.orientation, c) for c in 'xyzw']
+            for r in recorded[topics.ODOMETRY]]
+    np.testing.assert_allclose(read, history['step_measured_quaternion'], rtol=0, atol=1e-9)
+    assert np.abs(np.array(read) - history['step_quaternion']).max() > 1e-4   # noise on
+    ticks = history['tick_time_ns']
+    pose = {r.log_time_ns: r.message.pose.position for r in recorded[topics.POSE]}
+    twist = {r.log_time_ns: r.message.twist.linear for r in recorded[topics.TWIST]}
+    for name, stream in (('position', pose), ('velocity', twist)):
+        got = [[getattr(stream[t], c) for c in 'xyz'] for t in ticks]
+        np.testing.assert_allclose(got, history[f'tick_measured_{name}'], rtol=0, atol=1e-9,
+                                   err_msg=name)
+    truth = recorded[topics.GROUND_TRUTH]
+    truth_t = np.array([r.log_time_ns for r in truth])
+    np.testing.assert_array_equal(truth_t, stamps[stamps % 20_000_000 == 0])
+    true_positions = [[getattr(r.message.pose.pose.position, c) for c in 'xyz'] for r in truth]
+    np.testing.assert_allclose(true_positions, history['step_position'][stamps % 20_000_000 == 0],
+                               rtol=0, atol=1e-9)
+    wind = np.array([[r.message.vector.x, r.message.vector.y, r.message.vector.z]
+                     for r in recorded[topics.WIND]])
+    draws = history['step_time_ns'] % PlantConfig.from_params(_SIM).wind_period_ns == 0
+    np.testing.assert_array_equal(wind, history['step_wind_force'][draws])

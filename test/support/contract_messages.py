@@ -60,7 +60,7 @@ def make_message(topic: str, index: int, ns: int) -> Any:
         msg.twist.linear = Vector3(x=x, y=-x, z=0.5)
         msg.twist.angular = Vector3(x=0.0, y=0.1, z=-x)
         return msg
-    if topic == topics.ODOMETRY:
+    if topic in (topics.ODOMETRY, topics.GROUND_TRUTH):
         msg = Odometry(header=_header(ns), child_frame_id=topics.BODY_FRAME)
         msg.pose.pose = _pose(index, ns).pose
         msg.pose.covariance[0] = 0.25 * x    # a covariance entry: its array survives too

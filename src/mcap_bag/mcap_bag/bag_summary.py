@@ -4,7 +4,8 @@
 Prints, from sim time only: the message count of every topic, whether the state stream
 (``/quad/odometry``, every attitude step; ``/quad/pose`` in a bag without it) has a gap or
 another stream lacks a message (the wrench: one per state; ``/clock``, ``/quad/pose`` and
-``/quad/twist``: one per state stamped on a whole multiple of their own period, which their
+``/quad/twist``, and ``/quad/ground_truth`` in a bag that has it (another plant may not
+publish it): one per state stamped on a whole multiple of their own period, which their
 stamps give; the guidance topics and ``/mission/status`` itself: one per guidance tick from
 the first to the last ``/mission/status``), or the bag is cut (its recorder killed: counted
 as far as readable, with what was lost); exit 1 if so: a lost message is never silent. Also
@@ -31,6 +32,8 @@ from quad_common import topics
 PER_STATE = (topics.WRENCH_COMMAND,)
 SAMPLED = (topics.CLOCK, topics.POSE, topics.TWIST)
 """Streams at rates of their own: one message per state on a whole multiple of their period."""
+SAMPLED_IF_PRESENT = (topics.GROUND_TRUTH,)
+"""The same, checked only in a bag that holds the topic (our simulator always publishes it)."""
 PER_TICK = (topics.MISSION_STATUS, topics.ACTIVE_WAYPOINT, topics.ATTITUDE_SETPOINT,
             topics.THRUST_SETPOINT, topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
 
@@ -73,7 +76,8 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
     counts = opened.expected_counts
     if counts is None:
         counts = dict(Counter(message.topic for message in opened.messages()))
-    recorded = read_topics(bag, (topics.ODOMETRY,) + SAMPLED
+    sampled = SAMPLED + tuple(topic for topic in SAMPLED_IF_PRESENT if counts.get(topic))
+    recorded = read_topics(bag, (topics.ODOMETRY,) + sampled
                            + (topics.ACTIVE_WAYPOINT, topics.MISSION_STATUS))
     state_topic = topics.ODOMETRY if recorded.get(topics.ODOMETRY) else topics.POSE
     states = recorded.get(state_topic, [])
@@ -97,7 +101,7 @@ def summarize(bag: Path, wall_seconds: float | None, realtime: bool = False) -> 
         [r.log_time_ns for r in recorded.get(topics.MISSION_STATUS, [])], dtype=np.int64)))
     expected = {topic: stamps for topic in PER_STATE}
     expected.update({topic: ticks for topic in PER_TICK})
-    for topic in SAMPLED:
+    for topic in sampled:
         own = np.array([r.log_time_ns for r in recorded.get(topic, [])], dtype=np.int64)
         period = int(np.median(np.diff(own))) if own.size > 1 else step
         expected[topic] = stamps[stamps % period == 0] if period > 0 else stamps

@@ -253,16 +253,18 @@ def stamped_bytes(type_name: str, stamp_ns: int) -> bytes:
     return serialize_message(msg)
 
 
-def tick_bag(bag_dir, ticks: int, lost: dict[str, set[int]]) -> None:
+def tick_bag(bag_dir, ticks: int, lost: dict[str, set[int]], also_per_tick=()) -> None:
     """
     ``ticks`` guidance ticks of 10 states each (0.1 s, 10 ms apart).
 
-    Every stream of the contract written (the sampled ones at every state), except the messages of
-    ``lost`` ({topic: tick indices}).
+    Every stream of the contract written (the sampled ones at every state) but
+    /quad/ground_truth, except the messages of ``lost`` ({topic: tick indices});
+    ``also_per_tick``: topics written at every tick too.
     """
     per_state = {topic: topics.TOPIC_TYPES[topic]
                  for topic in (topics.POSE, *bag_summary.PER_STATE, *bag_summary.SAMPLED)}
-    per_tick = {topic: topics.TOPIC_TYPES[topic] for topic in bag_summary.PER_TICK}
+    per_tick = {topic: topics.TOPIC_TYPES[topic]
+                for topic in (*bag_summary.PER_TICK, *also_per_tick)}
     writer = BagWriter(bag_dir, chunk_size=4096)
     writer.create()
     for topic in (*per_state, *per_tick):
@@ -295,6 +297,21 @@ def test_bag_summary_counts_a_lost_status_as_a_missing_tick(tmp_path, capsys):
     tick_bag(tmp_path / 'whole', 10, {})
     assert bag_summary.main([str(tmp_path / 'whole')]) == 0
     assert 'MISSING' not in capsys.readouterr().out
+
+
+def test_bag_summary_checks_the_ground_truth_where_the_bag_has_it(tmp_path, capsys):
+    """
+    /quad/ground_truth at every tick but tick 4: one message missing, the bag not whole.
+
+    A bag without the topic at all (another plant's) is whole: the test above.
+    """
+    tick_bag(tmp_path / 'truth', 10, {topics.GROUND_TRUTH: {4}}, (topics.GROUND_TRUTH,))
+    assert bag_summary.main([str(tmp_path / 'truth')]) == 1
+    out = capsys.readouterr().out
+    assert (f'{topics.GROUND_TRUTH}: 9 messages, expected 10 (one per period of its own): '
+            'MISSING MESSAGES') in out, out
+    tick_bag(tmp_path / 'whole', 10, {}, (topics.GROUND_TRUTH,))
+    assert bag_summary.main([str(tmp_path / 'whole')]) == 0
 
 
 def test_real_time_summary_lists_the_setpoint_gap_on_the_tick_grid(tmp_path, capsys):

@@ -20,9 +20,9 @@ from mcap_bag.bag_reading import decoder
 import numpy as np
 from quad_common import topics
 
-WANTED = (topics.ODOMETRY, topics.POSE, topics.TWIST, topics.WIND, topics.ACTIVE_WAYPOINT,
-          topics.MISSION_STATUS, topics.ATTITUDE_SETPOINT, topics.THRUST_SETPOINT,
-          topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
+WANTED = (topics.ODOMETRY, topics.GROUND_TRUTH, topics.POSE, topics.TWIST, topics.WIND,
+          topics.ACTIVE_WAYPOINT, topics.MISSION_STATUS, topics.ATTITUDE_SETPOINT,
+          topics.THRUST_SETPOINT, topics.SLIDING_SURFACE, topics.CONTROL_INPUT)
 
 
 @dataclass
@@ -58,7 +58,8 @@ def _row(topic: str, message: Any) -> list[float]:
     if topic == topics.POSE:
         q = message.pose.orientation
         return _xyz(message.pose.position) + [float(q.x), float(q.y), float(q.z), float(q.w)]
-    if topic == topics.ODOMETRY:   # position, orientation, velocity in base_link (REP-105)
+    if topic in (topics.ODOMETRY, topics.GROUND_TRUTH):
+        # position, orientation, velocity in base_link (REP-105)
         q = message.pose.pose.orientation
         return (_xyz(message.pose.pose.position) + [float(q.x), float(q.y), float(q.z),
                                                     float(q.w)]
@@ -120,7 +121,8 @@ def read_bag_arrays(bag: str | Path) -> BagArrays:
     by_topic = {}
     for topic, items in rows.items():
         items.sort(key=lambda pair: pair[0])
-        width = {topics.ODOMETRY: 10, topics.POSE: 7, topics.ATTITUDE_SETPOINT: 4}.get(topic, 3)
+        width = {topics.ODOMETRY: 10, topics.GROUND_TRUTH: 10, topics.POSE: 7,
+                 topics.ATTITUDE_SETPOINT: 4}.get(topic, 3)
         by_topic[topic] = TopicArrays(
             np.array([s for s, _ in items], dtype=np.int64),
             np.array([v for _, v in items], dtype=float).reshape(-1, width))

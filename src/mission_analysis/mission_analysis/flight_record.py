@@ -4,11 +4,15 @@ One flight as numpy arrays, loaded from a node-graph bag or an offline runner's 
 Units: SI (m, m/s, m/s^2, N, rad), times as integer ns of sim time. Frames: world S_G (ENU,
 z up); quaternions ``[x, y, z, w]`` rotate body vectors into S_G (R(q) = D^T of eq. 2).
 
-Per state (every attitude step: /quad/odometry in a bag): t, r_G, r_G dot, attitude.
-Per guidance tick k (t = k T): the active waypoint w_j after the tick's judgement (eq. 19),
-s_k (eq. 12), s_bar_k (eq. 21), u_k (eq. 23, before any limit), the applied u after the
-configured limits, |F_bar| and the attitude setpoint (Section 3.5). Wind samples: F_G^d
-(eq. 1) at each draw. Plus the mission the flight was configured with (:class:`Mission`).
+Per state (every attitude step: /quad/odometry in a bag): t, r_G, r_G dot, attitude (r_G and
+r_G dot are the true ones; in a bag with the simulator's odometry noise on, the attitude is
+the one the PD read). Per guidance tick k (t = k T): the active waypoint w_j after the tick's
+judgement (eq. 19), s_k (eq. 12), s_bar_k (eq. 21), u_k (eq. 23, before any limit), the
+applied u after the configured limits, |F_bar| and the attitude setpoint (Section 3.5); the
+position and velocity the guidance read (/quad/pose, /quad/twist: measured, with the
+simulator's measurement options) and the true ones (/quad/ground_truth; in a bag without it,
+the tick's state). Wind samples: F_G^d (eq. 1) at each draw. Plus the mission the flight was
+configured with (:class:`Mission`).
 
 :func:`from_bag` and :func:`from_history` give the same record for the same seed (a system
 test checks it); what the bag does not carry is recomputed exactly as the guidance did it.
@@ -111,6 +115,10 @@ class FlightRecord:
     applied_control_input: np.ndarray  # (m, 3) m/s^2, after the configured limits
     thrust: np.ndarray                 # (m,) N, |F_bar|
     attitude_setpoint: np.ndarray      # (m, 4) [x, y, z, w]
+    measured_position: np.ndarray      # (m, 3) m, r_G as the guidance read it
+    measured_velocity: np.ndarray      # (m, 3) m/s, r_G dot as the guidance read it
+    true_position: np.ndarray          # (m, 3) m, the true r_G at the tick
+    true_velocity: np.ndarray          # (m, 3) m/s, the true r_G dot at the tick
     wind_t_ns: np.ndarray              # (w,) int64 ns
     wind_force: np.ndarray             # (w, 3) N, F_G^d
     status_known: bool                 # the flight's own mission status is in the record
@@ -291,6 +299,13 @@ def from_bag(bag_dir: str | Path, config_path: str | Path) -> FlightRecord:
     thrust = _tick_values(bag, topics.THRUST_SETPOINT, tick_t, 3)[0][:, 2]
     attitude = _tick_values(bag, topics.ATTITUDE_SETPOINT, tick_t, 4)[0]
     wind = bag.by_topic[topics.WIND]
+    tick_state = np.searchsorted(state_t, tick_t)
+    truth = bag.by_topic[topics.GROUND_TRUTH]
+    if truth.t_ns.size:
+        rows = _tick_values(bag, topics.GROUND_TRUTH, tick_t, 10)[0]
+        true_position, true_velocity = rows[:, :3], rotate(rows[:, 3:7], rows[:, 7:])
+    else:   # another plant's bag: its states are the best truth there is
+        true_position, true_velocity = pose_rows[tick_state, :3], velocity[tick_state]
     return FlightRecord(
         mission=mission, state_t_ns=state_t, position=pose_rows[:, :3],
         velocity=velocity, quaternion=pose_rows[:, 3:], tick_t_ns=tick_t, tick_k=k[keep],
@@ -298,7 +313,10 @@ def from_bag(bag_dir: str | Path, config_path: str | Path) -> FlightRecord:
         sliding_surface=s[keep], reaching_reference=s_bar[keep], control_input=u,
         applied_control_input=applied_from_setpoints(thrust, attitude, mission.mass,
                                                      mission.gravity),
-        thrust=thrust, attitude_setpoint=attitude, wind_t_ns=wind.t_ns,
+        thrust=thrust, attitude_setpoint=attitude,
+        measured_position=_tick_values(bag, topics.POSE, tick_t, 7)[0][:, :3],
+        measured_velocity=_tick_values(bag, topics.TWIST, tick_t, 3)[0],
+        true_position=true_position, true_velocity=true_velocity, wind_t_ns=wind.t_ns,
         wind_force=wind.values, status_known=bag.status_known,
         status_complete_ns=bag.complete_ns, source=str(bag_dir), problems=tuple(problems))
 
@@ -308,6 +326,8 @@ HISTORY_ARRAYS = ('step_time_ns', 'step_position', 'step_velocity', 'step_quater
                   'tick_active_waypoint', 'tick_sliding_surface', 'tick_reaching_reference',
                   'tick_control_input', 'tick_applied_control_input', 'tick_thrust',
                   'tick_attitude_setpoint')
+MEASURED_ARRAYS = ('tick_measured_position', 'tick_measured_velocity')
+"""What the guidance read, in histories since the measurement model (issue 27)."""
 
 
 def _history_status(npz_path: Path) -> tuple[bool, int | None]:
@@ -340,7 +360,8 @@ def from_history(npz_path: str | Path, config_path: str | Path) -> FlightRecord:
             if missing:
                 raise RecordError(f'{npz_path}: not an offline runner history '
                                   f"(missing {', '.join(missing)})")
-            h = {name: np.array(data[name]) for name in HISTORY_ARRAYS}
+            h = {name: np.array(data[name]) for name in HISTORY_ARRAYS + MEASURED_ARRAYS
+                 if name in data.files}
     except (OSError, ValueError) as err:
         if isinstance(err, RecordError):
             raise
@@ -353,6 +374,10 @@ def from_history(npz_path: str | Path, config_path: str | Path) -> FlightRecord:
                           f'{mission.waypoints.tolist()}: does the config belong to this flight?')
     draws = h['step_time_ns'] % mission.wind_period_ns == 0
     status_known, complete_ns = _history_status(npz_path)
+    ticks = np.searchsorted(h['step_time_ns'], h['tick_time_ns'])
+    truth = h['step_position'][ticks], h['step_velocity'][ticks]
+    # a history from before the measurement model: the guidance read the truth
+    measured = tuple(h.get(name, value) for name, value in zip(MEASURED_ARRAYS, truth))
     return FlightRecord(
         mission=mission, state_t_ns=h['step_time_ns'].astype(np.int64),
         position=h['step_position'], velocity=h['step_velocity'],
@@ -362,7 +387,8 @@ def from_history(npz_path: str | Path, config_path: str | Path) -> FlightRecord:
         reaching_reference=h['tick_reaching_reference'],
         control_input=h['tick_control_input'],
         applied_control_input=h['tick_applied_control_input'], thrust=h['tick_thrust'],
-        attitude_setpoint=h['tick_attitude_setpoint'],
+        attitude_setpoint=h['tick_attitude_setpoint'], measured_position=measured[0],
+        measured_velocity=measured[1], true_position=truth[0], true_velocity=truth[1],
         wind_t_ns=h['step_time_ns'][draws].astype(np.int64),
         wind_force=h['step_wind_force'][draws], status_known=status_known,
         status_complete_ns=complete_ns, source=str(npz_path))

@@ -62,10 +62,12 @@ def make_record(mission: Mission, positions: np.ndarray, velocity: np.ndarray | 
     t = start_ns + np.arange(n, dtype=np.int64) * STATE_NS
     if velocity is None:
         velocity = np.gradient(positions, 0.01, axis=0) if n > 1 else np.zeros((n, 3))
+    velocity = np.asarray(velocity, dtype=float)
     tick_t = t[t % TICK_NS == 0]
     m = len(tick_t)
     active = sequence_active(positions[::10], mission)
     identity = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    at_ticks = t % TICK_NS == 0
     values = {
         'mission': mission, 'state_t_ns': t, 'position': positions,
         'velocity': np.asarray(velocity), 'quaternion': identity, 'tick_t_ns': tick_t,
@@ -73,7 +75,10 @@ def make_record(mission: Mission, positions: np.ndarray, velocity: np.ndarray | 
         'active_waypoint': mission.waypoints[active], 'sliding_surface': np.zeros((m, 3)),
         'reaching_reference': np.zeros((m, 3)), 'control_input': np.zeros((m, 3)),
         'applied_control_input': np.zeros((m, 3)), 'thrust': np.full(m, mission.mass * 9.81),
-        'attitude_setpoint': np.tile([0.0, 0.0, 0.0, 1.0], (m, 1)), 'wind_t_ns': tick_t,
+        'attitude_setpoint': np.tile([0.0, 0.0, 0.0, 1.0], (m, 1)),
+        'measured_position': positions[at_ticks], 'measured_velocity': velocity[at_ticks],
+        'true_position': positions[at_ticks], 'true_velocity': velocity[at_ticks],
+        'wind_t_ns': tick_t,
         'wind_force': np.zeros((m, 3)), 'status_known': False, 'status_complete_ns': None,
         'source': 'synthetic'}
     values.update(overrides)

@@ -152,6 +152,58 @@ def test_bag_round_trip_gives_the_record_back(flight_and_bag):
     assert loaded.problems == ()
 
 
+def _odometry(t_ns: int, position, quaternion, body_velocity):
+    msg = _stamped('nav_msgs/msg/Odometry', t_ns)
+    msg.child_frame_id = topics.BODY_FRAME
+    p, q, v = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist.linear
+    p.x, p.y, p.z = (float(c) for c in position)
+    q.x, q.y, q.z, q.w = (float(c) for c in quaternion)
+    v.x, v.y, v.z = (float(c) for c in body_velocity)
+    return msg
+
+
+def test_a_measured_flight_gives_what_the_guidance_read_and_the_truth(flight_and_bag, tmp_path):
+    """
+    /quad/pose and /quad/twist measured (offset), /quad/ground_truth true, as quad_sim_node.
+
+    The odometry (the steps' states) turned by a quarter turn about z to say that the truth
+    comes from /quad/ground_truth: R(q)^T v there, rotated back, is the world velocity.
+    """
+    record, _ = flight_and_bag
+    offset_p, offset_v = np.array([0.03, -0.01, 0.02]), np.array([-0.05, 0.0, 0.01])
+    turned = np.array([0.0, 0.0, np.sqrt(0.5), np.sqrt(0.5)])   # 90 deg about z
+    upright = np.array([0.0, 0.0, 0.0, 1.0])
+    ticks = {int(t): i for i, t in enumerate(record.tick_t_ns)}
+    writer = BagWriter(tmp_path / 'bag')
+    writer.create()
+    for topic, type_name in topics.TOPIC_TYPES.items():
+        writer.add_topic(topic, type_name)
+    for n, t in enumerate(record.state_t_ns):
+        p, v = record.position[n], record.velocity[n]
+        body = [v[1], -v[0], v[2]]   # R(turned)^T v
+        messages = [(topics.ODOMETRY, _odometry(t, p, turned, body))]
+        i = ticks.get(int(t))
+        if i is not None:
+            pose = _stamped('geometry_msgs/msg/PoseStamped', t)
+            pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = p + offset_p
+            twist = _stamped('geometry_msgs/msg/TwistStamped', t)
+            twist.twist.linear.x, twist.twist.linear.y, twist.twist.linear.z = v + offset_v
+            messages += [(topics.POSE, pose), (topics.TWIST, twist),
+                         (topics.GROUND_TRUTH, _odometry(t, p, upright, v))]
+            messages += list(tick_messages(record, i, t))
+        for topic, message in messages:
+            writer.write(topic, serialize_message(message), int(t))
+    writer.close()
+    loaded = from_bag(tmp_path / 'bag', PAPER_MISSION)
+    at_ticks = record.tick_state_index()
+    np.testing.assert_array_equal(loaded.true_position, record.position[at_ticks])
+    np.testing.assert_array_equal(loaded.true_velocity, record.velocity[at_ticks])
+    np.testing.assert_array_equal(loaded.measured_position, record.position[at_ticks] + offset_p)
+    np.testing.assert_array_equal(loaded.measured_velocity, record.velocity[at_ticks] + offset_v)
+    # the steps' velocity from the turned odometry: rotation and back, rounding only
+    np.testing.assert_allclose(loaded.velocity, record.velocity, rtol=0, atol=1e-12)
+
+
 def test_ticks_without_some_messages_are_rebuilt_or_left_out(flight_and_bag, tmp_path):
     """
     Check that the recorder lost /waypoints/active of the first two ticks.

@@ -13,6 +13,7 @@ CLOCK = '/clock'
 POSE = '/quad/pose'
 TWIST = '/quad/twist'
 ODOMETRY = '/quad/odometry'  # every attitude step; twist in base_link (REP-105)
+GROUND_TRUTH = '/quad/ground_truth'  # the true state at every observation, for the bag
 WIND = '/quad/wind'
 ACTIVE_WAYPOINT = '/waypoints/active'
 PATH = '/waypoints/path'
@@ -29,6 +30,7 @@ TOPIC_TYPES: dict[str, str] = {
     POSE: 'geometry_msgs/msg/PoseStamped',
     TWIST: 'geometry_msgs/msg/TwistStamped',
     ODOMETRY: 'nav_msgs/msg/Odometry',
+    GROUND_TRUTH: 'nav_msgs/msg/Odometry',
     WIND: 'geometry_msgs/msg/Vector3Stamped',
     ACTIVE_WAYPOINT: 'geometry_msgs/msg/PointStamped',
     PATH: 'nav_msgs/msg/Path',

@@ -3,13 +3,20 @@
 
 Lockstep (default): it publishes the state of step t (``/quad/odometry`` at every attitude
 step, the inner loop's input; ``/quad/pose`` and ``/quad/twist`` every ``observation_rate``
-period, ``/clock`` every ``clock_rate`` period, ``/quad/wind`` when the wind is redrawn) and
+period, and with them ``/quad/ground_truth``, ``/clock`` every ``clock_rate`` period,
+``/quad/wind`` when the wind is redrawn) and
 integrates to the next step only once it holds ``/attitude/wrench_command`` stamped t (and,
 at ticks, when it is to stop on completion, ``/mission/status`` stamped t). Nothing depends
 on wall-clock timing. Real-time mode (``lockstep: false``): steps at ``realtime_factor`` times
 wall-clock pace with the latest wrench received. Before step 0 it waits until the nodes of
 ``wait_for_nodes`` are up and its publishers are matched to every subscription the graph
 shows.
+
+What it publishes is measured (:mod:`quad_sim.measurement`, every option off by default):
+``/quad/pose`` and ``/quad/twist`` with the position and velocity noise, bias and delay,
+``/quad/odometry`` with the attitude and body-rate noise (its position is the true one, its
+linear twist the true velocity in the body frame of the attitude it reports);
+``/quad/ground_truth`` is always the true state, in ``/quad/odometry``'s layout, for the bag.
 
 Faults: a wrench or status with NaN/inf, a wrong frame or a stamp going backwards is
 rejected with a throttled warning (the last valid wrench stands in for bad content). A node
@@ -36,7 +43,10 @@ from quad_common.ros_conversions import (
 from quad_common.ros_main import GraphNode, run_node, STEADY_CLOCK
 from quad_common.ros_params import ParameterBinding
 from quad_common.ros_qos import LATCHED_QOS, serves, STREAM_QOS
+from quad_common.rotations import quat_conjugate, rotate
 from quad_sim.fast_plant import FastQuadrotor
+from quad_sim.measurement import OdometryNoise, read_odometry, StateMeasurement
+from quad_sim.measurement_params import MeasurementConfig
 from quad_sim.plant_params import PlantConfig
 from quad_sim.sim_run_params import SIM_NODE_PARAMS, SimRunConfig
 from quad_sim.wind import plant_wind
@@ -50,13 +60,15 @@ LIVE_PARAMS = frozenset({'max_duration', 'peer_timeout', 'peer_grace_period'})
 """The parameters a ``ros2 param set`` changes mid-run; the others set up the run."""
 
 
-def build_config(values: Mapping[str, Any]) -> tuple[PlantConfig, SimRunConfig]:
+def build_config(values: Mapping[str, Any]
+                 ) -> tuple[PlantConfig, MeasurementConfig, SimRunConfig]:
     plant = PlantConfig.from_params(values, NODE_NAME)
     if plant.ideal_attitude:
         raise ConfigError(f'{NODE_NAME}.ideal_attitude: expected false: the plant of the node '
                           'graph gets wrenches, not the attitude setpoint the ideal response '
                           'follows (use it with offline_runner or monte_carlo)')
-    return plant, SimRunConfig.from_params(values, NODE_NAME)
+    return (plant, MeasurementConfig.from_params(values, NODE_NAME),
+            SimRunConfig.from_params(values, NODE_NAME))
 
 
 class QuadSimNode(GraphNode):
@@ -67,9 +79,13 @@ class QuadSimNode(GraphNode):
         self.params = ParameterBinding(
             self, SIM_NODE_PARAMS, build_config, on_change=self.on_new_parameters,
             fixed=frozenset(spec.name for spec in SIM_NODE_PARAMS) - LIVE_PARAMS)
-        self.plant, self.run = self.params.config
+        self.plant, measured, self.run = self.params.config
         self.quad = FastQuadrotor(self.plant)
         self.wind = plant_wind(self.plant, np.random.default_rng(self.plant.seed))
+        seeds = [self.plant.seed]
+        self.measurement = (StateMeasurement(measured, self.run.observation_period_ns, seeds)
+                            if measured.observation_on else None)
+        self.odometry_noise = OdometryNoise(measured, seeds) if measured.odometry_on else None
         self.wind_force = np.zeros(3)
         self.time_ns = 0
         self.wrenches: dict[int, tuple[float, np.ndarray]] = {}
@@ -87,6 +103,7 @@ class QuadSimNode(GraphNode):
         self.pose_pub = self.publisher(PoseStamped, topics.POSE, STREAM_QOS)
         self.twist_pub = self.publisher(TwistStamped, topics.TWIST, STREAM_QOS)
         self.odometry_pub = self.publisher(Odometry, topics.ODOMETRY, STREAM_QOS)
+        self.ground_truth_pub = self.publisher(Odometry, topics.GROUND_TRUTH, STREAM_QOS)
         self.wind_pub = self.publisher(Vector3Stamped, topics.WIND, STREAM_QOS)
         self.inputs = [self.subscription(WrenchStamped, topics.WRENCH_COMMAND, self.on_wrench,
                                          raw=True)]
@@ -119,7 +136,7 @@ class QuadSimNode(GraphNode):
             return f'nodes not up: {missing}'
         heard: set[str] = set()    # nodes that take the state (odometry or pose)
         for publisher in (self.clock_pub, self.pose_pub, self.twist_pub, self.odometry_pub,
-                          self.wind_pub):
+                          self.wind_pub, self.ground_truth_pub):
             # The graph's subscriptions this publisher's QoS can serve (not, e.g., a catch-up
             # subscription asking transient-local of a best-effort publisher).
             infos = [info for info in self.get_subscriptions_info_by_topic(publisher.topic_name)
@@ -160,8 +177,9 @@ class QuadSimNode(GraphNode):
         self.publish_state()
 
     # -- inputs -------------------------------------------------------------------------
-    def on_new_parameters(self, config: tuple[PlantConfig, SimRunConfig]) -> None:
-        self.run = config[1]   # only LIVE_PARAMS can have changed
+    def on_new_parameters(self, config: tuple[PlantConfig, MeasurementConfig, SimRunConfig]
+                          ) -> None:
+        self.run = config[2]   # only LIVE_PARAMS can have changed
         self.get_logger().info(f'new parameters: max_duration {self.run.max_duration_ns / 1e9:g}'
                                f' s, peer_timeout {self.run.peer_timeout:g} s, '
                                f'peer_grace_period {self.run.peer_grace_period:g} s')
@@ -237,23 +255,34 @@ class QuadSimNode(GraphNode):
         Order by who waits: at an observation step the pose and twist go out first (the
         waypoint manager and the guidance answer them, and the PD waits for the guidance at
         a tick), then the odometry (the PD's input), then ``/clock`` (six time sources, the
-        dearest publish) and the wind (the recorder's only).
+        dearest publish), the wind and the ground truth (the recorder's only). What the pose,
+        twist and odometry carry is measured (module docstring).
         """
         t = self.time_ns
         stamp = ros_time(t)
         quad = self.quad
-        if t % self.run.observation_period_ns == 0:
+        observed = t % self.run.observation_period_ns == 0
+        if observed:
+            position, velocity, attitude, rates = self.observe()
             header = Header(stamp=stamp, frame_id=topics.WORLD_FRAME)
             pose = PoseStamped(header=header)
-            pose.pose.position = point(quad.position)
-            pose.pose.orientation = quaternion(quad.quaternion)
+            pose.pose.position = point(position)
+            pose.pose.orientation = quaternion(attitude)
             self.pose_pub.publish(pose)
             twist = TwistStamped(header=header)
-            twist.twist.linear = vector3(quad.velocity)
-            twist.twist.angular = vector3(quad.body_rates)
+            twist.twist.linear = vector3(velocity)
+            twist.twist.angular = vector3(rates)
             self.twist_pub.publish(twist)
-        odometry = odometry_bytes(t, quad.position.tolist(), quad.quaternion.tolist(),
-                                  quad.body_velocity, quad.body_rates.tolist())
+        attitude, rates, linear = quad.quaternion, quad.body_rates, quad.body_velocity
+        if self.odometry_noise is not None:
+            noise = self.odometry_noise.draw(np.ones(1, dtype=np.int64))[:, 0]
+            attitude, rates = (values[0] for values in read_odometry(
+                attitude[None], rates[None], noise))
+            # the true velocity seen from the attitude the message reports: rotated back
+            # with that attitude, it is the world velocity again
+            linear = rotate(quat_conjugate(attitude), quad.velocity).tolist()
+        odometry = odometry_bytes(t, quad.position.tolist(), attitude.tolist(), linear,
+                                  rates.tolist())
         if self.run.lockstep:
             self.publish_acked(self.odometry_pub, odometry)
         else:
@@ -265,7 +294,20 @@ class QuadSimNode(GraphNode):
             self.wind_pub.publish(Vector3Stamped(
                 header=Header(stamp=stamp, frame_id=topics.WORLD_FRAME),
                 vector=vector3(self.wind_force)))
+        if observed:
+            self.ground_truth_pub.publish(odometry_bytes(
+                t, quad.position.tolist(), quad.quaternion.tolist(), quad.body_velocity,
+                quad.body_rates.tolist()))
         self.waiting_since = time.monotonic()
+
+    def observe(self) -> tuple[np.ndarray, ...]:
+        """Return the position, velocity, attitude and body rates this observation publishes."""
+        quad = self.quad
+        truth = quad.position, quad.velocity, quad.quaternion, quad.body_rates
+        if self.measurement is None:
+            return truth
+        return tuple(values[0] for values in self.measurement.observe(
+            *(np.asarray(values, dtype=float)[None] for values in truth)))
 
     def stop(self, t: int, why: str) -> None:
         self.get_logger().info(f'{why} at t = {t / 1e9:.2f} s: stopping the simulation')

@@ -132,5 +132,5 @@ def test_quad_sim_node_refuses_the_ideal_attitude_in_one_line():
         build_config({'ideal_attitude': True})
     assert str(err.value).startswith('quad_sim_node.ideal_attitude: expected false')
     assert '\n' not in str(err.value)
-    plant_config, _ = build_config({'motor_time_constant': 0.0, 'ground_contact': False})
+    plant_config, _, _ = build_config({'motor_time_constant': 0.0, 'ground_contact': False})
     assert plant_config.motor_time_constant == 0.0 and not plant_config.ground_contact
