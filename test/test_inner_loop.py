@@ -112,6 +112,7 @@ def test_an_outside_guidance_flies_the_composed_inner_loop_in_lockstep(
 @pytest.mark.parametrize('executable, param, names', [
     ('inner_loop', 'quad_sim_node:physics_rate:=-5.0', 'quad_sim_node.physics_rate'),
     ('inner_loop', 'attitude_pd_node:kp:=-1.0', 'attitude_pd_node.kp'),
+    ('inner_loop', 'quad_sim_node:measurement_delay:=-1', 'quad_sim_node.measurement_delay'),
     ('flight_stack', 'waypoint_manager_node:detection_radius:=-1.0',
      'waypoint_manager_node.detection_radius'),
     ('flight_stack', 'smc_guidance_node:mass:=-1.0', 'smc_guidance_node.mass'),

@@ -81,6 +81,8 @@ BAD_CONFIGS = [
     ('quad_sim_node', 'inertia: [0.0171, 0.0171, 0.0286]', 'inertia: [0.0171, -0.0171, 0.0286]',
      'quad_sim_node.inertia: expected'),
     ('quad_sim_node', 'mass: 1.0', 'mass: .nan', 'quad_sim_node.mass: expected'),
+    ('quad_sim_node', 'position_noise_std: [0.0, 0.0, 0.0]',
+     'position_noise_std: [0.0, -0.01, 0.0]', 'quad_sim_node.position_noise_std: expected'),
     ('waypoint_manager_node', 'waypoints: [', 'waypoints: [] #',
      'waypoint_manager_node.waypoints: expected a non-empty list'),
     ('file', 'quad_sim_node:', 'quad_sim_node: [', 'malformed YAML at line'),
