@@ -119,7 +119,8 @@ def test_graph_bag_and_offline_history_give_the_same_record(flights):
         np.testing.assert_array_equal(getattr(bag, name), getattr(history, name), name)
     for name in ('position', 'velocity', 'quaternion', 'sliding_surface', 'reaching_reference',
                  'control_input', 'applied_control_input', 'thrust', 'attitude_setpoint',
-                 'wind_force'):
+                 'wind_force', 'measured_position', 'measured_velocity', 'true_position',
+                 'true_velocity'):
         np.testing.assert_allclose(getattr(bag, name), getattr(history, name), rtol=0,
                                    atol=LENGTH_TOLERANCE, err_msg=name)
     assert bag.status_complete_ns == history.status_complete_ns is not None

@@ -14,6 +14,7 @@ from pathlib import Path
 import subprocess
 
 from mcap_bag.bag_reading import read_topics
+from mission_analysis.flight_record import from_bag, from_history
 import numpy as np
 import pytest
 from quad_common import topics
@@ -273,3 +274,13 @@ def test_a_noisy_delayed_graph_flies_the_offline_runners_measurements(ros_execut
                      for r in recorded[topics.WIND]])
     draws = history['step_time_ns'] % PlantConfig.from_params(_SIM).wind_period_ns == 0
     np.testing.assert_array_equal(wind, history['step_wind_force'][draws])
+    # the flight records: what the guidance read and the truth, from the bag as offline
+    bag_record = from_bag(tmp_path / 'run' / 'bag', config)
+    offline_record = from_history(tmp_path / 'offline' / 'history.npz', config)
+    for name in ('measured_position', 'measured_velocity', 'true_position', 'true_velocity',
+                 'position', 'velocity'):
+        # 1e-9: the flights' bound; the velocities rotated through the odometry's or the
+        # ground truth's attitude and back (rounding, 1e-16 of a speed below 2 m/s)
+        np.testing.assert_allclose(getattr(bag_record, name), getattr(offline_record, name),
+                                   rtol=0, atol=1e-9, err_msg=name)
+    assert np.abs(bag_record.measured_position - bag_record.true_position).max() > 1e-3
