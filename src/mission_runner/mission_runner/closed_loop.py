@@ -25,8 +25,9 @@ with the measurement off they equal the true values.
 
 Steps 3-4 are the compiled kernel of :mod:`mission_runner.flight_kernel` (the node's PD and
 the simulator node's plant, composed), which :meth:`ClosedLoop.run` calls once per stretch
-of steps between two events (guidance tick, wind time, a delayed setpoint's arrival); the
-batch loop flies the same kernel, so a batch row equals this loop's flight bit for bit.
+of steps between two events (guidance tick, wind time, a delayed setpoint's arrival, and an
+observation when the measurement model is on); the batch loop flies the same kernel, so a
+batch row equals this loop's flight bit for bit.
 
 ``setpoint_delay_steps`` d > 0 models the latency of real-time mode: the setpoints of tick k
 reach the PD d attitude steps late (first applied at t_k + d * attitude_step); before the first
@@ -167,8 +168,9 @@ class ClosedLoop:
                         self.wind_force[None], pd_on=applied is not None, record=record,
                         odometry_noise=noise)
         states, torques = record[0][:, 0], record[1][:, 0]
-        read_q, read_rates = (states[:, QUATERNION], states[:, BODY_RATES]) if noise is None \
-            else read_odometry(states[:, QUATERNION], states[:, BODY_RATES], noise[0])
+        read_q, read_rates = states[:, QUATERNION], states[:, BODY_RATES]   # the PD's input
+        if noise is not None:
+            read_q, read_rates = read_odometry(read_q, read_rates, noise[0])
         self.history.extend(
             self.history.step,
             time_ns=t_ns + np.arange(steps, dtype=np.int64) * plant.attitude_step_ns,
