@@ -194,7 +194,10 @@ class StateMeasurement:
         """
         measured = self._position_bias.add(self._position_noise.add(position))
         measured_velocity = self._velocity_bias.add(self._velocity_noise.add(velocity))
-        self._taken.append((measured, measured_velocity, quaternion, body_rates))
+        taken = (measured, measured_velocity, quaternion, body_rates)
+        if self.config.delay:   # kept for later: a copy, whatever the caller does with its own
+            taken = tuple(np.array(values, dtype=float) for values in taken)
+        self._taken.append(taken)
         return self._taken[0]
 
     def keep(self, rows: np.ndarray) -> None:

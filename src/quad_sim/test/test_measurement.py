@@ -120,6 +120,14 @@ def test_delay_publishes_the_measurement_of_observation_n_minus_d():
     assert [p[3][0, 2] for p in published] == [0, 0, 0, 10, 20, 30]
 
 
+def test_a_delayed_measurement_is_kept_as_it_was_taken():
+    model = StateMeasurement(MeasurementConfig(delay=1), PERIOD_NS, [0])
+    state = np.ones((1, 3))
+    model.observe(state, state, ZERO4, ZERO3)
+    state[:] = 2.0   # a caller integrating its state in place
+    assert model.observe(state, state, ZERO4, ZERO3)[0][0, 0] == 1.0
+
+
 def test_streams_give_the_same_numbers_however_the_draws_are_grouped():
     seeds = [4, 5]
     one_by_one = NormalStreams(seeds, 'attitude_noise', chunk=4)
