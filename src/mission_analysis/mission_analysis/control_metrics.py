@@ -3,8 +3,11 @@ Sliding-mode and command metrics of a flight: the +-delta_d band (Section 4.2, F
 
 (22), tilt and thrust, time at the configured limits, chattering of u (Fig. 8).
 
-Pure numpy functions. Units: s and delta_d in m, u in m/s^2, thrust in N, angles in rad
-inside and degrees in the reported numbers, times in s.
+The band is counted twice: for s_k as the guidance computed it from what it read (the
+record's ``sliding_surface``, from the measured position and velocity) and for s_k of the
+true state (:func:`true_sliding_surface`); with the measurement off the two are the same
+numbers. Pure numpy functions. Units: s and delta_d in m, u in m/s^2, thrust in N, angles
+in rad inside and degrees in the reported numbers, times in s.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 from mission_analysis.flight_record import FlightRecord
 from mission_analysis.phases import phase_of_ticks, phase_starts
 import numpy as np
+from smc_guidance.sliding_mode import reference_state, sliding_variable
 
 AXES = ('x', 'y', 'z')
 U_TOLERANCE = 1e-9       # m/s^2: u and the applied u differ by more => a limit acted
@@ -43,18 +47,35 @@ def band_counts(s: np.ndarray, s_bar: np.ndarray, delta_d: np.ndarray) -> dict:
     return out
 
 
-def sliding_band(record: FlightRecord) -> dict:
-    """:func:`band_counts` over the whole flight and per reaching phase (segment j)."""
+def true_sliding_surface(record: FlightRecord) -> np.ndarray:
+    """
+    Return s_k of the true state at every tick (m, (m, 3)).
+
+    s_k = sigma^T (x_k - x_bar_k) (eq. 12) with x_k = [r_G, r_G dot] the true position and
+    velocity at the tick and x_bar_k = [w_j, 0] the tick's active waypoint (after its
+    judgement, the one the guidance used); the same operations as the guidance's, so it is
+    the recorded s_k bit for bit when the guidance read the true state.
+    """
+    state = np.concatenate([record.true_position, record.true_velocity], axis=-1)
+    return sliding_variable(state, reference_state(record.active_waypoint))
+
+
+def sliding_band(record: FlightRecord, s: np.ndarray | None = None) -> dict:
+    """
+    :func:`band_counts` over the whole flight and per reaching phase (segment j).
+
+    Of ``s`` (m, (m, 3)), default the guidance's s_k (the record's ``sliding_surface``); the
+    ticks counted are the ones where the guidance's s_bar^i = 0 whichever s is counted.
+    """
+    s = record.sliding_surface if s is None else np.asarray(s, dtype=float)
     delta = record.mission.delta_d
     phase = phase_of_ticks(record.active_index)
     per_phase = []
     for p, start in enumerate(phase_starts(record.active_index)):
         mask = phase == p
         per_phase.append({'segment': int(record.active_index[start]) + 1,
-                          **band_counts(record.sliding_surface[mask],
-                                        record.reaching_reference[mask], delta)})
-    return {**band_counts(record.sliding_surface, record.reaching_reference, delta),
-            'phases': per_phase}
+                          **band_counts(s[mask], record.reaching_reference[mask], delta)})
+    return {**band_counts(s, record.reaching_reference, delta), 'phases': per_phase}
 
 
 def condition_22(s_0: np.ndarray, convergence_steps: np.ndarray,

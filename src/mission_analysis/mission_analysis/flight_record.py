@@ -9,9 +9,10 @@ r_G dot are the true ones; in a bag with the simulator's odometry noise on, the 
 the one the PD read). Per guidance tick k (t = k T): the active waypoint w_j after the tick's
 judgement (eq. 19), s_k (eq. 12), s_bar_k (eq. 21), u_k (eq. 23, before any limit), the
 applied u after the configured limits, |F_bar| and the attitude setpoint (Section 3.5); the
-position and velocity the guidance read (/quad/pose, /quad/twist: measured, with the
-simulator's measurement options) and the true ones (/quad/ground_truth; in a bag without it,
-the tick's state). Wind samples: F_G^d (eq. 1) at each draw. Plus the mission the flight was
+position and velocity the guidance and the waypoint manager read (/quad/pose, /quad/twist:
+measured, with the simulator's measurement options; a tick whose message the bag lost takes
+the tick's state) and the true ones (/quad/ground_truth; in a bag without it, the tick's
+state). Wind samples: F_G^d (eq. 1) at each draw. Plus the mission the flight was
 configured with (:class:`Mission`).
 
 :func:`from_bag` and :func:`from_history` give the same record for the same seed (a system
@@ -306,6 +307,18 @@ def from_bag(bag_dir: str | Path, config_path: str | Path) -> FlightRecord:
         true_position, true_velocity = rows[:, :3], rotate(rows[:, 3:7], rows[:, 7:])
     else:   # another plant's bag: its states are the best truth there is
         true_position, true_velocity = pose_rows[tick_state, :3], velocity[tick_state]
+    measured_position, no_pose = _tick_values(bag, topics.POSE, tick_t, 7)
+    measured_velocity, no_twist = _tick_values(bag, topics.TWIST, tick_t, 3)
+    measured_position, measured_velocity = measured_position[:, :3], measured_velocity.copy()
+    # the guidance read them where the bag lost them: the tick's state instead
+    for topic, values, lost, state_values in ((topics.POSE, measured_position, no_pose,
+                                               pose_rows[:, :3]),
+                                              (topics.TWIST, measured_velocity, no_twist,
+                                               velocity)):
+        if lost.any():
+            values[lost] = state_values[tick_state[lost]]
+            problems.append(_missing_line(topic, lost, tick_t, 'what the guidance read '
+                                          'there is taken as the state of the tick'))
     return FlightRecord(
         mission=mission, state_t_ns=state_t, position=pose_rows[:, :3],
         velocity=velocity, quaternion=pose_rows[:, 3:], tick_t_ns=tick_t, tick_k=k[keep],
@@ -314,8 +327,7 @@ def from_bag(bag_dir: str | Path, config_path: str | Path) -> FlightRecord:
         applied_control_input=applied_from_setpoints(thrust, attitude, mission.mass,
                                                      mission.gravity),
         thrust=thrust, attitude_setpoint=attitude,
-        measured_position=_tick_values(bag, topics.POSE, tick_t, 7)[0][:, :3],
-        measured_velocity=_tick_values(bag, topics.TWIST, tick_t, 3)[0],
+        measured_position=measured_position, measured_velocity=measured_velocity,
         true_position=true_position, true_velocity=true_velocity, wind_t_ns=wind.t_ns,
         wind_force=wind.values, status_known=bag.status_known,
         status_complete_ns=bag.complete_ns, source=str(bag_dir), problems=tuple(problems))

@@ -5,6 +5,14 @@ Pure functions over a :class:`~mission_analysis.flight_record.FlightRecord`; the
 are in :mod:`mission_analysis.path_metrics`, the sliding-mode and command metrics in
 :mod:`mission_analysis.control_metrics` (definitions in their docstrings). Units are in the
 key names: ``_m``, ``_s``, ``_deg``, ``_n`` (N), ``_m_s2`` (m/s^2).
+
+Truth and measurement (the simulator's measurement options): ``sliding_band`` is the band of
+s_k as the guidance computed it, from the position and velocity it read (the key's meaning
+since before the measurement model), ``sliding_band_true`` the band of s_k of the true state
+over the same ticks; the two are equal with the measurement off. The path metrics
+(``cross_track``, ``path_deviation``, ``overshoot``, ``final_hover_error_m``,
+``final_position_m``) are on the true path; the detections and the settle rule are the
+waypoint manager's, judged on what it read.
 """
 
 from __future__ import annotations
@@ -75,6 +83,7 @@ def compute_metrics(record: FlightRecord) -> dict:
         'path_deviation': pm.path_deviation(record),
         'overshoot': pm.overshoot(record, detections),
         'sliding_band': cm.sliding_band(record),
+        'sliding_band_true': cm.sliding_band(record, cm.true_sliding_surface(record)),
         'condition_22': cm.condition_22_per_segment(record),
         'tilt_deg': {'vehicle_max': float(np.degrees(vehicle_tilt.max())),
                      'setpoint_max': float(np.degrees(setpoint_tilt.max()))},

@@ -3,6 +3,10 @@ Path metrics of a flight: waypoint detections, completion, cross-track error, ov
 
 Pure numpy functions over a :class:`~mission_analysis.flight_record.FlightRecord`. Lengths
 in m, times in integer ns of sim time (tick indices index the record's tick arrays).
+The path metrics (cross-track, path deviation, overshoot, final hover error) are on the
+true path, the record's states; the detections and the settle rule are the waypoint
+manager's judgements, on what it read at the ticks (the measured position and velocity,
+the true ones with the measurement off).
 The reference trajectory r_bar is the polyline w_0 -> w_1 -> ... -> w_q (Section 2,
 Figure 2), w_0 being the start position.
 """
@@ -27,8 +31,9 @@ def detection_ticks(record: FlightRecord) -> list[int | None]:
     """
     Tick index at which each waypoint w_j was detected, None when it never was.
 
-    Detection of w_j = the first tick whose state lies in the closed ball of radius lambda
-    around w_j while w_j was the active waypoint (eq. 19). For j < q that is the tick where
+    Detection of w_j = the first tick whose measured position (what the waypoint manager
+    judged) lies in the closed ball of radius lambda around w_j while w_j was the active
+    waypoint (eq. 19). For j < q that is the tick where
     the active waypoint changes to w_{j+1}; for w_q (which stays active) it is the first tick
     inside its sphere after it became active.
     """
@@ -39,8 +44,8 @@ def detection_ticks(record: FlightRecord) -> list[int | None]:
     switched = np.flatnonzero(record.active_index != before)
     for i in switched:
         out[int(before[i])] = int(i)
-    positions = record.position[record.tick_state_index()]
-    inside = np.linalg.norm(positions - mission.waypoints[-1], axis=1) <= mission.detection_radius
+    inside = (np.linalg.norm(record.measured_position - mission.waypoints[-1], axis=1)
+              <= mission.detection_radius)
     last = np.flatnonzero((before == count - 1) & inside)
     if last.size:
         out[-1] = int(last[0])
@@ -53,17 +58,17 @@ def settle_completion_tick(record: FlightRecord, last_detection: int | None) -> 
 
     From the detection of w_q on, count consecutive ticks inside its sphere with speed below
     ``settle_speed``; leaving the sphere or a fast tick resets the count; complete on the tick
-    where the count exceeds ceil(settle_time / T) (the manager's rule, ticks of T).
+    where the count exceeds ceil(settle_time / T) (the manager's rule, ticks of T, on the
+    measured position and velocity it read).
     """
     if last_detection is None:
         return None
     mission = record.mission
     needed = int(np.ceil(mission.settle_time / mission.sampling_time - 1e-9))
-    index = record.tick_state_index()
-    distance = np.linalg.norm(record.position[index] - mission.waypoints[-1], axis=1)
-    speed = np.linalg.norm(record.velocity[index], axis=1)
+    distance = np.linalg.norm(record.measured_position - mission.waypoints[-1], axis=1)
+    speed = np.linalg.norm(record.measured_velocity, axis=1)
     settled = 0
-    for i in range(last_detection, len(index)):
+    for i in range(last_detection, len(distance)):
         inside = distance[i] <= mission.detection_radius
         settled = settled + 1 if inside and speed[i] < mission.settle_speed else 0
         if settled > needed:

@@ -316,3 +316,49 @@ def test_thrust_bound_tolerance_is_relative(excess, at_bound):
     u = applied + [1.0, 0.0, 0.0]
     result = cm.limit_usage(u, applied, limited_record(mission, u, applied))
     assert result['thrust']['ticks'] == int(at_bound)
+
+
+def noisy_hover_record():
+    """
+    Four ticks at w1 = [0, 0, 1], all on the surface (s_bar = 0); the guidance read noise.
+
+    True errors r - w1 and velocities at the ticks: [0.01, 0, 0.005] at rest; [0.015, 0.01,
+    -0.004] with v^x = 0.01; [0, -0.03, 0.002] with v^z = 0.009; [0.005, 0, 0] at rest, so the
+    true s (eq. 12, e + v) is [0.01, 0, 0.005], [0.025, 0.01, -0.004], [0, -0.03, 0.011],
+    [0.005, 0, 0]. The position noise [0.02, 0, 0], [-0.01, 0, 0], [0, 0.02, -0.004], 0 and
+    the velocity noise 0, [0, 0, 0.01], 0, 0 make the guidance's s [0.03, 0, 0.005], [0.015,
+    0.01, 0.006], [0, -0.01, 0.007], [0.005, 0, 0].
+    """
+    mission = make_mission([[0.0, 0.0, 1.0]], delta_d=DELTA)
+    w = np.array([0.0, 0.0, 1.0])
+    true_position = w + np.array([[0.01, 0.0, 0.005], [0.015, 0.01, -0.004],
+                                  [0.0, -0.03, 0.002], [0.005, 0.0, 0.0]])
+    true_velocity = np.array([[0.0, 0.0, 0.0], [0.01, 0.0, 0.0], [0.0, 0.0, 0.009],
+                              [0.0, 0.0, 0.0]])
+    position_noise = np.array([[0.02, 0.0, 0.0], [-0.01, 0.0, 0.0], [0.0, 0.02, -0.004],
+                               [0.0, 0.0, 0.0]])
+    velocity_noise = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.01], [0.0, 0.0, 0.0],
+                               [0.0, 0.0, 0.0]])
+    guidance_s = np.array([[0.03, 0.0, 0.005], [0.015, 0.01, 0.006], [0.0, -0.01, 0.007],
+                           [0.005, 0.0, 0.0]])
+    return make_record(mission, np.repeat(true_position, 10, axis=0)[:-9],
+                       true_position=true_position, true_velocity=true_velocity,
+                       measured_position=true_position + position_noise,
+                       measured_velocity=true_velocity + velocity_noise,
+                       sliding_surface=guidance_s)
+
+
+def test_the_band_of_the_guidance_s_and_of_the_true_s_with_noise_by_hand():
+    record = noisy_hover_record()
+    np.testing.assert_allclose(cm.true_sliding_surface(record), [
+        [0.01, 0.0, 0.005], [0.025, 0.01, -0.004], [0.0, -0.03, 0.011], [0.005, 0.0, 0.0]],
+        rtol=0, atol=1e-15)   # a subtraction and a sum of numbers near 1: rounding only
+    measured = cm.sliding_band(record)
+    true = cm.sliding_band(record, cm.true_sliding_surface(record))
+    fraction = {a: (measured[a]['fraction_inside'], true[a]['fraction_inside']) for a in 'xyz'}
+    # delta_d = [0.02, 0.02, 0.01]: x 0.03 out (guidance), 0.025 out (true); y only the true
+    # -0.03 out; z only the true 0.011 out
+    assert fraction == {'x': (0.75, 0.75), 'y': (1.0, 0.75), 'z': (1.0, 0.75)}
+    ratios = [(measured[a]['max_ratio'], true[a]['max_ratio']) for a in 'xyz']
+    np.testing.assert_allclose(ratios, [(1.5, 1.25), (0.5, 1.5), (0.7, 1.1)], rtol=1e-12)
+    assert true['phases'][0]['y']['outside'] == 1 and measured['phases'][0]['y']['outside'] == 0

@@ -167,7 +167,8 @@ def test_a_measured_flight_gives_what_the_guidance_read_and_the_truth(flight_and
     /quad/pose and /quad/twist measured (offset), /quad/ground_truth true, as quad_sim_node.
 
     The odometry (the steps' states) turned by a quarter turn about z to say that the truth
-    comes from /quad/ground_truth: R(q)^T v there, rotated back, is the world velocity.
+    comes from /quad/ground_truth: R(q)^T v there, rotated back, is the world velocity. The
+    recorder lost tick 3's /quad/pose: what the guidance read there is the tick's state.
     """
     record, _ = flight_and_bag
     offset_p, offset_v = np.array([0.03, -0.01, 0.02]), np.array([-0.05, 0.0, 0.01])
@@ -188,8 +189,8 @@ def test_a_measured_flight_gives_what_the_guidance_read_and_the_truth(flight_and
             pose.pose.position.x, pose.pose.position.y, pose.pose.position.z = p + offset_p
             twist = _stamped('geometry_msgs/msg/TwistStamped', t)
             twist.twist.linear.x, twist.twist.linear.y, twist.twist.linear.z = v + offset_v
-            messages += [(topics.POSE, pose), (topics.TWIST, twist),
-                         (topics.GROUND_TRUTH, _odometry(t, p, upright, v))]
+            messages += [(topics.POSE, pose)] if i != 3 else []
+            messages += [(topics.TWIST, twist), (topics.GROUND_TRUTH, _odometry(t, p, upright, v))]
             messages += list(tick_messages(record, i, t))
         for topic, message in messages:
             writer.write(topic, serialize_message(message), int(t))
@@ -198,7 +199,10 @@ def test_a_measured_flight_gives_what_the_guidance_read_and_the_truth(flight_and
     at_ticks = record.tick_state_index()
     np.testing.assert_array_equal(loaded.true_position, record.position[at_ticks])
     np.testing.assert_array_equal(loaded.true_velocity, record.velocity[at_ticks])
-    np.testing.assert_array_equal(loaded.measured_position, record.position[at_ticks] + offset_p)
+    read = record.position[at_ticks] + offset_p
+    read[3] = record.position[at_ticks[3]]
+    np.testing.assert_array_equal(loaded.measured_position, read)
+    assert len(loaded.problems) == 1 and '1 of' in loaded.problems[0], loaded.problems
     np.testing.assert_array_equal(loaded.measured_velocity, record.velocity[at_ticks] + offset_v)
     # the steps' velocity from the turned odometry: rotation and back, rounding only
     np.testing.assert_allclose(loaded.velocity, record.velocity, rtol=0, atol=1e-12)

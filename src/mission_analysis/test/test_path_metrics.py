@@ -274,3 +274,27 @@ def test_overshoot_of_a_mission_of_300_waypoints():
     result = pm.overshoot(record, ticks)
     assert [o['overshoot_m'] for o in result] == [0.0] * 299 + [0.5]
     assert result[-1]['window_s'] == [29.9, 30.0]
+
+
+def test_the_manager_judges_what_it_read_the_path_metrics_the_true_path():
+    """
+    The guidance and the waypoint manager read the true state plus [0.25, 0.1, 0] m, at rest.
+
+    Along x to w1 = [1, 0, 0] (lambda 0.5 m), one position per tick: true x = 0, 0.4, 0.8, 1,
+    then at w1 for 12 more ticks. Read: tick 1 at [0.65, 0.1, 0] is 0.364 m from w1 (detected
+    on tick 1, where the truth, 0.6 m away, is not); then 0.269 m, inside: settled from
+    tick 1, complete on tick 11, the 11th settled tick (more than ceil(1.0 / 0.1) = 10; on the
+    truth: detected on tick 2, complete on 12). The true path lies on the segment: no
+    cross-track error, no hover error (read: 0.1 m off it and 0.269 m from w1).
+    """
+    mission = make_mission([[1.0, 0.0, 0.0]])
+    tick_x = [0.0, 0.4, 0.8] + [1.0] * 13
+    true_position = np.column_stack([tick_x, np.zeros(16), np.zeros(16)])
+    record = tick_held_record(mission, true_position, np.zeros(16),
+                              measured_position=true_position + [0.25, 0.1, 0.0])
+    assert pm.detection_ticks(record) == [1]
+    assert pm.settle_completion_tick(record, 1) == 11
+    metrics = compute_metrics(record)
+    assert metrics['cross_track']['max_m'] == 0.0 and metrics['path_deviation']['max_m'] == 0.0
+    assert metrics['final_hover_error_m'] == 0.0
+    assert metrics['final_position_m'] == [1.0, 0.0, 0.0]
