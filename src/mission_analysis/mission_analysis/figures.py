@@ -7,6 +7,12 @@ takes the :class:`~mission_analysis.flight_record.FlightRecord` and the metrics 
 :func:`mission_analysis.metrics.compute_metrics` and returns the figure;
 :func:`write_figures` saves them all.
 
+Truth and measurement: the states drawn (the path of Fig. 3, the phase planes) are the true
+ones; with the simulator's measurement options on (what the guidance read differs from the
+truth at some tick) Fig. 3 adds the positions the guidance read at the ticks, Figs. 4-6 the
+states it read near w_j, and Fig. 7 and ``sliding_vs_reference`` the true state's s_k beside
+the guidance's. A flight without measurement noise draws exactly as before.
+
 Readable for any number of waypoints: up to :data:`LEGEND_MAX` reaching phases get one
 colour and legend entry each; more are coloured by their index with a colour bar. Waypoint
 names are written at most :data:`LABEL_MAX` times per figure, spread evenly.
@@ -24,6 +30,7 @@ from matplotlib.cm import ScalarMappable
 from matplotlib.colors import ListedColormap, Normalize
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
+from mission_analysis.control_metrics import true_sliding_surface
 from mission_analysis.flight_record import FlightRecord
 from mission_analysis.path_metrics import segment_of_states
 from mpl_toolkits.mplot3d import proj3d
@@ -156,11 +163,18 @@ def _clear_of_each_other(ax: Axes, points: np.ndarray) -> list[int]:
     return sorted(named)
 
 
+def read_differs(record: FlightRecord) -> bool:
+    """Whether the guidance read other than the true state at some tick (measurement on)."""
+    return not (np.array_equal(record.measured_position, record.true_position)
+                and np.array_equal(record.measured_velocity, record.true_velocity))
+
+
 def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
     """
-    Fig. 3: the 3D path flown (blue) against the reference polyline (dashed red).
+    Fig. 3: the 3D path flown (blue, the true one) against the reference polyline (dashed red).
 
-    The waypoints as stars, the last one red, named where the names keep clear of each other.
+    The waypoints as stars, the last one red, named where the names keep clear of each other;
+    with measurement noise, the positions the guidance read at the ticks (grey dots).
     """
     m = record.mission
     n = len(m.waypoints)
@@ -178,6 +192,9 @@ def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
                depthshade=False, label=f'last waypoint $w_{{{n}}}$', zorder=5)
     ax.scatter(*m.start_position, marker='o', s=40, color='black', depthshade=False,
                label='start')
+    if read_differs(record):
+        ax.scatter(*record.measured_position.T, marker='.', s=6, color='0.35',
+                   depthshade=False, label='positions the guidance read (ticks)')
     ax.view_init(elev=22, azim=-62)
     stretched = _box_3d(ax, np.vstack([reference, record.position]))
     named = m.waypoints + [0.0, 0.0, 0.05 * np.diff(ax.get_zlim())[0]]
@@ -213,7 +230,9 @@ def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
     Position error e = r^i - w_j^i (m) against the velocity v^i (m/s), one colour per reaching
     phase (segment to w_j; a legend up to LEGEND_MAX phases, else a colour bar), with the sliding
     line s^i = e + v = 0 (v = -e: in error coordinates the same line for every phase). Right: the
-    states within 1.2 lambda of w_j, where they slide, with the band |s^i| <= delta_d^i.
+    states within 1.2 lambda of w_j, where they slide, with the band |s^i| <= delta_d^i. The
+    states are the true ones; with measurement noise the right panel adds the states the
+    guidance read at the ticks (grey dots: their s is the guidance's s_k).
     """
     fig = Figure(figsize=(12.0, 5.2), layout='constrained')
     whole, near = fig.subplots(1, 2, width_ratios=[1.5, 1.0])
@@ -250,8 +269,14 @@ def phase_plane(record: FlightRecord, metrics: dict, axis: int) -> Figure:
     near.set_xlim(-zoom, zoom)
     near.set_ylim(min(v_close.min(), -zoom) - 0.03, max(v_close.max(), zoom) + 0.03)
     _sliding_line(near, delta, band=True)
+    shown = 2
+    if read_differs(record):
+        read_error = record.measured_position[:, axis] - record.active_waypoint[:, axis]
+        near.plot(read_error, record.measured_velocity[:, axis], '.', color='0.35',
+                  markersize=3, label='read by the guidance (ticks)')
+        shown = 3
     handles, labels = near.get_legend_handles_labels()
-    near.legend(handles[-2:], labels[-2:], fontsize=8, loc='upper right')
+    near.legend(handles[-shown:], labels[-shown:], fontsize=8, loc='upper right')
     near.set_title(f'within {zoom:.1f} m of $w_j$: sliding', fontsize=10)
     if phases > LEGEND_MAX:
         _phase_colourbar(fig, [whole, near], phases)
@@ -264,7 +289,8 @@ def fig7_landing_band(record: FlightRecord, metrics: dict) -> Figure:
     Fig. 7: the landing (the reaching phase towards the last waypoint w_q, then the hover there).
 
     S^3 and s_bar^3 against time; right, the ticks after s_bar^3 reached 0 with the band s^3 =
-    +-delta_d^3 (Section 4.2).
+    +-delta_d^3 (Section 4.2). s^3 is the guidance's (from what it read); with measurement
+    noise the true state's s^3 is drawn too (blue).
     """
     delta = record.mission.delta_d[2]
     target = len(record.mission.waypoints)
@@ -272,6 +298,7 @@ def fig7_landing_band(record: FlightRecord, metrics: dict) -> Figure:
     t = _seconds(record.tick_t_ns[mask])
     s = record.sliding_surface[mask, 2]
     s_bar = record.reaching_reference[mask, 2]
+    s_true = true_sliding_surface(record)[mask, 2] if read_differs(record) else None
     fig = Figure(figsize=(11.0, 4.8), layout='constrained')
     left, right = fig.subplots(1, 2)
     fig.suptitle('Fig. 7: landing detail, sliding variable $s^3$ and the band '
@@ -282,7 +309,11 @@ def fig7_landing_band(record: FlightRecord, metrics: dict) -> Figure:
                     f'in it', transform=ax.transAxes, ha='center', va='center')
             ax.set_axis_off()
         return fig
-    left.step(t, s, where='post', color='tab:red', label='$s^3_k$')
+    left.step(t, s, where='post', color='tab:red',
+              label='$s^3_k$' if s_true is None else '$s^3_k$ the guidance computed')
+    if s_true is not None:
+        left.step(t, s_true, where='post', color='tab:blue', linewidth=0.9,
+                  label='$s^3_k$ of the true state')
     left.step(t, s_bar, where='post', color='black', linestyle='--', label='$\\bar{s}^3_k$')
     left.set_title(f'landing phase towards w{target}: $s^3$ and its reference')
     settled = s_bar == 0.0
@@ -303,10 +334,18 @@ def fig7_landing_band(record: FlightRecord, metrics: dict) -> Figure:
                                  else None))
         right.axhline(ss.mean(), color='tab:red', linestyle=':', linewidth=1.2,
                       label=f'mean {ss.mean():+.4f} m')
+        title = (f'after $\\bar{{s}}^3$ reached 0: max $|s^3|/\\delta_d^3$ = '
+                 f'{np.abs(ss).max() / delta:.2f}')
+        if s_true is not None:
+            true_settled = s_true[settled]
+            right.plot(ts, true_settled, color='tab:blue', linewidth=0.9,
+                       label=f'true state: outside {int((np.abs(true_settled) > delta).sum())}'
+                             f' of {len(ss)} ticks')
+            title += f', of the true state {np.abs(true_settled).max() / delta:.2f}'
+            ss = np.concatenate([ss, true_settled])   # the limits hold both
         span = max(np.abs(ss).max(), delta)
         right.set_ylim(min(ss.min(), -delta) - 0.15 * span, max(ss.max(), delta) + 0.45 * span)
-        right.set_title(f'after $\\bar{{s}}^3$ reached 0: max $|s^3|/\\delta_d^3$ = '
-                        f'{np.abs(ss).max() / delta:.2f}')
+        right.set_title(title)
         right.legend(fontsize=8, loc='upper center', ncol=2)
     else:
         right.text(0.5, 0.5, '$\\bar{s}^3$ never reached 0 in this phase',
@@ -369,13 +408,21 @@ def fig8_control_inputs(record: FlightRecord, metrics: dict) -> Figure:
 
 
 def sliding_vs_reference(record: FlightRecord, metrics: dict) -> Figure:
-    """s_k (eq. 12) and s_bar_k (eq. 21) per axis against time."""
+    """
+    Plot s_k (eq. 12) and s_bar_k (eq. 21) per axis against time.
+
+    The guidance's s_k; with measurement noise also the true state's (blue).
+    """
     fig, axes = _three_axes('Sliding variable $s_k$ and its reaching reference '
                             '$\\bar{s}_k$ (eq. 21)', '$s^{i}$ {axis} (m)')
     t = _seconds(record.tick_t_ns)
+    s_true = true_sliding_surface(record) if read_differs(record) else None
     for i, ax in enumerate(axes):
         ax.step(t, record.sliding_surface[:, i], where='post', color='tab:red',
-                label=f'$s^{i + 1}_k$')
+                label=f'$s^{i + 1}_k$' + ('' if s_true is None else ' the guidance computed'))
+        if s_true is not None:
+            ax.step(t, s_true[:, i], where='post', color='tab:blue', linewidth=0.9,
+                    label=f'$s^{i + 1}_k$ of the true state')
         ax.step(t, record.reaching_reference[:, i], where='post', color='black',
                 linestyle='--', linewidth=1.0, label=f'$\\bar{{s}}^{i + 1}_k$')
         _detection_lines(ax, metrics, label=i == 0)

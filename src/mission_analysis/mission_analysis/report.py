@@ -3,7 +3,8 @@ Write ``metrics.json`` and ``report.md`` for one flight.
 
 ``metrics.json`` is the metrics dict (indent 2); ``report.md`` a markdown report: a short
 summary first, then the mission, the metrics, the per-waypoint table, condition (22) per
-segment and the figures.
+segment and the figures. The band is reported for s_k as the guidance computed it (from
+what it read) and for s_k of the true state (``sliding_band``, ``sliding_band_true``).
 """
 
 from __future__ import annotations
@@ -49,9 +50,26 @@ def _limit_text(limits: dict) -> str:
     return '; '.join(parts) if parts else 'none configured'
 
 
+BAND_OF = (('sliding_band', "the guidance's s_k (from what it read)"),
+           ('sliding_band_true', 's_k of the true state'))
+"""The two bands' keys and what each counts, in the order the report gives them."""
+
+
+def _band_rows(m: dict) -> list[str]:
+    rows = []
+    for key, of in BAND_OF:
+        band = m[key]
+        rows += [f"| ticks with \\|s^i\\| <= delta_d^i once s_bar^i = 0, {of}, x / y / z | "
+                 f"{_per_axis(band, 'fraction_inside', _percent)} "
+                 f"(of {_per_axis(band, 'ticks')} ticks) |",
+                 f"| largest \\|s^i\\| / delta_d^i once s_bar^i = 0, {of}, x / y / z | "
+                 f"{_per_axis(band, 'max_ratio', lambda v: _num(v, 2))} |"]
+    return rows
+
+
 def metrics_table(m: dict) -> list[str]:
-    """Return the headline metrics as markdown table rows."""
-    band, limits, tv = m['sliding_band'], m['limits'], m['chattering']['u']
+    """Return the headline metrics as markdown table rows (the path ones on the true path)."""
+    limits, tv = m['limits'], m['chattering']['u']
     mission_time = ('not completed' if m['mission_time_s'] is None
                     else f"{m['mission_time_s']:.2f} s ({m['completion_source']})")
     limit_rows = [f"| time at any limit | {limits['any']['ticks']} ticks, "
@@ -68,11 +86,7 @@ def metrics_table(m: dict) -> list[str]:
         f"| distance to the reference polyline, RMS / max | "
         f"{_num(m['path_deviation']['rms_m'])} / {_num(m['path_deviation']['max_m'])} m |",
         f"| largest overshoot past a waypoint | {_num(m['max_overshoot_m'])} m |",
-        f"| ticks with \\|s^i\\| <= delta_d^i once s_bar^i = 0, x / y / z | "
-        f"{_per_axis(band, 'fraction_inside', _percent)} "
-        f"(of {_per_axis(band, 'ticks')} ticks) |",
-        f"| largest \\|s^i\\| / delta_d^i once s_bar^i = 0, x / y / z | "
-        f"{_per_axis(band, 'max_ratio', lambda v: _num(v, 2))} |",
+        *_band_rows(m),
         f"| max tilt, vehicle / setpoint | {m['tilt_deg']['vehicle_max']:.2f} / "
         f"{m['tilt_deg']['setpoint_max']:.2f} deg |",
         f"| thrust \\|F_bar\\| range | {m['thrust_n']['min']:.3f} .. "
@@ -96,8 +110,9 @@ def summary(m: dict) -> list[str]:
     """
     Return the short summary the report leads with, as markdown bullet lines.
 
-    Completion and mission time, the worst cross-track error and its segment, the band per axis,
-    and the worst segment (the largest cross-track RMS).
+    Completion and mission time, the worst cross-track error and its segment (on the true path),
+    the band per axis of the guidance's s_k and of the true state's, and the worst segment (the
+    largest cross-track RMS).
     """
     detected = sum(w['detected_time_s'] is not None for w in m['waypoints'])
     count = f"{detected} of {len(m['waypoints'])} waypoints detected"
@@ -114,10 +129,12 @@ def summary(m: dict) -> list[str]:
         lines.append(f"- Worst cross-track error {_num(worst_max['max_m'])} m, on "
                      f"{_segment_name(worst_max)}; RMS over the flight "
                      f"{_num(m['cross_track']['rms_m'])} m.")
-    band = m['sliding_band']
-    lines.append(f"- Band \\|s^i\\| <= delta_d^i once s_bar^i = 0, x / y / z: "
-                 f"{_per_axis(band, 'fraction_inside', _percent)} of the ticks; largest "
-                 f"\\|s^i\\| / delta_d^i {_per_axis(band, 'max_ratio', lambda v: _num(v, 2))}.")
+    for key, of in BAND_OF:
+        band = m[key]
+        lines.append(f"- Band \\|s^i\\| <= delta_d^i once s_bar^i = 0, {of}, x / y / z: "
+                     f"{_per_axis(band, 'fraction_inside', _percent)} of the ticks; largest "
+                     f"\\|s^i\\| / delta_d^i "
+                     f"{_per_axis(band, 'max_ratio', lambda v: _num(v, 2))}.")
     if flown:
         overshoot = m['overshoot'][worst_rms['segment'] - 1]['overshoot_m']
         lines.append(f"- Worst segment (largest cross-track RMS): {_segment_name(worst_rms)}, "

@@ -8,6 +8,7 @@ no overlap among the tick and axis labels of an axes or among the names written 
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 import warnings
 
@@ -197,3 +198,33 @@ def test_monte_carlo_histograms_render_without_warnings_at_their_size(waypoints,
     for png in pngs:
         panels = 3 if png.stem[len('hist_'):] in AXIS_METRICS else 1
         assert_readable_png(png, HISTOGRAM_PIXELS[panels])
+
+
+def noisy(record):
+    """Return the same flight, the guidance having read its ticks' states with 1 cm noise."""
+    rng = np.random.default_rng(27)
+    read_p = record.true_position + rng.normal(0.0, 0.01, record.true_position.shape)
+    read_v = record.true_velocity + rng.normal(0.0, 0.01, record.true_velocity.shape)
+    return dataclasses.replace(record, measured_position=read_p, measured_velocity=read_v,
+                               sliding_surface=read_p - record.active_waypoint + read_v)
+
+
+def labels_of(fig: Figure) -> set[str]:
+    return {text for ax in fig.axes for text in ax.get_legend_handles_labels()[1]}
+
+
+@pytest.mark.parametrize('name, added', [
+    ('fig3_path_3d.png', 'positions the guidance read (ticks)'),
+    ('fig6_phase_plane_z.png', 'read by the guidance (ticks)'),
+    ('fig7_landing_band.png', '$s^3_k$ of the true state'),
+    ('sliding_vs_reference.png', '$s^3_k$ of the true state')])
+def test_a_noisy_flight_draws_truth_and_measurement(name, added, tmp_path, monkeypatch):
+    record = flight(PAPER_WAYPOINTS)
+    read = noisy(record)
+    metrics = compute_metrics(read)
+    assert added not in labels_of(render(FIGURES[name], record, compute_metrics(record)))
+    fig = render(FIGURES[name], read, metrics)
+    assert added in labels_of(fig)
+    overlaps = save(fig, tmp_path / name, monkeypatch)
+    assert_readable_png(tmp_path / name, FIGURE_PIXELS[name])
+    assert overlaps == []

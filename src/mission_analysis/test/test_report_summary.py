@@ -20,6 +20,7 @@ def metrics(completed: bool) -> dict:
             {'segment': 3, 'states': 5, 'rms_m': 0.20, 'max_m': 0.30}]},
         'overshoot': [{'overshoot_m': 0.0}, {'overshoot_m': 0.004}, {'overshoot_m': 0.0015}],
         'sliding_band': {'x': band, 'y': band, 'z': {**band, 'fraction_inside': 0.5}},
+        'sliding_band_true': {'x': band, 'y': {**band, 'max_ratio': 2.5}, 'z': band},
     }
 
 
@@ -28,8 +29,11 @@ def test_summary_names_completion_worst_cross_track_band_and_worst_segment():
         '- **Completed** at 33.30 s of sim time (mission status); 3 of 3 waypoints detected.',
         '- Worst cross-track error 0.500 m, on segment 2 (w1 -> w2); RMS over the flight '
         '0.120 m.',
-        '- Band \\|s^i\\| <= delta_d^i once s_bar^i = 0, x / y / z: 90.0 % / 90.0 % / 50.0 % '
-        'of the ticks; largest \\|s^i\\| / delta_d^i 1.25 / 1.25 / 1.25.',
+        "- Band \\|s^i\\| <= delta_d^i once s_bar^i = 0, the guidance's s_k (from what it read), "
+        'x / y / z: 90.0 % / 90.0 % / 50.0 % of the ticks; largest \\|s^i\\| / delta_d^i 1.25 / '
+        '1.25 / 1.25.',
+        '- Band \\|s^i\\| <= delta_d^i once s_bar^i = 0, s_k of the true state, x / y / z: '
+        '90.0 % / 90.0 % / 90.0 % of the ticks; largest \\|s^i\\| / delta_d^i 1.25 / 2.50 / 1.25.',
         '- Worst segment (largest cross-track RMS): segment 3 (w2 -> w3), RMS 0.200 m, max '
         '0.300 m, overshoot past w3 0.0015 m.']
 
