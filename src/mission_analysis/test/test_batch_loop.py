@@ -56,10 +56,10 @@ def fly_single(mission: MissionConfig, seed: int, max_duration: float) -> Closed
     return loop
 
 
-def assert_rows_equal_single_runs(mission, seeds, batch, states, max_duration):
+def assert_rows_equal_single_runs(mission, seeds, batch, states, max_duration, singles=None):
     results = batch.results()
     for i, seed in enumerate(seeds):
-        single = fly_single(mission, seed, max_duration)
+        single = singles[seed] if singles else fly_single(mission, seed, max_duration)
         h = single.history.arrays()
         n = len(h['step_position'])
         assert results['seed'][i] == seed
@@ -110,12 +110,12 @@ def test_short_batches_with_the_plant_switches_equal_single_runs(switches):
     assert_rows_equal_single_runs(mission, [5, 6], batch, states, 8.0)
 
 
-def test_noisy_delayed_batch_rows_equal_single_runs_bit_for_bit():
-    """
-    Every measurement source on, 1 observation period late (20 ms at 50 Hz): whole missions.
+NOISY_SEEDS = [3, 8]
 
-    Each row draws its noise from its own seed's generators as the single run does.
-    """
+
+@pytest.fixture(scope='module')
+def noisy_batch():
+    """Every measurement source on, 1 observation period late (20 ms at 50 Hz)."""
     noisy = MeasurementConfig(
         position_noise_std=(0.01, 0.01, 0.005), velocity_noise_std=(0.02, 0.02, 0.01),
         position_bias_std=(0.01, 0.01, 0.02), position_bias_time_constant=20.0,
@@ -123,9 +123,20 @@ def test_noisy_delayed_batch_rows_equal_single_runs_bit_for_bit():
         attitude_noise_std=(0.002, 0.002, 0.004), body_rate_noise_std=(0.01, 0.01, 0.01))
     mission = dataclasses.replace(mission_with(), measurement=noisy,
                                   observation_period_ns=20_000_000)
-    batch, states = fly_batch(mission, [3, 8], MAX_DURATION)
+    batch, states = fly_batch(mission, NOISY_SEEDS, MAX_DURATION)
+    singles = {seed: fly_single(mission, seed, MAX_DURATION) for seed in NOISY_SEEDS}
+    return mission, batch, states, singles
+
+
+def test_noisy_delayed_batch_rows_equal_single_runs_bit_for_bit(noisy_batch):
+    """
+    Whole missions with noise, bias and delay (the fixture).
+
+    Each row draws its noise from its own seed's generators as the single run does.
+    """
+    mission, batch, states, singles = noisy_batch
     assert batch.results()['completed'].all()
-    assert_rows_equal_single_runs(mission, [3, 8], batch, states, MAX_DURATION)
+    assert_rows_equal_single_runs(mission, NOISY_SEEDS, batch, states, MAX_DURATION, singles)
 
 
 def test_a_different_seed_changes_the_flight(paper_batch):
@@ -216,6 +227,10 @@ def direct_metrics(mission: MissionConfig, single: ClosedLoop) -> dict:
     s, s_bar = h['tick_sliding_surface'], h['tick_reaching_reference']
     counted = s_bar == 0.0
     inside = counted & (np.abs(s) <= delta)
+    tick_step = np.searchsorted(h['step_time_ns'], h['tick_time_ns'])
+    s_true = (h['step_position'][tick_step] - h['tick_active_waypoint']
+              + h['step_velocity'][tick_step])   # eq. 12 of the true state
+    inside_true = counted & (np.abs(s_true) <= delta)
     q = h['step_quaternion']
     tilt = 2.0 * np.arctan2(np.hypot(q[:, 0], q[:, 1]), np.hypot(q[:, 2], q[:, 3]))
     u = h['tick_control_input']
@@ -233,6 +248,9 @@ def direct_metrics(mission: MissionConfig, single: ClosedLoop) -> dict:
         'band_fraction': inside.sum(axis=0) / counted.sum(axis=0),
         'band_ratio_max': np.array([np.abs(s[counted[:, i], i]).max() / delta[i]
                                     for i in range(3)]),
+        'band_fraction_true': inside_true.sum(axis=0) / counted.sum(axis=0),
+        'band_ratio_max_true': np.array([np.abs(s_true[counted[:, i], i]).max() / delta[i]
+                                         for i in range(3)]),
         'max_tilt_deg': float(np.degrees(tilt.max())),
         'thrust_min_n': float(h['tick_thrust'].min()),
         'thrust_max_n': float(h['tick_thrust'].max()),
@@ -241,10 +259,11 @@ def direct_metrics(mission: MissionConfig, single: ClosedLoop) -> dict:
     }
 
 
-def test_batch_metrics_equal_a_direct_computation_from_the_single_history(paper_batch):
-    mission, batch, _, singles = paper_batch
+@pytest.mark.parametrize('flights', ['paper_batch', 'noisy_batch'])
+def test_batch_metrics_equal_a_direct_computation_from_the_single_history(flights, request):
+    mission, batch, _, singles = request.getfixturevalue(flights)
     results = batch.results()
-    for i, seed in enumerate(PAPER_SEEDS):
+    for i, seed in enumerate(singles):
         expected = direct_metrics(mission, singles[seed])
         for name, value in expected.items():
             # 1e-12: the same quantities summed in another order (RMS, effort, variation), the
@@ -267,20 +286,40 @@ def test_the_readme_seed_0_band_figures_of_the_100_hz_inner_loop(tmp_path):
     assert 4.5 < results['band_ratio_max'][0, 2] < 4.6
 
 
-def test_batch_metrics_agree_with_the_flight_record_metrics(paper_batch, tmp_path):
+def test_without_noise_the_true_band_is_the_guidance_band(paper_batch):
+    # the guidance read the true state: its s_k is the true s_k, bit for bit
+    _, batch, _, singles = paper_batch
+    results = batch.results()
+    for name in ('band_fraction', 'band_ratio_max'):
+        np.testing.assert_array_equal(results[f'{name}_true'], results[name])
+    h = singles[PAPER_SEEDS[0]].history.arrays()
+    tick_step = np.searchsorted(h['step_time_ns'], h['tick_time_ns'])
+    np.testing.assert_array_equal(h['tick_measured_position'], h['step_position'][tick_step])
+
+
+def test_with_noise_the_two_bands_differ(noisy_batch):
+    # the test above can fail: what the guidance read moves its band away from the truth's
+    results = noisy_batch[1].results()
+    assert not np.array_equal(results['band_ratio_max_true'], results['band_ratio_max'])
+
+
+@pytest.mark.parametrize('flights', ['paper_batch', 'noisy_batch'])
+def test_batch_metrics_agree_with_the_flight_record_metrics(flights, request, tmp_path):
     """Check the same definitions as ``mission_analysis.metrics`` on the offline history."""
     from mission_analysis.flight_record import FlightRecord
     from mission_analysis.metrics import compute_metrics
 
-    mission, batch, _, singles = paper_batch
+    mission, batch, _, singles = request.getfixturevalue(flights)
     results = batch.results()
-    for i, seed in enumerate(PAPER_SEEDS[:2]):
+    for i, seed in enumerate(list(singles)[:2]):
         single = singles[seed]
         folder = tmp_path / f'seed{seed}'
         folder.mkdir()
         np.savez(folder / 'history.npz', **single.history.arrays())
         (folder / 'summary.json').write_text(json.dumps(summarize(single, True, PAPER_MISSION)))
         m = compute_metrics(FlightRecord.from_history(folder / 'history.npz', PAPER_MISSION))
+        # the settle rule on what the waypoint manager read completes where its status did
+        assert m['settle_rule_time_s'] == m['mission_time_s'] and m['problems'] == [], seed
         pairs = {
             'mission_time_s': m['mission_time_s'],
             'final_hover_error_m': m['final_hover_error_m'],
@@ -291,6 +330,9 @@ def test_batch_metrics_agree_with_the_flight_record_metrics(paper_batch, tmp_pat
             'overshoot_m': [o['overshoot_m'] for o in m['overshoot']],
             'band_fraction': [m['sliding_band'][a]['fraction_inside'] for a in 'xyz'],
             'band_ratio_max': [m['sliding_band'][a]['max_ratio'] for a in 'xyz'],
+            'band_fraction_true': [m['sliding_band_true'][a]['fraction_inside'] for a in 'xyz'],
+            'band_ratio_max_true': [m['sliding_band_true'][a]['max_ratio'] for a in 'xyz'],
+            'detection_time_s': [w['detected_time_s'] for w in m['waypoints']],
             'max_tilt_deg': m['tilt_deg']['vehicle_max'],
             'thrust_min_n': m['thrust_n']['min'],
             'thrust_max_n': m['thrust_n']['max'],

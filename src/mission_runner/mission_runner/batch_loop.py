@@ -83,10 +83,13 @@ the attitude steps t_n = 0 .. t_end (t_end = its completing tick, or the last st
   eq. 21 (k >= k_start + tau^i, or s_0^i = 0) count; s_k = (r_k - w_j) + v_k (eq. 12,
   computed from the observed state, what the guidance read, so any guidance law can be
   judged by it; for the SMC it is its own s_k, bit for bit; with the measurement options on
-  it is the measured s_k, the path metrics above stay on the true path); ``band_fraction``
-  (3) = the fraction of counted ticks with |s_k^i| <= delta_d^i (eq. 18, from the
-  guidance's design bounds) and ``band_ratio_max`` (3) = max |s_k^i| / delta_d^i over them
-  (NaN: no tick counted).
+  it is the measured s_k); ``band_fraction`` (3) = the fraction of counted ticks with
+  |s_k^i| <= delta_d^i (eq. 18, from the guidance's design bounds) and ``band_ratio_max``
+  (3) = max |s_k^i| / delta_d^i over them (NaN: no tick counted).
+  ``band_fraction_true`` and ``band_ratio_max_true`` (3): the same over the same ticks for
+  s_k of the true state at the tick, (r_k - w_j) + v_k with the true r_k, v_k (equal to
+  the two above with the measurement off). The path metrics above are on the true path;
+  the detections and completion are the waypoint sequencer's, on what it read.
 - ``max_tilt_deg``: max over steps of the vehicle's tilt, the angle between its body z axis
   and the world z axis, 2 atan2(sqrt(q_x^2 + q_y^2), sqrt(q_z^2 + q_w^2)), in degrees.
 - ``thrust_min_n``, ``thrust_max_n``: min and max over ticks of the thrust setpoint
@@ -135,6 +138,8 @@ SCALAR_METRICS: dict[str, str] = {
 AXIS_METRICS: dict[str, str] = {
     'band_fraction': '-',
     'band_ratio_max': '-',
+    'band_fraction_true': '-',
+    'band_ratio_max_true': '-',
     'u_total_variation': 'm/s^2',
 }
 WAYPOINT_METRICS: dict[str, str] = {
@@ -162,8 +167,8 @@ class MissionMetrics:
     PER_MISSION = ('steps', 'cross_track_max', 'cross_track_sum2', 'path_deviation_max',
                    'path_deviation_sum2', 'overshoot', 'max_tilt', 'final_position', 'ticks',
                    'phase_start', 'phase_s_0', '_previous_active', 'band_ticks', 'band_inside',
-                   'band_ratio', 'thrust_min', 'thrust_max', 'previous_u', 'u_variation',
-                   'effort')
+                   'band_ratio', 'band_inside_true', 'band_ratio_true', 'thrust_min',
+                   'thrust_max', 'previous_u', 'u_variation', 'effort')
 
     def __init__(self, mission: MissionConfig, n: int) -> None:
         waypoints = mission.waypoints.waypoints
@@ -201,6 +206,8 @@ class MissionMetrics:
         self.band_ticks = np.zeros((n, 3), dtype=np.int64)
         self.band_inside = np.zeros((n, 3), dtype=np.int64)
         self.band_ratio = np.zeros((n, 3))
+        self.band_inside_true = np.zeros((n, 3), dtype=np.int64)
+        self.band_ratio_true = np.zeros((n, 3))
         self.thrust_min = np.full(n, np.inf)
         self.thrust_max = np.full(n, -np.inf)
         self.previous_u = np.zeros((n, 3))
@@ -226,23 +233,28 @@ class MissionMetrics:
         self.n = len(rows)
 
     def tick(self, live: np.ndarray, k: int, positions: np.ndarray, velocities: np.ndarray,
-             active_index: np.ndarray, thrust: np.ndarray, u: np.ndarray) -> None:
-        """Account tick ``k`` for the missions in ``live`` ((N,) bool)."""
+             active_index: np.ndarray, thrust: np.ndarray, u: np.ndarray,
+             true_state: tuple[np.ndarray, np.ndarray]) -> None:
+        """
+        Account tick ``k`` for the missions in ``live`` ((N,) bool).
+
+        ``positions``, ``velocities``: what the guidance read; ``true_state``: the true
+        positions and velocities at the tick (each (N, 3)).
+        """
         new_phase = live & (active_index != self._previous_active)
         self._previous_active = np.where(live, active_index, self._previous_active)
-        waypoint = self._waypoints[active_index]
-        s = sliding_variable(np.concatenate([positions, velocities], axis=-1),
-                             reference_state(waypoint))
+        reference = reference_state(self._waypoints[active_index])
+        s = sliding_variable(np.concatenate([positions, velocities], axis=-1), reference)
+        s_true = sliding_variable(np.concatenate(true_state, axis=-1), reference)
         self.phase_start = np.where(new_phase, k, self.phase_start)
         self.phase_s_0 = np.where(new_phase[:, None], s, self.phase_s_0)
         reached = (k >= self.phase_start[:, None] + self._tau) | (self.phase_s_0 == 0.0)
         counted = live[:, None] & reached
-        magnitude = np.abs(s)
-        with np.errstate(divide='ignore', invalid='ignore'):
-            ratio = np.where(magnitude == 0.0, 0.0, magnitude / self.delta_d)
         self.band_ticks += counted
-        self.band_inside += counted & (magnitude <= self.delta_d)
-        self.band_ratio = np.where(counted, np.maximum(self.band_ratio, ratio), self.band_ratio)
+        self.band_inside, self.band_ratio = self._band(counted, s, self.band_inside,
+                                                       self.band_ratio)
+        self.band_inside_true, self.band_ratio_true = self._band(
+            counted, s_true, self.band_inside_true, self.band_ratio_true)
         self.thrust_min = np.where(live, np.minimum(self.thrust_min, thrust), self.thrust_min)
         self.thrust_max = np.where(live, np.maximum(self.thrust_max, thrust), self.thrust_max)
         later = (live & (self.ticks > 0))[:, None]
@@ -250,6 +262,15 @@ class MissionMetrics:
         self.previous_u = np.where(live[:, None], u, self.previous_u)
         self.effort += np.where(live, dot_last(u, u) * self._period_s, 0.0)
         self.ticks += live
+
+    def _band(self, counted: np.ndarray, s: np.ndarray, inside: np.ndarray,
+              ratio_max: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``inside`` and ``ratio_max`` with the ``counted`` ticks of ``s`` added."""
+        magnitude = np.abs(s)
+        with np.errstate(divide='ignore', invalid='ignore'):
+            ratio = np.where(magnitude == 0.0, 0.0, magnitude / self.delta_d)
+        return (inside + (counted & (magnitude <= self.delta_d)),
+                np.where(counted, np.maximum(ratio_max, ratio), ratio_max))
 
     def step(self, live: np.ndarray, positions: np.ndarray, quaternions: np.ndarray,
              active_index: np.ndarray, detected_count: np.ndarray) -> None:
@@ -287,8 +308,10 @@ class MissionMetrics:
         completed = complete_tick >= 0
         detected = detection_ticks >= 0
         overshoot = np.where(detected, self.overshoot, np.nan)
+        counted = self.band_ticks > 0
         with np.errstate(invalid='ignore'):
-            band_fraction = self.band_inside / np.where(self.band_ticks > 0, self.band_ticks, 0)
+            band_fraction = self.band_inside / np.where(counted, self.band_ticks, 0)
+            band_fraction_true = self.band_inside_true / np.where(counted, self.band_ticks, 0)
         return {
             'completed': completed,
             'complete_tick': complete_tick.copy(),
@@ -303,8 +326,10 @@ class MissionMetrics:
                                             / np.maximum(self.steps, 1)),
             'overshoot_m': overshoot,
             'overshoot_max_m': np.max(np.where(detected, self.overshoot, 0.0), axis=1),
-            'band_fraction': np.where(self.band_ticks > 0, band_fraction, np.nan),
-            'band_ratio_max': np.where(self.band_ticks > 0, self.band_ratio, np.nan),
+            'band_fraction': np.where(counted, band_fraction, np.nan),
+            'band_ratio_max': np.where(counted, self.band_ratio, np.nan),
+            'band_fraction_true': np.where(counted, band_fraction_true, np.nan),
+            'band_ratio_max_true': np.where(counted, self.band_ratio_true, np.nan),
             'max_tilt_deg': np.degrees(self.max_tilt),
             'thrust_min_n': self.thrust_min.copy(),
             'thrust_max_n': self.thrust_max.copy(),
@@ -428,7 +453,8 @@ class BatchClosedLoop:
                 self.thrust, self.attitude_setpoint = thrust_and_attitude(command.force,
                                                                           self._yaw)
             self.metrics.tick(live, k, positions, velocities, self.sequencer.active_index,
-                              self.thrust, np.asarray(command.control_input, dtype=float))
+                              self.thrust, np.asarray(command.control_input, dtype=float),
+                              true_state=(state[:, POSITION], state[:, VELOCITY]))
         if self.kernel == 'numpy':
             self._numpy_step(live, state)
             row_steps = live.astype(np.int64)

@@ -20,9 +20,9 @@ The metrics are defined in :mod:`mission_runner.batch_loop`. Success = completed
 waypoint manager's rule) within ``--max-duration``. Distribution of a metric over the
 missions where it is defined (n of them): ``median``; ``p95``, the value that 95 % of those
 missions do no worse than (the 95th percentile where larger is worse, the 5th where smaller
-is worse: ``band_fraction`` and ``thrust_min_n``); ``worst`` (the maximum, or the minimum
-where smaller is worse); and ``mean``. Percentiles are numpy's default (linear
-interpolation).
+is worse: ``band_fraction``, ``band_fraction_true`` and ``thrust_min_n``); ``worst`` (the
+maximum, or the minimum where smaller is worse); and ``mean``. Percentiles are numpy's
+default (linear interpolation).
 
 ``--wind-scale X`` multiplies the plant's wind truncation bounds F^d_min, F^d_max by X and its
 standard deviation by X (covariance by X^2); the guidance keeps its configured design bounds
@@ -72,8 +72,10 @@ TITLES = {
     'thrust_min_n': 'Min thrust setpoint |F_bar|',
     'thrust_max_n': 'Max thrust setpoint |F_bar|',
     'control_effort': 'Control effort sum |u_k|^2 T',
-    'band_fraction': 'Fraction of ticks with |s_i| <= delta_d_i once s_bar_i = 0',
-    'band_ratio_max': 'Max |s_i| / delta_d_i once s_bar_i = 0',
+    'band_fraction': 'Fraction of ticks with |s_i| <= delta_d_i once s_bar_i = 0 (guidance s)',
+    'band_ratio_max': 'Max |s_i| / delta_d_i once s_bar_i = 0 (guidance s)',
+    'band_fraction_true': 'Fraction of ticks with |s_i| <= delta_d_i once s_bar_i = 0 (true s)',
+    'band_ratio_max_true': 'Max |s_i| / delta_d_i once s_bar_i = 0 (true s)',
     'u_total_variation': 'Total variation of u_i (chattering)',
 }
 

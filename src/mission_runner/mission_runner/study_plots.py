@@ -3,8 +3,11 @@ Plots of a finished study, from its table.
 
 One grid dimension (an axis, or a zip group): each main metric and the success rate
 against it, the median of the cell with its 5-95 % range shaded (``metrics_vs_<axis>.png``,
-one file with a panel per metric). Two dimensions: heatmaps of the success rate and of the
-median z band fraction (``heatmap_success_rate.png``, ``heatmap_band_fraction_z.png``).
+one file with a panel per metric; the z band panels also draw the band of the true state's
+s_k, orange, :data:`TRUE_BESIDE`). Two dimensions: heatmaps of the success rate and of the
+median z band fraction, of the guidance's s_k and of the true state's
+(``heatmap_success_rate.png``, ``heatmap_band_fraction_z.png``,
+``heatmap_band_fraction_true_z.png``).
 Tick labels are thinned to at most :data:`MAX_LABELS` per axis, and further until no two
 overlap as drawn, so 2 to 50 values per axis stay readable; heatmap cells carry their
 number up to 15 x 15 cells. Studies of more dimensions get cells.md only.
@@ -24,6 +27,11 @@ MAX_LABELS = 16
 ANNOTATE_UP_TO = 15
 PLOTTED = ('success_rate', 'mission_time_s', 'cross_track_max_m', 'band_fraction_z',
            'band_ratio_max_z', 'max_tilt_deg')
+TRUE_BESIDE = {'band_fraction_z': 'band_fraction_true_z',
+               'band_ratio_max_z': 'band_ratio_max_true_z'}
+"""A band panel's metric (the guidance's s_k) -> the same of the true state, drawn with it
+(in a table that has it: tables from before the measurement model do not)."""
+HEATMAPS = ('success_rate', 'band_fraction_z', 'band_fraction_true_z')
 
 
 def dimensions(plan: StudyPlan) -> list[list[str]]:
@@ -126,6 +134,11 @@ def plot_one_axis(plan: StudyPlan, table: pa.Table, group: list[str], out_dir: P
             ax.fill_between(positions, low, high, color='tab:blue', alpha=0.25,
                             label='5-95 % of missions')
             ax.plot(positions, median, 'o-', color='tab:blue', label='median')
+            true = TRUE_BESIDE.get(name)
+            if true in table.column_names:
+                ax.plot(positions, [np.median(v) if v.size else np.nan
+                                    for v in cell_values(table, true, len(plan.cells))],
+                        's--', color='tab:orange', label='median, true state')
             ax.set_ylabel(name)
             ax.legend(fontsize=8)
         ax.set_title(name, fontsize=10)
@@ -195,5 +208,5 @@ def plot_study(plan: StudyPlan, table: pa.Table, out_dir: Path) -> list[Path]:
         return [plot_one_axis(plan, table, dims[0], out_dir)]
     if len(dims) == 2:
         return [plot_heatmap(plan, table, dims[0], dims[1], name, out_dir)
-                for name in ('success_rate', 'band_fraction_z')]
+                for name in HEATMAPS if name == 'success_rate' or name in table.column_names]
     return []

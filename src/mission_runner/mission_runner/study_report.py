@@ -30,8 +30,9 @@ from quad_common.run_output import describe_machine
 
 TABLE_NAME, JSON_NAME, CELLS_NAME = 'study.parquet', 'study.json', 'cells.md'
 MAIN_METRICS = ('mission_time_s', 'cross_track_max_m', 'band_fraction_z', 'band_ratio_max_z',
-                'max_tilt_deg')
-"""The metrics of cells.md and the one-axis plots."""
+                'band_fraction_true_z', 'band_ratio_max_true_z', 'max_tilt_deg')
+"""The metrics of cells.md and study.json's cells (``band_*_z`` of s_k as the guidance
+computed it from what it read, ``band_*_true_z`` of the true state's s_k)."""
 LIBRARIES = ('numpy', 'dask', 'distributed', 'pyarrow', 'PyYAML')
 
 

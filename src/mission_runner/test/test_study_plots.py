@@ -24,7 +24,7 @@ def fake_table(cells: int, seeds: int) -> pa.Table:
     n = cells * seeds
     data = {'cell': np.repeat(np.arange(cells, dtype=np.int32), seeds),
             'completed': rng.random(n) < 0.9}
-    for name in study_plots.PLOTTED[1:]:
+    for name in study_plots.PLOTTED[1:] + tuple(study_plots.TRUE_BESIDE.values()):
         values = rng.random(n)
         values[rng.random(n) < 0.05] = np.nan
         data[name] = values
@@ -60,7 +60,7 @@ def test_one_axis_and_heatmap_labels_do_not_overlap(count, tmp_path, monkeypatch
     written += study_plots.plot_study(two, fake_table(count * count, 3), tmp_path)
     assert [p.name for p in written] == [
         'metrics_vs_smc_guidance_node-convergence_steps.png', 'heatmap_success_rate.png',
-        'heatmap_band_fraction_z.png']
+        'heatmap_band_fraction_z.png', 'heatmap_band_fraction_true_z.png']
     assert all(p.stat().st_size > 0 for p in written)
     overlaps = [o for p, f in zip(written, figures) for o in tick_boxes_overlap(p, f)]
     assert not overlaps, overlaps
@@ -80,7 +80,7 @@ def test_a_long_study_name_keeps_the_titles_inside_the_figure(tmp_path, monkeypa
     plan = fake_plan({'attitude_rate': [100.0, 200.0, 250.0, 500.0, 1000.0],
                       'wind_scale': [1.0, 2.0, 5.0]}, 3, 'attitude_rate_x_wind_scale.yaml')
     study_plots.plot_study(plan, fake_table(15, 3), tmp_path)
-    assert len(figures) == 2
+    assert len(figures) == len(study_plots.HEATMAPS)
     for figure in figures:
         figure.canvas.draw()
         renderer = figure.canvas.get_renderer()
