@@ -182,7 +182,9 @@ def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
     fig = Figure(figsize=(8.0, 6.5), layout='constrained')
     ax = fig.add_subplot(projection='3d')
     reference = np.vstack([m.start_position, m.waypoints])
-    ax.plot(*record.position.T, color='tab:blue', linewidth=1.6, label='path flown')
+    noisy = read_differs(record)
+    ax.plot(*record.position.T, color='tab:blue', linewidth=1.6,
+            label='path flown (true)' if noisy else 'path flown')
     ax.plot(*reference.T, color='red', linestyle='--', linewidth=1.2,
             label='reference $\\bar{r}$ (segments)')
     if n > 1:
@@ -192,7 +194,7 @@ def fig3_path_3d(record: FlightRecord, metrics: dict) -> Figure:
                depthshade=False, label=f'last waypoint $w_{{{n}}}$', zorder=5)
     ax.scatter(*m.start_position, marker='o', s=40, color='black', depthshade=False,
                label='start')
-    if read_differs(record):
+    if noisy:
         ax.scatter(*record.measured_position.T, marker='.', s=6, color='0.35',
                    depthshade=False, label='positions the guidance read (ticks)')
     ax.view_init(elev=22, azim=-62)
@@ -341,7 +343,7 @@ def fig7_landing_band(record: FlightRecord, metrics: dict) -> Figure:
             right.plot(ts, true_settled, color='tab:blue', linewidth=0.9,
                        label=f'true state: outside {int((np.abs(true_settled) > delta).sum())}'
                              f' of {len(ss)} ticks')
-            title += f', of the true state {np.abs(true_settled).max() / delta:.2f}'
+            title += f'\nof the true state: {np.abs(true_settled).max() / delta:.2f}'
             ss = np.concatenate([ss, true_settled])   # the limits hold both
         span = max(np.abs(ss).max(), delta)
         right.set_ylim(min(ss.min(), -delta) - 0.15 * span, max(ss.max(), delta) + 0.45 * span)
