@@ -15,6 +15,7 @@ import subprocess
 
 from mcap_bag.bag_reading import read_topics
 from mission_analysis.flight_record import from_bag, from_history
+from mission_analysis.metrics import compute_metrics
 import numpy as np
 import pytest
 from quad_common import topics
@@ -284,3 +285,13 @@ def test_a_noisy_delayed_graph_flies_the_offline_runners_measurements(ros_execut
         np.testing.assert_allclose(getattr(bag_record, name), getattr(offline_record, name),
                                    rtol=0, atol=1e-9, err_msg=name)
     assert np.abs(bag_record.measured_position - bag_record.true_position).max() > 1e-3
+    # analyze's two bands (the guidance's s_k, the true state's) the same from either record
+    graph_metrics, offline_metrics = compute_metrics(bag_record), compute_metrics(offline_record)
+    assert graph_metrics['problems'] == offline_metrics['problems'] == []
+    for key in ('sliding_band', 'sliding_band_true'):
+        for axis in 'xyz':
+            got, want = graph_metrics[key][axis], offline_metrics[key][axis]
+            assert got['inside'] == want['inside'] and got['ticks'] == want['ticks'], key
+            # 1e-9 m of s over delta_d >= 0.01575 m: below 1e-7 in the ratio
+            assert abs(got['max_ratio'] - want['max_ratio']) < 1e-7, key
+    assert graph_metrics['sliding_band_true'] != graph_metrics['sliding_band']   # noise on
