@@ -395,8 +395,8 @@ def test_recorder_gets_what_a_publisher_sent_before_the_recorder_matched_it(
     assert [log for log, _, _ in recorded.get(topics.ACTIVE_WAYPOINT, [])] == [stamp_ns(0)]
 
 
-def test_unstamped_message_gets_the_latest_recorded_clock(ros_executable, ros_env, tmp_path,
-                                                          monkeypatch):
+def test_unstamped_message_gets_the_latest_recorded_clock_or_the_first_one(
+        ros_executable, ros_env, tmp_path, monkeypatch):
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', ros_env['ROS_AUTOMATIC_DISCOVERY_RANGE'])
     recorder = start_recorder(ros_executable, ros_env, tmp_path / 'sim',
                               'topics:=[/clock, /chatter]')        # use_sim_time: default true
@@ -412,6 +412,9 @@ def test_unstamped_message_gets_the_latest_recorded_clock(ros_executable, ros_en
         assert wait_until(lambda: min(clock.get_subscription_count(),
                                       chatter.get_subscription_count()),
                           lambda n: n >= 1, MATCH_TIMEOUT_S), logs(recorder)
+        # Before any /clock: held, and written at the first one (not at the node's clock).
+        chatter.publish(string(data='before the clock'))
+        assert chatter.wait_for_all_acked(Duration(seconds=20))
         # /clock is a stream: the recorder's volatile subscription hears it once matched.
         clock.publish(make_message(topics.CLOCK, 0, 7_000_000_123))
         # Acknowledged: in the recorder's queue before the chatter message, so taken first.
@@ -422,7 +425,8 @@ def test_unstamped_message_gets_the_latest_recorded_clock(ros_executable, ros_en
         rclpy.try_shutdown(context=context)
     assert recorder.interrupt(timeout=20) == 0, logs(recorder)
     recorded = read_mcap(tmp_path / 'sim' / 'sim_0.mcap')
-    assert [log for log, _, _ in recorded['/chatter']] == [7_000_000_123], logs(recorder)
+    got = [(log, deserialize_message(data, string).data) for log, _, data in recorded['/chatter']]
+    assert got == [(7_000_000_123, 'before the clock'), (7_000_000_123, 'at 7 s')], logs(recorder)
 
 
 # --------------------------------------------------------------------------- replay

@@ -35,6 +35,10 @@ WAYPOINT_LOG = 'logs/waypoint_manager_node.log'   # in the run folder: its detec
 # A line the script or a node prints right after an event the test waited for (a start, an
 # exit, a resume): it comes within a second idle; generous for a loaded 2-core machine.
 LINE_TIMEOUT_S = 60.0
+# wall s: the grace period of the test of a node that stays away. It bounds the start too (the
+# simulator gives up on a graph not ready this long after its creation: ~2 s idle, the four
+# nodes' discovery under load takes longer), so it is a generous bound, not a short one.
+SHORT_GRACE_S = 20
 
 
 @pytest.fixture
@@ -133,7 +137,8 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
                                                                   tmp_path):
     config = tmp_path / 'short_grace.yaml'
     text = (repo_root / 'config/paper_mission.yaml').read_text()
-    config.write_text(text.replace('peer_grace_period: 30.0', 'peer_grace_period: 4.0')
+    config.write_text(text.replace('peer_grace_period: 30.0',
+                                   f'peer_grace_period: {SHORT_GRACE_S}.0')
                       .replace('peer_timeout: 3.0', 'peer_timeout: 1.0'))
     out = tmp_path / 'run'
     mission = start_mission(launch, repo_root, ros_env, out, '--config', config)
@@ -142,11 +147,11 @@ def test_node_that_stays_away_ends_the_run_after_the_grace_period(launch, repo_r
     kill_node(mission, 'smc_guidance_node')
     killed_at = time.monotonic()
     assert mission.wait(RUN_TIMEOUT_S) == 3, logs(mission)
-    assert ('run_mission.sh: error: smc_guidance_node did not come back within 4 s: '
-            'the run was stopped') in mission.log
-    assert time.monotonic() - killed_at > 4.0   # it did wait the grace period
+    assert (f'run_mission.sh: error: smc_guidance_node did not come back within '
+            f'{SHORT_GRACE_S} s: the run was stopped') in mission.log
+    assert time.monotonic() - killed_at > SHORT_GRACE_S   # it did wait the grace period
     sim_log = (out / 'logs/inner_loop.log').read_text()   # the simulator and the PD composed
-    assert 'giving up after 4 s of wall time' in sim_log, sim_log
+    assert f'giving up after {SHORT_GRACE_S} s of wall time' in sim_log, sim_log
     assert (out / 'bag/metadata.yaml').exists()   # the bag was closed all the same
 
 

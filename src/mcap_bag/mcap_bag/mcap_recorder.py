@@ -12,7 +12,10 @@ at once, and the recorder may discover it a second later) comes from the publish
 VOLATILE for a volatile publisher (an external plant), BEST_EFFORT when any publisher is
 best-effort. ``qos_overrides./<topic>.subscription.*`` changes what it asks for. The
 log time of a message is its header stamp in sim time (:func:`quad_common.cdr.stamp_ns_from_cdr`);
-for a type without a leading stamp, the latest recorded /clock (or the node's clock).
+for a type without a leading stamp, the latest /clock the recorder recorded. One that comes
+before the first /clock is held (at most ``UNCLOCKED_HOLD`` messages) and written at that first
+/clock, so its log time comes from the same sequence as the later ones' and their order stays;
+without /clock among the recorded topics, or past the hold, it is the node's clock.
 
 Stop with SIGINT or SIGTERM: the node first drains (keeps taking messages until none arrived
 for 0.3 s of wall time, at most 5 s; a second signal ends the drain), then finishes the MCAP
@@ -63,6 +66,7 @@ DRAIN_QUIET_S = 0.3       # wall s without a message that ends the drain
 DRAIN_MAX_S = 5.0         # wall s after which the drain ends even if messages keep coming
 DISCOVERY_PERIOD_S = 0.1  # wall s between graph checks for the topics not subscribed yet
 READY_CHECK_S = 0.05      # wall s between checks that every topic has a matched publisher
+UNCLOCKED_HOLD = 1000    # header-less messages held for the first /clock (then: node clock)
 MIN_CHUNK_SIZE = 1024
 MAX_CHUNK_SIZE = 64 * 1024 * 1024
 
@@ -94,7 +98,8 @@ class McapRecorder(GraphNode):
         self.writer = BagWriter(bag_dir, chunk_size, custom_data={
             'recorder': LIBRARY,
             'log_time': 'header stamp of each message (sim time, ns); '
-                        'for a type without one, the latest /clock',
+                        'for a type without one, the latest /clock (the first for '
+                        'one that came before it)',
         })
         try:
             self.writer.create()
@@ -103,6 +108,9 @@ class McapRecorder(GraphNode):
         self.last_message_wall = time.monotonic()
         self.failure: str | None = None    # why the bag cannot be written (the run ends, exit 1)
         self._latest_clock_ns: int | None = None
+        # Header-less messages that came before the first /clock: (topic, type, data).
+        self._unclocked: list[tuple[str, str, bytes]] = []
+        self._holds = topics.CLOCK in topic_names
         self._warned_incompatible: set[str] = set()
         # Subscribed topic -> the offered QoS of the publishers the graph showed then.
         self._subscribed: dict[str, list[dict[str, Any]]] = {}
@@ -178,29 +186,46 @@ class McapRecorder(GraphNode):
 
     def _make_callback(self, name: str, type_name: str,
                        leading_stamp: bool) -> Callable[[bytes], None]:
-        writer, is_clock = self.writer, name == topics.CLOCK
+        is_clock = name == topics.CLOCK
 
         def on_message(data: bytes) -> None:
             self.last_message_wall = time.monotonic()
             stamp = stamp_ns_from_cdr(data) if leading_stamp else None
             if stamp is None or stamp < 0:
+                if self._holds and self._latest_clock_ns is None \
+                        and len(self._unclocked) < UNCLOCKED_HOLD:
+                    self._unclocked.append((name, type_name, bytes(data)))
+                    return
                 stamp = self._fallback_time_ns()
+            self._write(name, type_name, data, stamp)
+            if is_clock and self._latest_clock_ns is None:
+                self._latest_clock_ns = stamp
+                self._write_unclocked(stamp)
             elif is_clock:
                 self._latest_clock_ns = stamp
-            if self.failure is not None:
-                return
-            try:
-                if not writer.has_topic(name):
-                    writer.add_topic(name, type_name, self._offered(name))
-                writer.write(name, data, stamp)
-            except OSError as err:          # disk full, directory removed, ...
-                self.failure = (f'cannot write the bag {writer.mcap_path} '
-                                f'({err.strerror or err})')
-                self.get_logger().error(
-                    f'{self.failure}: stopping; the file keeps what was written before, '
-                    f'readable up to its last complete chunk')
-                self.finish(1)
         return on_message
+
+    def _write(self, name: str, type_name: str, data: bytes, stamp: int) -> None:
+        if self.failure is not None:
+            return
+        writer = self.writer
+        try:
+            if not writer.has_topic(name):
+                writer.add_topic(name, type_name, self._offered(name))
+            writer.write(name, data, stamp)
+        except OSError as err:          # disk full, directory removed, ...
+            self.failure = (f'cannot write the bag {writer.mcap_path} '
+                            f'({err.strerror or err})')
+            self.get_logger().error(
+                f'{self.failure}: stopping; the file keeps what was written before, '
+                f'readable up to its last complete chunk')
+            self.finish(1)
+
+    def _write_unclocked(self, stamp: int) -> None:
+        """Write the held header-less messages at ``stamp``, in the order they came."""
+        held, self._unclocked = self._unclocked, []
+        for name, type_name, data in held:
+            self._write(name, type_name, data, stamp)
 
     def _offered(self, name: str) -> list[dict[str, Any]]:
         """
@@ -281,6 +306,8 @@ class McapRecorder(GraphNode):
         """Finish the bag and log what it holds."""
         if not self.writer.is_open:
             return
+        if self._unclocked:                # no /clock came: at the node's clock
+            self._write_unclocked(self._fallback_time_ns())
         if self.failure is not None:       # the file cannot grow: leave it as it is
             self.writer.abandon()
             return
