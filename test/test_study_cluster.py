@@ -10,6 +10,7 @@ run; every other way of running the study must give the same table, row for row.
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 import shutil
 import signal
@@ -213,6 +214,24 @@ def test_resume_refuses_another_study(ros_executable, ros_env, study_dir, refere
                                    '--out', str(out), '--resume'], ros_env)
     assert proc.wait(120) == 2, logs(proc)
     assert len(proc.lines) == 1 and 'holds another study' in proc.lines[0], logs(proc)
+    assert sorted(p.name for p in out.rglob('*')) == before
+
+
+def test_resume_refuses_a_study_flown_with_other_metrics(ros_executable, ros_env, study_dir,
+                                                         reference, tmp_path):
+    out = tmp_path / 'older'
+    shutil.copytree(reference.parent, out)
+    record = out / 'study_input.json'
+    held = json.loads(record.read_text())
+    held['metrics'].remove('band_fraction_true')   # as a runner before issue 27 wrote it
+    record.write_text(json.dumps(held))
+    before = sorted(p.name for p in out.rglob('*'))
+    proc = LoggedProcess('study', [str(ros_executable('mission_runner', 'study')),
+                                   str(study_dir / 'study.yaml'), '--out', str(out), '--resume'],
+                         ros_env)
+    assert proc.wait(120) == 2, logs(proc)
+    assert len(proc.lines) == 1, logs(proc)
+    assert 'with other metrics (this one adds: band_fraction_true)' in proc.lines[0], logs(proc)
     assert sorted(p.name for p in out.rglob('*')) == before
 
 

@@ -28,6 +28,7 @@ import sys
 import time
 from typing import Any, Iterator
 
+from mission_runner.batch_loop import AXIS_METRICS, SCALAR_METRICS, WAYPOINT_METRICS
 from mission_runner.study_file import load_study, StudyPlan
 from mission_runner.study_report import write_outputs
 from mission_runner.study_runner import CHUNK_DIR, chunk_size, done_seeds, Progress, run_chunks
@@ -36,6 +37,9 @@ from quad_common.run_output import run_output_dir
 
 PROG = 'study'
 INPUT_NAME = 'study_input.json'    # written before the first task: what --resume compares
+# The per-mission metrics a table row holds: a study flown by a runner with others (an older
+# version) cannot be continued into one table.
+METRICS = sorted({*SCALAR_METRICS, *AXIS_METRICS, *WAYPOINT_METRICS})
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -97,6 +101,12 @@ def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str,
             raise ConfigError(f"--resume: {out} holds another study ({held.get('study_file')}"
                               f' or its base config differ from {plan.path}); use another '
                               f'--out')
+        if held.get('metrics') != METRICS:
+            other = set(held.get('metrics') or ())
+            missing = ', '.join(m for m in METRICS if m not in other)
+            raise ConfigError(f'--resume: {out} was flown by a version of the study runner '
+                              f'with other metrics (this one adds: {missing or "none"}); its '
+                              f'chunks cannot join one table: use another --out')
         return out
     if out is not None and ((out / INPUT_NAME).exists() or (out / CHUNK_DIR).exists()):
         raise ConfigError(f'--out {out}: already holds a study; add --resume to continue it '
@@ -105,7 +115,7 @@ def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str,
     (out_dir / CHUNK_DIR).mkdir(exist_ok=True)
     (out_dir / INPUT_NAME).write_text(json.dumps(
         {'digest': plan.digest, 'study_file': str(plan.path), 'study_text': plan.text,
-         'config': str(plan.config)}, indent=1) + '\n')
+         'config': str(plan.config), 'metrics': METRICS}, indent=1) + '\n')
     return out_dir
 
 
