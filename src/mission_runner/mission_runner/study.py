@@ -102,11 +102,12 @@ def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str,
                               f' or its base config differ from {plan.path}); use another '
                               f'--out')
         if held.get('metrics') != METRICS:
-            other = set(held.get('metrics') or ())
-            missing = ', '.join(m for m in METRICS if m not in other)
+            other = held.get('metrics')
+            detail = ('an older one, that listed none' if other is None else 'this one adds: '
+                      + (', '.join(m for m in METRICS if m not in other) or 'none'))
             raise ConfigError(f'--resume: {out} was flown by a version of the study runner '
-                              f'with other metrics (this one adds: {missing or "none"}); its '
-                              f'chunks cannot join one table: use another --out')
+                              f'with other metrics ({detail}); its chunks cannot join one '
+                              f'table: use another --out')
         return out
     if out is not None and ((out / INPUT_NAME).exists() or (out / CHUNK_DIR).exists()):
         raise ConfigError(f'--out {out}: already holds a study; add --resume to continue it '
