@@ -12,7 +12,11 @@ cluster from start to the last chunk written, and prints missions/s from its stu
 Then it flies the same chunks of the one-worker run by calling the batch loop directly
 (:func:`mission_runner.study_runner.fly_chunk`, one chunk after the other in this process:
 what the one worker did, without Dask, Parquet or progress), and prints the runner's
-overhead, its wall time over the direct one, minus 1 (goal: under 5 %). Wall-clock figures
+overhead, its wall time over the direct one, minus 1 (goal: under 5 %). It splits the
+one-worker run's wall time too: the start (command launched to its first line, the cluster
+ready), each chunk (from when the chunk file before it appeared on disk to when its own did;
+the files are polled every 20 ms) against the same chunk flown directly, and the end (last
+chunk file to the process's exit: the cluster's stop and the outputs). Wall-clock figures
 of this machine: quote them with it and the load (printed).
 """
 
@@ -25,6 +29,7 @@ from pathlib import Path
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 
 import yaml
@@ -45,25 +50,70 @@ def cut_study(study: Path, seeds: int, folder: Path) -> Path:
     return path
 
 
-def run_study(executable: Path, study: Path, workers: int, out: Path) -> dict:
-    """One run of the study command; its study.json."""
-    result = subprocess.run([str(executable), str(study), '--workers', str(workers),
-                             '--out', str(out)], capture_output=True, text=True)
-    if result.returncode:
-        sys.exit(f'benchmark_study: study failed:\n{result.stderr}')
-    return json.loads((out / 'study.json').read_text())
+POLL_S = 0.02   # s between looks at the chunk folder (a chunk lasts seconds)
 
 
-def direct_wall_s(study: Path, chunk: int) -> tuple[float, int]:
-    """Wall time of flying the study's chunks one after another in this process."""
+def run_study(executable: Path, study: Path, workers: int, out: Path) -> tuple[dict, dict]:
+    """
+    Run the study command once; return its study.json and its timeline (s since launch).
+
+    The timeline: 'first_line' (the cluster ready), 'chunks' (when each chunk file
+    appeared, in order), 'exit'.
+    """
+    from mission_runner.study_runner import CHUNK_DIR
+    launched = time.perf_counter()
+    proc = subprocess.Popen([str(executable), str(study), '--workers', str(workers), '--out',
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    first_line = []
+    reader = threading.Thread(target=lambda: first_line.append(
+        (proc.stdout.readline(), time.perf_counter() - launched)), daemon=True)
+    reader.start()
+    seen: dict[str, float] = {}
+    while proc.poll() is None:
+        for path in (out / CHUNK_DIR).glob('*.parquet') if (out / CHUNK_DIR).is_dir() else ():
+            seen.setdefault(path.name, time.perf_counter() - launched)
+        time.sleep(POLL_S)
+    ended = time.perf_counter() - launched
+    stdout, stderr = proc.communicate()
+    if proc.returncode:
+        sys.exit(f'benchmark_study: study failed:\n{stderr}')
+    reader.join()
+    timeline = {'first_line': first_line[0][1] if first_line else float('nan'),
+                'chunks': sorted(seen.values()), 'exit': ended}
+    return json.loads((out / 'study.json').read_text()), timeline
+
+
+def direct_chunks_s(study: Path, chunk: int) -> tuple[list[float], int]:
+    """Wall time of each of the study's chunks flown one after another in this process."""
     from mission_runner.study_file import load_study
     from mission_runner.study_runner import fly_chunk, missing_chunks
     plan = load_study(study)
-    chunks = missing_chunks(plan, {}, chunk)
-    started = time.perf_counter()
-    for cell, seeds in chunks:
+    times = []
+    for cell, seeds in missing_chunks(plan, {}, chunk):
+        started = time.perf_counter()
         fly_chunk(cell.study, seeds)
-    return time.perf_counter() - started, plan.missions
+        times.append(time.perf_counter() - started)
+    return times, plan.missions
+
+
+def print_split(timeline: dict, direct: list[float]) -> None:
+    """The one-worker run's wall time: start, chunks against the direct ones, end."""
+    marks = [timeline['first_line'], *timeline['chunks']]
+    chunks = [b - a for a, b in zip(marks, marks[1:])]
+    print(f"  1-worker run split: launch to first line (imports, cluster up) "
+          f"{timeline['first_line']:.2f} s; last chunk file to exit (cluster stop, outputs) "
+          f"{timeline['exit'] - marks[-1]:.2f} s")
+    if len(chunks) != len(direct):
+        print(f'  (chunk files seen {len(chunks)}, direct chunks {len(direct)}: not split)')
+        return
+    for i, (study_s, direct_s) in enumerate(zip(chunks, direct)):
+        print(f'    chunk {i + 1}: {study_s:.2f} s in the study, {direct_s:.2f} s direct '
+              f'({100.0 * (study_s / direct_s - 1.0):+.1f} %)')
+    if len(chunks) > 1:
+        later, alone = sum(chunks[1:]), sum(direct[1:])
+        print(f'    chunks 2..{len(chunks)}: {later:.2f} s against {alone:.2f} s direct '
+              f'({100.0 * (later / alone - 1.0):+.1f} %)')
 
 
 def main() -> int:
@@ -82,19 +132,23 @@ def main() -> int:
     print(f'benchmark_study: {describe_machine()}; load {os.getloadavg()[0]:.2f}', flush=True)
     with tempfile.TemporaryDirectory() as folder:
         study = cut_study(args.study, args.seeds, Path(folder))
-        one = None
+        one = timeline = None
         for workers in args.workers:
-            doc = run_study(executable / 'study', study, workers, Path(folder) / f'w{workers}')
-            one = one or (doc if workers == 1 else None)
+            doc, times = run_study(executable / 'study', study, workers,
+                                   Path(folder) / f'w{workers}')
+            if workers == 1 and one is None:
+                one, timeline = doc, times
             print(f"  {workers} worker(s): {doc['missions']} missions in "
                   f"{doc['wall_time_s']:.1f} s = {doc['missions_per_s']:.2f} missions/s "
                   f"(chunks of {doc['chunk_size']})", flush=True)
         if one is not None:
-            wall, missions = direct_wall_s(study, one['chunk_size'])
+            direct, missions = direct_chunks_s(study, one['chunk_size'])
+            wall = sum(direct)
             print(f"  direct batch loop, the 1-worker chunks in this process: {wall:.1f} s = "
                   f"{missions / wall:.2f} missions/s; runner overhead "
                   f"{100.0 * (one['wall_time_s'] / wall - 1.0):+.1f} % "
                   f"(load now {os.getloadavg()[0]:.2f})")
+            print_split(timeline, direct)
     return 0
 
 
