@@ -98,7 +98,7 @@ def direct_chunks_s(study: Path, chunk: int) -> tuple[list[float], int]:
 
 
 def print_split(timeline: dict, direct: list[float]) -> None:
-    """The one-worker run's wall time: start, chunks against the direct ones, end."""
+    """Print the one-worker run's wall time: start, chunks against the direct ones, end."""
     marks = [timeline['first_line'], *timeline['chunks']]
     chunks = [b - a for a, b in zip(marks, marks[1:])]
     print(f"  1-worker run split: launch to first line (imports, cluster up) "
