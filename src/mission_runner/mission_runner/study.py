@@ -40,6 +40,10 @@ INPUT_NAME = 'study_input.json'    # written before the first task: what --resum
 # The per-mission metrics a table row holds: a study flown by a runner with others (an older
 # version) cannot be continued into one table.
 METRICS = sorted({*SCALAR_METRICS, *AXIS_METRICS, *WAYPOINT_METRICS})
+# Dask's statistical profiler (on by default) samples each worker thread's stack every 10 ms,
+# holding the GIL: with it, the one-worker chunks computed 10-20 % longer than the same chunks
+# flown directly on the 2-core VM, without it as long (docs/studies.md#benchmark).
+PROFILE_KEY = 'distributed.worker.profile.enabled'
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -58,6 +62,9 @@ def add_runner_options(parser: argparse.ArgumentParser) -> None:
                         help='continue the study in --out: fly only the missing chunks')
     parser.add_argument('--chunk-size', type=int, default=None,
                         help='seeds per task (default: two tasks per worker, at most 500)')
+    parser.add_argument('--dask-profile', action='store_true',
+                        help="keep Dask's statistical profiler on in the local workers (the "
+                             "dashboard's Profile page); off by default: it slows the chunks")
 
 
 def check_runner_options(parser: argparse.ArgumentParser, args: argparse.Namespace,
@@ -70,6 +77,9 @@ def check_runner_options(parser: argparse.ArgumentParser, args: argparse.Namespa
     if args.scheduler is not None and workers_given:
         parser.error('--workers: sets the local cluster; with --scheduler the cluster '
                      'has its own workers')
+    if args.scheduler is not None and args.dask_profile:
+        parser.error('--dask-profile: sets the local cluster; with --scheduler the workers '
+                     'keep their own setting (distributed.worker.profile.enabled)')
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -121,13 +131,15 @@ def prepare_output(plan: StudyPlan, out: Path | None, resume: bool, kind: str,
 
 
 @contextmanager
-def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
+def dask_client(scheduler: str | None, workers: int, profile: bool = False) -> Iterator[Any]:
     """
     Yield a client of ``scheduler``, or of a local cluster of ``workers`` processes.
 
-    The local cluster is stopped on exit. ConfigError (one line) if the scheduler cannot be
+    The local cluster is stopped on exit; its workers run Dask's statistical profiler only
+    with ``profile`` (:data:`PROFILE_KEY`). ConfigError (one line) if the scheduler cannot be
     reached.
     """
+    import dask
     from distributed import Client, LocalCluster
     if scheduler is not None:
         try:
@@ -140,9 +152,10 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
         finally:
             client.close()
         return
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           host='127.0.0.1', dashboard_address='127.0.0.1:0',
-                           silence_logs=logging.ERROR)
+    with dask.config.set({PROFILE_KEY: profile}):  # the nannies pass it to their workers
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               host='127.0.0.1', dashboard_address='127.0.0.1:0',
+                               silence_logs=logging.ERROR)
     client = Client(cluster)
     try:
         yield client
@@ -162,16 +175,17 @@ def raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def execute(plan: StudyPlan, out_dir: Path, scheduler: str | None, workers: int | None,
-            chunk: int | None, prog: str) -> dict[str, Any]:
+def execute(plan: StudyPlan, out_dir: Path, args: argparse.Namespace, workers: int | None,
+            prog: str) -> dict[str, Any]:
     """Fly the missing chunks of ``plan`` into ``out_dir``; the run's record for study.json."""
     done = sum(len(s) for key, s in done_seeds(out_dir).items()
                if key in {c.key for c in plan.cells})
     signal.signal(signal.SIGTERM, raise_interrupt)
     started = time.perf_counter()
-    with dask_client(scheduler, workers or os.cpu_count() or 1) as client:
+    scheduler = args.scheduler
+    with dask_client(scheduler, workers or os.cpu_count() or 1, args.dask_profile) as client:
         threads = cluster_workers(client)
-        size = chunk or chunk_size(plan.missions, threads)
+        size = args.chunk_size or chunk_size(plan.missions, threads)
         where = scheduler or f'local cluster, {threads} worker(s)'
         print(f'{prog}: {len(plan.cells)} cells x {len(plan.seeds)} seeds = {plan.missions} '
               f'missions ({done} done) on {where}, chunks of {size} seeds; dashboard '
@@ -183,6 +197,7 @@ def execute(plan: StudyPlan, out_dir: Path, scheduler: str | None, workers: int 
             progress.close()
     wall_s = time.perf_counter() - started
     return {'scheduler': scheduler or 'local', 'workers': threads, 'chunk_size': size,
+            'dask_profile': bool(args.dask_profile),
             'resumed_with': done, 'missions_flown': flown, 'wall_time_s': round(wall_s, 3),
             'missions_per_s': round(flown / wall_s, 3) if wall_s > 0 else None}
 
@@ -197,7 +212,7 @@ def run_study(plan: StudyPlan, args: argparse.Namespace, kind: str, suffix: str,
     out_dir = None
     try:
         out_dir = prepare_output(plan, args.out, args.resume, kind, suffix)
-        run = execute(plan, out_dir, args.scheduler, workers, args.chunk_size, prog)
+        run = execute(plan, out_dir, args, workers, prog)
     except ConfigError as err:
         print(f'{prog}: error: {err}', file=sys.stderr)
         return 2, None, {}
