@@ -14,13 +14,14 @@ stop). After each one-worker run it flies the same chunks by calling the batch l
 process of this script: what the one worker computed, without Dask, Parquet or progress.
 The runner's overhead is the one-worker study's wall time over that direct loop's, minus 1
 (goal: under 5 %), one figure per repetition, each from two runs next to each other; the
-direct loop's time leaves out its imports (the worker's count in the study's). It also
+direct loop's time leaves out its imports (the worker's count in the study's). The figure is
+the product of two parts: the study's wall time over its tasks' time on the worker
+(study.json's ``task_time_s``: the cluster's start and stop, scheduling, the gaps between
+tasks; from one run, so free of the machine's drift), and the tasks' time over the direct
+loop's (the same chunks computed in a Dask worker and in a plain process). It also
 prints the whole command's time (launch to exit: imports, validation, the report and its
-plots) against the direct process's, and splits the last one-worker run: the start (launch
-to the first line, the cluster ready), each chunk (from when the chunk file before it
-appeared to when its own did; polled every 20 ms) against the same chunk flown directly,
-and the end (the last chunk file to the exit: the cluster's stop and the report). Wall-clock
-figures of this machine: quote them with it and the load (printed).
+plots) against the direct process's. Nothing else runs beside the study (no polling).
+Wall-clock figures of this machine: quote them with it and the load (printed).
 """
 
 from __future__ import annotations
@@ -33,14 +34,12 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 import yaml
 
 ROOT = Path(__file__).resolve().parent.parent
 DEFAULT_STUDY = ROOT / 'config' / 'studies' / 'plant_mass_error.yaml'
-POLL_S = 0.02   # s between looks at the chunk folder (a chunk lasts seconds)
 
 
 def cut_study(study: Path, seeds: int | None, cells: int | None, folder: Path) -> Path:
@@ -60,32 +59,21 @@ def cut_study(study: Path, seeds: int | None, cells: int | None, folder: Path) -
 def run_study(executable: Path, study: Path, workers: int, out: Path,
               extra: list[str]) -> tuple[dict, dict]:
     """
-    Run the study command once; return its study.json and its timeline (s since launch).
+    Run the study command once; return its study.json and its timeline.
 
-    The timeline: 'first_line' (the cluster ready), 'chunks' (when each chunk file
-    appeared, in order), 'exit'.
+    The timeline: 'first_line' (the cluster ready) and 'exit', s since launch.
     """
-    from mission_runner.study_runner import CHUNK_DIR
     launched = time.perf_counter()
     proc = subprocess.Popen([str(executable), str(study), '--workers', str(workers), '--out',
                              str(out), *extra], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    first_line = []
-    reader = threading.Thread(target=lambda: first_line.append(
-        (proc.stdout.readline(), time.perf_counter() - launched)), daemon=True)
-    reader.start()
-    seen: dict[str, float] = {}
-    while proc.poll() is None:
-        for path in (out / CHUNK_DIR).glob('*.parquet') if (out / CHUNK_DIR).is_dir() else ():
-            seen.setdefault(path.name, time.perf_counter() - launched)
-        time.sleep(POLL_S)
+    proc.stdout.readline()      # stderr holds at most warnings before it: no pipe fills
+    first_line = time.perf_counter() - launched
+    _, stderr = proc.communicate()
     ended = time.perf_counter() - launched
-    stdout, stderr = proc.communicate()
     if proc.returncode:
         sys.exit(f'benchmark_study: study failed:\n{stderr}')
-    reader.join()
-    timeline = {'first_line': first_line[0][1] if first_line else float('nan'),
-                'chunks': sorted(seen.values()), 'exit': ended}
+    timeline = {'first_line': first_line, 'exit': ended}
     return json.loads((out / 'study.json').read_text()), timeline
 
 
@@ -110,25 +98,6 @@ def run_direct(study: Path, chunk: int) -> tuple[list[float], float]:
     if result.returncode:
         sys.exit(f'benchmark_study: direct loop failed:\n{result.stderr}')
     return json.loads(result.stdout.splitlines()[-1]), wall
-
-
-def print_split(timeline: dict, direct: list[float]) -> None:
-    """Print the one-worker run's wall time: start, chunks against the direct ones, end."""
-    marks = [timeline['first_line'], *timeline['chunks']]
-    chunks = [b - a for a, b in zip(marks, marks[1:])]
-    print(f"  last 1-worker run split: launch to first line (imports, cluster up) "
-          f"{timeline['first_line']:.2f} s; last chunk file to exit (cluster stop, report) "
-          f"{timeline['exit'] - marks[-1]:.2f} s")
-    if len(chunks) != len(direct):
-        print(f'  (chunk files seen {len(chunks)}, direct chunks {len(direct)}: not split)')
-        return
-    for i, (study_s, direct_s) in enumerate(zip(chunks, direct)):
-        print(f'    chunk {i + 1}: {study_s:.2f} s in the study, {direct_s:.2f} s direct '
-              f'({100.0 * (study_s / direct_s - 1.0):+.1f} %)')
-    if len(chunks) > 1:
-        later, alone = sum(chunks[1:]), sum(direct[1:])
-        print(f'    chunks 2..{len(chunks)}: {later:.2f} s against {alone:.2f} s direct '
-              f'({100.0 * (later / alone - 1.0):+.1f} %)')
 
 
 def percent(ratio: float) -> str:
@@ -171,7 +140,7 @@ def main() -> int:
     print(f'benchmark_study: {describe_machine()}; load {os.getloadavg()[0]:.2f}', flush=True)
     extra = ['--dask-profile'] if args.dask_profile else []
     rates: dict[int, list[float]] = {w: [] for w in args.workers}
-    runner, command, split = [], [], None
+    runner, command, outside, inside, split = [], [], [], [], None
     with tempfile.TemporaryDirectory() as folder:
         study = cut_study(args.study, args.seeds, args.cells, Path(folder))
         for repeat in range(args.repeats):
@@ -185,23 +154,34 @@ def main() -> int:
                         f"{doc['chunk_size']})")
                 if workers == 1:
                     direct, direct_wall = run_direct(study, doc['chunk_size'])
-                    split = timeline, direct
+                    split = timeline, doc
                     runner.append(doc['wall_time_s'] / sum(direct))
                     command.append(timeline['exit'] / direct_wall)
-                    line += (f'; direct loop {sum(direct):.1f} s: runner overhead '
-                             f'{percent(runner[-1])}; whole command {timeline["exit"]:.1f} s '
-                             f'against {direct_wall:.1f} s ({percent(command[-1])})')
+                    outside.append(doc['wall_time_s'] / doc['task_time_s'])
+                    inside.append(doc['task_time_s'] / sum(direct))
+                    line += (f"; tasks {doc['task_time_s']:.1f} s; direct loop "
+                             f"{sum(direct):.1f} s: runner overhead {percent(runner[-1])} "
+                             f"(outside the tasks {percent(outside[-1])}, tasks against "
+                             f"direct {percent(inside[-1])}); whole command "
+                             f"{timeline['exit']:.1f} s against {direct_wall:.1f} s "
+                             f"({percent(command[-1])})")
                 print(f'{line} (load {os.getloadavg()[0]:.2f})', flush=True)
         print(f'summary over {args.repeats} repeat(s), median (range):')
         for workers, values in rates.items():
             print(f'  {workers} worker(s): {statistics.median(values):.2f} missions/s '
                   f'({min(values):.2f}-{max(values):.2f})')
-        if runner:
-            print(f'  runner overhead {percent(statistics.median(runner))} '
-                  f'({percent(min(runner))} to {percent(max(runner))}); whole command '
-                  f'{percent(statistics.median(command))} ({percent(min(command))} to '
-                  f'{percent(max(command))}) (goal: runner overhead under 5 %)')
-            print_split(*split)
+        for name, values in (('runner overhead (goal: under 5 %)', runner),
+                             ('  outside the tasks', outside), ('  tasks against direct', inside),
+                             ('whole command against the direct process', command)):
+            if values:
+                print(f'  {name}: {percent(statistics.median(values))} '
+                      f'({percent(min(values))} to {percent(max(values))})')
+        if split is not None:
+            timeline, doc = split
+            print(f"  last 1-worker run: launch to first line (imports, validation, cluster "
+                  f"up) {timeline['first_line']:.2f} s; the run's wall time "
+                  f"{doc['wall_time_s']:.2f} s (cluster start to stop), its tasks "
+                  f"{doc['task_time_s']:.2f} s; launch to exit {timeline['exit']:.2f} s")
     return 0
 
 

@@ -254,3 +254,11 @@ def test_the_table_reads_back_with_pandas_and_duckdb(reference):
                          f"read_parquet('{reference}') GROUP BY wind_scale "
                          f"ORDER BY wind_scale").fetchall()
     assert [g[0] for g in grouped] == [1.0, 2.0]
+
+
+def test_study_json_counts_the_tasks_time_within_the_workers_time(reference):
+    run = json.loads((reference.parent / 'study.json').read_text())
+    assert run['missions_flown'] == MISSIONS and run['dask_profile'] is False
+    # Each task's time is measured on its worker inside the run: positive, and no more than
+    # the workers had between the cluster's start and stop.
+    assert 0.0 < run['task_time_s'] <= run['wall_time_s'] * run['workers']

@@ -24,7 +24,7 @@ from pathlib import Path
 import re
 import sys
 import time
-from typing import Any, Callable, Iterator
+from typing import Any, Iterator
 
 from mission_runner.study_cell import fly, metric_columns, Study
 from mission_runner.study_file import Cell, StudyPlan
@@ -45,6 +45,13 @@ def fly_chunk(study: Study, seeds: list[int]) -> dict[str, np.ndarray]:
                'completed': results['completed'].astype(bool)}
     columns.update({name: values for name, (values, _) in metric_columns(results).items()})
     return columns
+
+
+def fly_task(study: Study, seeds: list[int]) -> tuple[dict[str, np.ndarray], float]:
+    """Fly the chunk (the Dask task): :func:`fly_chunk`, and its wall time on the worker, s."""
+    started = time.perf_counter()
+    columns = fly_chunk(study, seeds)
+    return columns, time.perf_counter() - started
 
 
 def chunk_size(missions: int, workers: int) -> int:
@@ -154,23 +161,27 @@ class Progress:
 
 
 def run_chunks(client: Any, plan: StudyPlan, out_dir: Path, size: int,
-               progress: Progress, on_chunk: Callable[[], None] | None = None) -> int:
-    """Submit the missing chunks, write each as it finishes; return the missions flown."""
+               progress: Progress) -> tuple[int, float]:
+    """
+    Submit the missing chunks, write each as it finishes.
+
+    Return the missions flown and the tasks' time on the workers, summed (s).
+    """
     from distributed import as_completed
 
     chunks = missing_chunks(plan, done_seeds(out_dir), size)
     futures = {}
     for cell, seeds in chunks:
         key = f'fly_chunk-{plan.digest[:12]}-{cell.key}-{seeds[0]}-{seeds[-1]}'
-        futures[client.submit(fly_chunk, cell.study, seeds, key=key, pure=False)] = (
+        futures[client.submit(fly_task, cell.study, seeds, key=key, pure=False)] = (
             cell, seeds)
-    flown = 0
+    flown, task_s = 0, 0.0
     for future in as_completed(futures):
         cell, seeds = futures.pop(future)
-        write_chunk(out_dir, plan, cell, seeds, future.result())
+        columns, seconds = future.result()
+        write_chunk(out_dir, plan, cell, seeds, columns)
         future.release()
         flown += len(seeds)
+        task_s += seconds
         progress.update(len(seeds))
-        if on_chunk is not None:
-            on_chunk()
-    return flown
+    return flown, task_s
