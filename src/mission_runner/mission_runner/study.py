@@ -41,8 +41,8 @@ INPUT_NAME = 'study_input.json'    # written before the first task: what --resum
 # version) cannot be continued into one table.
 METRICS = sorted({*SCALAR_METRICS, *AXIS_METRICS, *WAYPOINT_METRICS})
 # Dask's statistical profiler (on by default) samples each worker thread's stack every 10 ms,
-# holding the GIL: with it, the one-worker chunks computed 10-20 % longer than the same chunks
-# flown directly on the 2-core VM, without it as long (docs/studies.md#benchmark).
+# holding the GIL: with it, the one-worker tasks took 12-15 % longer than the same chunks
+# flown directly on the 2-core VM; without it, 2 % in the median (docs/studies.md#benchmark).
 PROFILE_KEY = 'distributed.worker.profile.enabled'
 
 
