@@ -159,6 +159,8 @@ def test_a_dask_cluster_gives_the_local_table(ros_executable, ros_env, study_dir
                      '--chunk-size', '2')
     assert address in proc.log
     assert_equal_tables(out / 'study.parquet', reference)
+    # The cluster's workers keep their own profiler setting: the record does not claim one.
+    assert json.loads((out / 'study.json').read_text())['dask_profile'] is None
 
 
 def test_a_worker_killed_while_tasks_run(ros_executable, ros_env, study_dir, reference,

@@ -197,7 +197,7 @@ def execute(plan: StudyPlan, out_dir: Path, args: argparse.Namespace, workers: i
             progress.close()
     wall_s = time.perf_counter() - started
     return {'scheduler': scheduler or 'local', 'workers': threads, 'chunk_size': size,
-            'dask_profile': bool(args.dask_profile),
+            'dask_profile': None if scheduler else bool(args.dask_profile),
             'resumed_with': done, 'missions_flown': flown, 'wall_time_s': round(wall_s, 3),
             'task_time_s': round(task_s, 3),
             'missions_per_s': round(flown / wall_s, 3) if wall_s > 0 else None}
