@@ -78,26 +78,25 @@ def run_study(executable: Path, study: Path, workers: int, out: Path,
 
 
 def fly_direct(study: Path, chunk: int) -> None:
-    """Fly the study's chunks one after another here; print each one's wall time as JSON."""
+    """Fly the study's chunks one after another here; print the loop's wall time, s."""
     from mission_runner.study_file import load_study
     from mission_runner.study_runner import fly_chunk, missing_chunks
-    times = []
-    for cell, seeds in missing_chunks(load_study(study), {}, chunk):
-        started = time.perf_counter()
+    chunks = missing_chunks(load_study(study), {}, chunk)
+    started = time.perf_counter()
+    for cell, seeds in chunks:
         fly_chunk(cell.study, seeds)
-        times.append(time.perf_counter() - started)
-    print(json.dumps(times))
+    print(time.perf_counter() - started)
 
 
-def run_direct(study: Path, chunk: int) -> tuple[list[float], float]:
-    """Fly the chunks in a fresh process (:func:`fly_direct`); its chunk times and its wall."""
+def run_direct(study: Path, chunk: int) -> tuple[float, float]:
+    """Fly the chunks in a fresh process (:func:`fly_direct`); its loop's time and its wall."""
     launched = time.perf_counter()
     result = subprocess.run([sys.executable, __file__, '--fly-direct', str(study),
                              '--chunk', str(chunk)], capture_output=True, text=True)
     wall = time.perf_counter() - launched
     if result.returncode:
         sys.exit(f'benchmark_study: direct loop failed:\n{result.stderr}')
-    return json.loads(result.stdout.splitlines()[-1]), wall
+    return float(result.stdout.splitlines()[-1]), wall
 
 
 def percent(ratio: float) -> str:
@@ -155,12 +154,12 @@ def main() -> int:
                 if workers == 1:
                     direct, direct_wall = run_direct(study, doc['chunk_size'])
                     split = timeline, doc
-                    runner.append(doc['wall_time_s'] / sum(direct))
+                    runner.append(doc['wall_time_s'] / direct)
                     command.append(timeline['exit'] / direct_wall)
                     outside.append(doc['wall_time_s'] / doc['task_time_s'])
-                    inside.append(doc['task_time_s'] / sum(direct))
+                    inside.append(doc['task_time_s'] / direct)
                     line += (f"; tasks {doc['task_time_s']:.1f} s; direct loop "
-                             f"{sum(direct):.1f} s: runner overhead {percent(runner[-1])} "
+                             f"{direct:.1f} s: runner overhead {percent(runner[-1])} "
                              f"(outside the tasks {percent(outside[-1])}, tasks against "
                              f"direct {percent(inside[-1])}); whole command "
                              f"{timeline['exit']:.1f} s against {direct_wall:.1f} s "
